@@ -1,0 +1,15 @@
+# What a learner needs to know about a task, so that no dimension is hard-coded.
+
+string task
+# "sparse" (-(d > distance_threshold)) or "dense" (-d), d the goal distance in metres.
+string reward_type
+uint32 observation_dim
+uint32 goal_dim
+uint32 action_dim
+float64 action_low
+float64 action_high
+# Success radius in metres.
+float64 distance_threshold
+uint32 max_episode_steps
+# Control period in seconds.
+float64 control_dt
