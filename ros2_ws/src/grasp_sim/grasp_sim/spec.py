@@ -1,0 +1,100 @@
+"""The static description of a task's interface, shared by the simulator and the learner.
+
+Free of pybullet: the learner builds it from the ``TaskSpec`` message a sim node (or robot
+driver) sends, without a simulator of its own.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any
+
+from grasp_sim import rewards
+
+TIMESTEP = 0.002
+"""Physics step in seconds."""
+N_SUBSTEPS = 20
+"""Physics steps per control step (25 Hz control)."""
+MAX_EPISODE_STEPS = 50
+"""Control steps per episode."""
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """Static description of an environment's interface.
+
+    Attributes:
+        task: Task name, a key of :data:`TASKS`.
+        reward_type: ``"sparse"`` or ``"dense"``.
+        observation_dim: Length of the ``"observation"`` vector.
+        goal_dim: Length of the ``"achieved_goal"`` and ``"desired_goal"`` vectors.
+        action_dim: Length of the action vector.
+        action_low: Lower bound of every action component.
+        action_high: Upper bound of every action component.
+        distance_threshold: Success radius in metres.
+        max_episode_steps: Steps after which an episode is truncated.
+        control_dt: Simulated seconds per step.
+    """
+
+    task: str
+    reward_type: str
+    observation_dim: int
+    goal_dim: int
+    action_dim: int
+    action_low: float = -1.0
+    action_high: float = 1.0
+    distance_threshold: float = 0.05
+    max_episode_steps: int = MAX_EPISODE_STEPS
+    control_dt: float = TIMESTEP * N_SUBSTEPS
+
+    def __post_init__(self) -> None:
+        rewards.validate_reward_type(self.reward_type)
+        for name in ("observation_dim", "goal_dim", "action_dim", "max_episode_steps"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name} must be a positive int, got {value!r}")
+        if not self.action_low < self.action_high:
+            raise ValueError(
+                f"action_low must be < action_high, got {self.action_low} and {self.action_high}"
+            )
+        for name in ("distance_threshold", "control_dt"):
+            value = getattr(self, name)
+            if not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        """Returns the fields as a plain dictionary."""
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> TaskSpec:
+        """Builds a spec from a dictionary such as the one :meth:`to_dict` returns.
+
+        Args:
+            data: Field values by name; fields with defaults may be omitted.
+
+        Returns:
+            The spec.
+
+        Raises:
+            ValueError: If a key is unknown, a required key is missing or a value is invalid.
+        """
+        fields = {field.name: field for field in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - set(fields))
+        if unknown:
+            raise ValueError(f"unknown TaskSpec fields: {unknown}")
+        missing = sorted(
+            name
+            for name, field in fields.items()
+            if name not in data and field.default is dataclasses.MISSING
+        )
+        if missing:
+            raise ValueError(f"missing TaskSpec fields: {missing}")
+        values: dict[str, Any] = {
+            name: float(value) if fields[name].type == "float" else value
+            for name, value in data.items()
+        }
+        return cls(**values)
