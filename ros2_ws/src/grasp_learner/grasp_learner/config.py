@@ -1,0 +1,325 @@
+"""Hyperparameters of the DDPG + HER learner and the named presets that fill them.
+
+The defaults of :class:`DDPGHERConfig` are the reference values of Plappert et al. (2018),
+"Multi-Goal Reinforcement Learning", Table 11. Presets are data: they live in
+``config/presets.yaml`` of this package and are turned into a validated config by
+:func:`make_config`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+PACKAGE_NAME = "grasp_learner"
+PRESETS_FILE = Path("config") / "presets.yaml"
+REPLAY_STRATEGIES = ("future", "none")
+
+
+@dataclass(frozen=True)
+class DDPGHERConfig:
+    """All settings of one DDPG + HER training run.
+
+    Attributes:
+        hidden_sizes: Widths of the hidden ReLU layers of both actor and critic.
+        max_u: Action bound; the actor outputs ``max_u * tanh(.)``.
+        actor_lr: Adam learning rate of the actor.
+        critic_lr: Adam learning rate of the critic.
+        buffer_size: Replay capacity in transitions (whole episodes of this many steps in all).
+        polyak: Target smoothing: ``target <- polyak * target + (1 - polyak) * main``.
+        action_l2: Weight of the ``(pi(s) / max_u)^2`` penalty in the actor loss.
+        clip_obs: Observations and goals are clipped to ``[-clip_obs, clip_obs]`` before
+            normalisation.
+        norm_clip: Normalised observations and goals are clipped to ``[-norm_clip, norm_clip]``.
+        norm_eps: Floor on the normaliser's standard deviation.
+        gamma: Discount factor.
+        clip_return: Clip the critic's target to ``[-1 / (1 - gamma), 0]`` (rewards in {-1, 0}).
+        batch_size: Transitions per gradient update.
+        n_rollouts_per_cycle: Rollouts per cycle; each rollout runs every worker once, so each
+            worker contributes this many episodes per cycle.
+        n_cycles: Cycles per epoch; a cycle is the rollouts, ``n_batches`` updates and one
+            target update.
+        n_batches: Gradient updates per cycle.
+        n_test_rollouts: Deterministic test episodes at the end of each epoch.
+        random_eps: Probability that an exploration action is replaced by a uniform random one.
+        noise_eps: Standard deviation of the Gaussian exploration noise, as a fraction of max_u.
+        replay_strategy: HER goal relabelling: ``"future"`` or ``"none"`` (plain replay).
+        replay_k: Relabelled-to-original ratio; ``future_p = 1 - 1 / (1 + replay_k)``.
+        n_epochs: Maximum number of epochs.
+        n_workers: Number of parallel environment instances (the vectorised env's num_envs).
+        torch_threads: Threads torch may use for the network computations.
+        seed: Seed of every random stream of the run (torch and the numpy generators).
+        success_target: Stop after the first epoch whose test success rate is at least this
+            value, in (0, 1]; ``None`` disables early stopping and runs all epochs.
+    """
+
+    hidden_sizes: tuple[int, ...] = (256, 256, 256)
+    max_u: float = 1.0
+    actor_lr: float = 1e-3
+    critic_lr: float = 1e-3
+    buffer_size: int = 1_000_000
+    polyak: float = 0.95
+    action_l2: float = 1.0
+    clip_obs: float = 200.0
+    norm_clip: float = 5.0
+    norm_eps: float = 1e-2
+    gamma: float = 0.98
+    clip_return: bool = True
+    batch_size: int = 256
+    n_rollouts_per_cycle: int = 2
+    n_cycles: int = 50
+    n_batches: int = 40
+    n_test_rollouts: int = 10
+    random_eps: float = 0.3
+    noise_eps: float = 0.2
+    replay_strategy: str = "future"
+    replay_k: int = 4
+    n_epochs: int = 50
+    n_workers: int = 1
+    torch_threads: int = 1
+    seed: int = 0
+    success_target: float | None = 0.95
+
+    @property
+    def future_p(self) -> float:
+        """Probability that a sampled transition gets a relabelled (future) goal."""
+        if self.replay_strategy == "none":
+            return 0.0
+        return 1.0 - 1.0 / (1.0 + self.replay_k)
+
+
+def default_presets_path() -> Path:
+    """Locates ``presets.yaml`` for the copy of this package that is running.
+
+    The file beside the module's package directory is used when it exists (running from the
+    source tree). An installed module has no such file next to it, so the package's share
+    directory from the ament index (``share/grasp_learner/config/presets.yaml``) is used.
+
+    Returns:
+        Path of the presets file.
+
+    Raises:
+        FileNotFoundError: If neither location holds the file.
+    """
+    beside_module = Path(__file__).resolve().parents[1] / PRESETS_FILE
+    if beside_module.is_file():
+        return beside_module
+    try:
+        from ament_index_python.packages import (
+            PackageNotFoundError,
+            get_package_share_directory,
+        )
+    except ImportError:
+        raise FileNotFoundError(
+            f"{beside_module} does not exist and ament_index_python is not importable"
+        ) from None
+    try:
+        installed = Path(get_package_share_directory(PACKAGE_NAME)) / PRESETS_FILE
+    except PackageNotFoundError:
+        raise FileNotFoundError(
+            f"{beside_module} does not exist and package {PACKAGE_NAME!r} is not installed"
+        ) from None
+    if not installed.is_file():
+        raise FileNotFoundError(f"neither {beside_module} nor {installed} exists")
+    return installed
+
+
+def load_presets(path: Path | str | None = None) -> dict[str, dict[str, Any]]:
+    """Reads the named presets.
+
+    Args:
+        path: YAML file mapping preset names to mappings of config fields; defaults to
+            :func:`default_presets_path`.
+
+    Returns:
+        Preset name to its raw (not yet coerced) field values.
+
+    Raises:
+        ValueError: If the file is not a mapping of names to mappings.
+    """
+    file = Path(path) if path is not None else default_presets_path()
+    with file.open(encoding="utf-8") as stream:
+        data = yaml.safe_load(stream)
+    if not isinstance(data, dict):
+        raise ValueError(f"{file}: expected a mapping of preset names, got {type(data).__name__}")
+    presets: dict[str, dict[str, Any]] = {}
+    for name, values in data.items():
+        if values is None:
+            values = {}
+        if not isinstance(values, dict):
+            raise ValueError(f"{file}: preset {name!r} must be a mapping")
+        presets[str(name)] = dict(values)
+    return presets
+
+
+def make_config(
+    preset: str,
+    overrides: dict[str, Any] | None = None,
+    presets_path: Path | str | None = None,
+) -> DDPGHERConfig:
+    """Builds a validated config from a named preset and per-run overrides.
+
+    Fields a preset leaves out keep their dataclass defaults. Values are coerced to the
+    field's type (so strings such as ``"1e-3"`` from a command line are accepted).
+
+    Args:
+        preset: Name of a preset in the presets file.
+        overrides: Field values that replace the preset's.
+        presets_path: Presets file; defaults to :func:`default_presets_path`.
+
+    Returns:
+        The config.
+
+    Raises:
+        ValueError: On an unknown preset, an unknown field, a value of the wrong type or a
+            value out of range.
+    """
+    presets = load_presets(presets_path)
+    if preset not in presets:
+        raise ValueError(f"unknown preset {preset!r}; valid presets: {sorted(presets)}")
+    values = {**presets[preset], **(overrides or {})}
+    hints = typing.get_type_hints(DDPGHERConfig)
+    valid = [field.name for field in dataclasses.fields(DDPGHERConfig)]
+    unknown = sorted(set(values) - set(valid))
+    if unknown:
+        raise ValueError(f"unknown config key(s) {unknown}; valid keys: {valid}")
+    coerced = {name: _coerce(name, value, hints[name]) for name, value in values.items()}
+    config = DDPGHERConfig(**coerced)
+    validate(config)
+    return config
+
+
+def validate(config: DDPGHERConfig) -> None:
+    """Checks that every field of a config is in range.
+
+    Args:
+        config: The config to check.
+
+    Raises:
+        ValueError: Listing every field that is out of range.
+    """
+    problems: list[str] = []
+
+    def require(ok: bool, message: str) -> None:
+        if not ok:
+            problems.append(message)
+
+    require(len(config.hidden_sizes) > 0, "hidden_sizes must not be empty")
+    require(all(size > 0 for size in config.hidden_sizes), "hidden_sizes must be positive")
+    for name in ("max_u", "actor_lr", "critic_lr", "clip_obs", "norm_clip", "norm_eps"):
+        value = getattr(config, name)
+        require(math.isfinite(value) and value > 0, f"{name} must be > 0, got {value}")
+    for name in (
+        "buffer_size",
+        "batch_size",
+        "n_rollouts_per_cycle",
+        "n_cycles",
+        "n_batches",
+        "n_test_rollouts",
+        "n_epochs",
+        "n_workers",
+        "torch_threads",
+    ):
+        value = getattr(config, name)
+        require(value > 0, f"{name} must be > 0, got {value}")
+    require(0.0 <= config.polyak <= 1.0, f"polyak must be in [0, 1], got {config.polyak}")
+    require(0.0 < config.gamma < 1.0, f"gamma must be in (0, 1), got {config.gamma}")
+    require(
+        0.0 <= config.random_eps <= 1.0, f"random_eps must be in [0, 1], got {config.random_eps}"
+    )
+    require(config.noise_eps >= 0.0, f"noise_eps must be >= 0, got {config.noise_eps}")
+    require(config.action_l2 >= 0.0, f"action_l2 must be >= 0, got {config.action_l2}")
+    require(
+        config.replay_strategy in REPLAY_STRATEGIES,
+        f"replay_strategy must be one of {list(REPLAY_STRATEGIES)}, got {config.replay_strategy!r}",
+    )
+    require(config.replay_k >= 0, f"replay_k must be >= 0, got {config.replay_k}")
+    require(config.seed >= 0, f"seed must be >= 0, got {config.seed}")
+    require(
+        config.success_target is None or 0.0 < config.success_target <= 1.0,
+        f"success_target must be None or in (0, 1], got {config.success_target}",
+    )
+    if problems:
+        raise ValueError("invalid config: " + "; ".join(problems))
+
+
+def _coerce(name: str, value: Any, hint: Any) -> Any:
+    """Converts a raw preset or override value to the type of the field ``name``.
+
+    Args:
+        name: Field name, for error messages.
+        value: Raw value (from YAML, a command line or a parameter server).
+        hint: The field's resolved type annotation.
+
+    Returns:
+        The value as the field's type.
+
+    Raises:
+        ValueError: If the value cannot be read as that type.
+    """
+    try:
+        if hint is bool:
+            return _as_bool(value)
+        if hint is int:
+            return _as_int(value)
+        if hint is float:
+            return _as_float(value)
+        if hint is str:
+            if not isinstance(value, str):
+                raise TypeError(f"expected a string, got {type(value).__name__}")
+            return value
+        if hint == tuple[int, ...]:
+            if isinstance(value, str):
+                value = [item for item in value.strip("[]() ").split(",") if item.strip()]
+            if not isinstance(value, (list, tuple)):
+                raise TypeError(f"expected a sequence of ints, got {type(value).__name__}")
+            return tuple(_as_int(item) for item in value)
+        if typing.get_origin(hint) in (typing.Union, types.UnionType) and set(
+            typing.get_args(hint)
+        ) == {float, type(None)}:
+            if value is None or (isinstance(value, str) and value.lower() in ("none", "null")):
+                return None
+            return _as_float(value)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"config key {name!r}: invalid value {value!r}: {error}") from None
+    raise TypeError(f"config key {name!r} has an unsupported annotation {hint!r}")
+
+
+def _as_bool(value: Any) -> bool:
+    """Reads a bool, also from the strings ``true`` / ``false``."""
+    if isinstance(value, bool):
+        return value
+    if isinstance(value, str) and value.lower() in ("true", "false"):
+        return value.lower() == "true"
+    raise TypeError(f"expected a bool, got {type(value).__name__}")
+
+
+def _as_int(value: Any) -> int:
+    """Reads an int, also from a whole float (``1e6``) or a numeric string."""
+    if isinstance(value, bool):
+        raise TypeError("expected an int, got bool")
+    if isinstance(value, int):
+        return value
+    if isinstance(value, str):
+        value = float(value) if any(char in value for char in ".eE") else int(value)
+        if isinstance(value, int):
+            return value
+    if isinstance(value, float) and value.is_integer():
+        return int(value)
+    raise TypeError(f"expected an int, got {value!r}")
+
+
+def _as_float(value: Any) -> float:
+    """Reads a float from a number or a numeric string."""
+    if isinstance(value, bool):
+        raise TypeError("expected a float, got bool")
+    if isinstance(value, (int, float, str)):
+        return float(value)
+    raise TypeError(f"expected a float, got {type(value).__name__}")

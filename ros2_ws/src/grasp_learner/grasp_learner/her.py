@@ -1,0 +1,274 @@
+"""Episode replay buffer with Hindsight Experience Replay (``future`` strategy).
+
+Episodes of fixed length ``T`` are stored whole. For an episode the arrays are
+
+* ``obs``: (T + 1, obs_dim), ``obs[t]`` is the observation before action ``t``;
+* ``ag``: (T + 1, goal_dim), ``ag[t + 1]`` is the goal achieved after action ``t``;
+* ``g``: (T, goal_dim), the desired goal when action ``t`` was taken;
+* ``actions``: (T, action_dim).
+
+A sampled transition ``t`` is relabelled with probability ``future_p``: its desired goal is
+replaced by ``ag[f]`` for ``f`` uniform in ``[t + 1, T]`` (an achieved goal later in the same
+episode). Its reward is then recomputed by the task's reward function on ``ag[t + 1]`` and the
+(possibly relabelled) desired goal.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, NamedTuple
+
+import numpy as np
+
+RewardFn = Callable[[np.ndarray, np.ndarray, dict[str, Any]], np.ndarray]
+"""Vectorised task reward: ``reward_fn(achieved_goal_next, desired_goal, info) -> (B,)``.
+
+The buffer keeps no per-step info, so it passes an empty dict as ``info``.
+"""
+
+
+def future_p_from_replay_k(replay_k: int) -> float:
+    """Fraction of relabelled transitions for ``replay_k`` relabelled per original one.
+
+    Args:
+        replay_k: Ratio of relabelled to original transitions.
+
+    Returns:
+        ``1 - 1 / (1 + replay_k)``.
+    """
+    return 1.0 - 1.0 / (1.0 + replay_k)
+
+
+class EpisodeBatch(NamedTuple):
+    """Complete episodes, stacked along a leading episode axis of length n."""
+
+    obs: np.ndarray
+    """(n, T + 1, obs_dim) observations."""
+    ag: np.ndarray
+    """(n, T + 1, goal_dim) achieved goals."""
+    g: np.ndarray
+    """(n, T, goal_dim) desired goals."""
+    actions: np.ndarray
+    """(n, T, action_dim) actions."""
+
+
+class TransitionBatch(NamedTuple):
+    """Transitions sampled for a gradient update, each array with a leading batch axis B."""
+
+    obs: np.ndarray
+    """(B, obs_dim) observation before the action."""
+    ag: np.ndarray
+    """(B, goal_dim) achieved goal before the action."""
+    g: np.ndarray
+    """(B, goal_dim) desired goal (relabelled for a fraction future_p)."""
+    actions: np.ndarray
+    """(B, action_dim) action taken."""
+    rewards: np.ndarray
+    """(B,) reward of reaching next_ag for goal g."""
+    next_obs: np.ndarray
+    """(B, obs_dim) observation after the action."""
+    next_ag: np.ndarray
+    """(B, goal_dim) achieved goal after the action."""
+
+
+class HerReplayBuffer:
+    """Ring buffer of whole episodes, sampled with HER goal relabelling.
+
+    Args:
+        obs_dim: Observation length.
+        goal_dim: Goal length (achieved and desired).
+        action_dim: Action length.
+        episode_length: Steps per episode, T.
+        buffer_size: Capacity in transitions; ``buffer_size // episode_length`` episodes are
+            kept, the oldest overwritten first.
+        reward_fn: The task's vectorised reward function.
+        future_p: Probability that a sampled transition's goal is relabelled.
+
+    Raises:
+        ValueError: If the buffer cannot hold one episode or future_p is not in [0, 1].
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        goal_dim: int,
+        action_dim: int,
+        episode_length: int,
+        buffer_size: int,
+        reward_fn: RewardFn,
+        future_p: float,
+    ) -> None:
+        if buffer_size < episode_length:
+            raise ValueError(
+                f"buffer_size {buffer_size} is smaller than one episode ({episode_length} steps)"
+            )
+        if not 0.0 <= future_p <= 1.0:
+            raise ValueError(f"future_p must be in [0, 1], got {future_p}")
+        self.T = episode_length
+        self.capacity = buffer_size // episode_length
+        self.reward_fn = reward_fn
+        self.future_p = future_p
+        self._obs = np.zeros((self.capacity, self.T + 1, obs_dim), dtype=np.float32)
+        self._ag = np.zeros((self.capacity, self.T + 1, goal_dim), dtype=np.float32)
+        self._g = np.zeros((self.capacity, self.T, goal_dim), dtype=np.float32)
+        self._actions = np.zeros((self.capacity, self.T, action_dim), dtype=np.float32)
+        self._n_stored = 0
+        self._next = 0
+
+    @property
+    def n_episodes(self) -> int:
+        """Number of episodes currently stored."""
+        return self._n_stored
+
+    @property
+    def n_transitions(self) -> int:
+        """Number of transitions currently stored."""
+        return self._n_stored * self.T
+
+    def store_episodes(self, batch: EpisodeBatch) -> None:
+        """Stores complete episodes, overwriting the oldest ones when full.
+
+        Args:
+            batch: Episodes with a leading episode axis.
+
+        Raises:
+            ValueError: If the arrays have the wrong shapes or there are more episodes than
+                the buffer holds.
+        """
+        n = batch.obs.shape[0]
+        for name, array, stored in (
+            ("obs", batch.obs, self._obs),
+            ("ag", batch.ag, self._ag),
+            ("g", batch.g, self._g),
+            ("actions", batch.actions, self._actions),
+        ):
+            if array.shape != (n, *stored.shape[1:]):
+                raise ValueError(
+                    f"{name} has shape {array.shape}, expected {(n, *stored.shape[1:])}"
+                )
+        if n > self.capacity:
+            raise ValueError(f"{n} episodes do not fit a buffer of {self.capacity}")
+        slots = (self._next + np.arange(n)) % self.capacity
+        self._obs[slots] = batch.obs
+        self._ag[slots] = batch.ag
+        self._g[slots] = batch.g
+        self._actions[slots] = batch.actions
+        self._next = int((self._next + n) % self.capacity)
+        self._n_stored = min(self._n_stored + n, self.capacity)
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> TransitionBatch:
+        """Samples transitions uniformly from the stored episodes, with HER relabelling.
+
+        Args:
+            batch_size: Number of transitions.
+            rng: Source of randomness.
+
+        Returns:
+            The transitions, rewards computed by the reward function.
+
+        Raises:
+            ValueError: If the buffer is empty.
+        """
+        if self._n_stored == 0:
+            raise ValueError("cannot sample from an empty buffer")
+        episodes = rng.integers(0, self._n_stored, size=batch_size)
+        t, goals = self._draw_goals(self._ag, self._g, episodes, batch_size, rng)
+        next_ag = self._ag[episodes, t + 1]
+        rewards = np.asarray(self.reward_fn(next_ag, goals, {}), dtype=np.float32)
+        return TransitionBatch(
+            obs=self._obs[episodes, t],
+            ag=self._ag[episodes, t],
+            g=goals,
+            actions=self._actions[episodes, t],
+            rewards=rewards.reshape(batch_size),
+            next_obs=self._obs[episodes, t + 1],
+            next_ag=next_ag,
+        )
+
+    def sample_for_normalizer(
+        self, batch: EpisodeBatch, rng: np.random.Generator
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Samples relabelled observations and goals from new episodes, to update normalisers.
+
+        As many transitions are drawn as the episodes hold (n * T), with the same relabelling
+        as :meth:`sample`, so the goal statistics match what the networks are trained on.
+
+        Args:
+            batch: Episodes (typically the ones just stored).
+            rng: Source of randomness.
+
+        Returns:
+            Observations (n * T, obs_dim) and desired goals (n * T, goal_dim).
+        """
+        n_samples = batch.obs.shape[0] * self.T
+        episodes = rng.integers(0, batch.obs.shape[0], size=n_samples)
+        t, goals = self._draw_goals(batch.ag, batch.g, episodes, n_samples, rng)
+        return batch.obs[episodes, t], goals
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Returns the stored episodes, oldest first, as numpy arrays (e.g. for ``np.savez``).
+
+        Returns:
+            ``obs``, ``ag``, ``g``, ``actions`` with a leading axis of n_episodes, and
+            ``n_episodes`` as a 0-d int64 array.
+        """
+        start = self._next if self._n_stored == self.capacity else 0
+        order = (start + np.arange(self._n_stored)) % self.capacity
+        return {
+            "obs": self._obs[order],
+            "ag": self._ag[order],
+            "g": self._g[order],
+            "actions": self._actions[order],
+            "n_episodes": np.array(self._n_stored, dtype=np.int64),
+        }
+
+    def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
+        """Replaces the contents with episodes saved by :meth:`state_dict`.
+
+        Args:
+            state: The saved buffer, possibly from a buffer of another capacity.
+
+        Raises:
+            ValueError: If the saved episodes have other shapes or there are too many.
+        """
+        n = int(state["n_episodes"])
+        if n > self.capacity:
+            raise ValueError(f"{n} saved episodes do not fit a buffer of {self.capacity}")
+        self._n_stored = 0
+        self._next = 0
+        self.store_episodes(
+            EpisodeBatch(
+                obs=np.asarray(state["obs"]),
+                ag=np.asarray(state["ag"]),
+                g=np.asarray(state["g"]),
+                actions=np.asarray(state["actions"]),
+            )
+        )
+
+    def _draw_goals(
+        self,
+        ag: np.ndarray,
+        g: np.ndarray,
+        episodes: np.ndarray,
+        n_samples: int,
+        rng: np.random.Generator,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Draws time steps and their (possibly relabelled) desired goals.
+
+        Args:
+            ag: Achieved goals, (episodes, T + 1, goal_dim).
+            g: Desired goals, (episodes, T, goal_dim).
+            episodes: Episode index of each sample.
+            n_samples: Number of samples.
+            rng: Source of randomness.
+
+        Returns:
+            Time steps t in [0, T - 1] and the desired goal of each sample: ``g[t]``, or with
+            probability future_p ``ag[f]`` for f uniform in [t + 1, T].
+        """
+        t = rng.integers(0, self.T, size=n_samples)
+        goals = g[episodes, t].copy()
+        relabel = rng.random(n_samples) < self.future_p
+        future = rng.integers(t[relabel] + 1, self.T + 1)
+        goals[relabel] = ag[episodes[relabel], future]
+        return t, goals

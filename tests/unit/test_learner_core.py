@@ -1,0 +1,627 @@
+"""Behaviour of the plain-Python DDPG + HER core: config, normaliser, HER buffer, agent, trainer.
+
+The end-to-end tests use a tiny pure-numpy point-mass goal task defined here, so they need no
+simulator.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import torch
+
+from grasp_learner.config import (
+    DDPGHERConfig,
+    default_presets_path,
+    load_presets,
+    make_config,
+    validate,
+)
+from grasp_learner.ddpg import DDPGAgent
+from grasp_learner.her import EpisodeBatch, HerReplayBuffer, TransitionBatch
+from grasp_learner.normalizer import RunningNormalizer
+from grasp_learner.trainer import InProcessVecEnv, Trainer
+
+THRESHOLD = 0.05
+
+
+def sparse_reward(
+    achieved_goal: np.ndarray, desired_goal: np.ndarray, info: dict[str, Any]
+) -> np.ndarray:
+    """-1 unless the achieved goal is within THRESHOLD of the desired goal, then 0."""
+    distance = np.linalg.norm(achieved_goal - desired_goal, axis=-1)
+    return -(distance > THRESHOLD).astype(np.float32)
+
+
+@dataclasses.dataclass(frozen=True)
+class PointSpec:
+    observation_dim: int = 2
+    goal_dim: int = 2
+    action_dim: int = 2
+    max_episode_steps: int = 10
+    reward_type: str = "sparse"
+    distance_threshold: float = THRESHOLD
+
+
+class PointGoalEnv:
+    """2-D point in [-1, 1]^2; the action is a velocity (0.1 per unit per step).
+
+    Like a reaching task, the goal is drawn near the start: up to 0.3 away along each axis.
+    """
+
+    spec = PointSpec()
+
+    def __init__(self) -> None:
+        self._rng = np.random.default_rng(0)
+        self._pos = np.zeros(2)
+        self._goal = np.zeros(2)
+        self._t = 0
+
+    def reset(self, seed: int | None = None) -> dict[str, np.ndarray]:
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        self._pos = self._rng.uniform(-0.5, 0.5, 2)
+        self._goal = self._pos + self._rng.uniform(-0.3, 0.3, 2)
+        self._t = 0
+        return self._obs()
+
+    def step(
+        self, action: np.ndarray
+    ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        self._pos = np.clip(self._pos + 0.1 * np.clip(action, -1.0, 1.0), -1.0, 1.0)
+        self._t += 1
+        reward = float(sparse_reward(self._pos, self._goal, {}))
+        truncated = self._t >= self.spec.max_episode_steps
+        return self._obs(), reward, False, truncated, {"is_success": reward == 0.0}
+
+    def _obs(self) -> dict[str, np.ndarray]:
+        return {
+            "observation": self._pos.copy(),
+            "achieved_goal": self._pos.copy(),
+            "desired_goal": self._goal.copy(),
+        }
+
+
+def small_config(**overrides: Any) -> DDPGHERConfig:
+    values = {"hidden_sizes": (32, 32), "buffer_size": 10_000, "batch_size": 32}
+    return dataclasses.replace(DDPGHERConfig(), **{**values, **overrides})
+
+
+# --- config -------------------------------------------------------------------------------
+
+
+def test_her_paper_preset_is_exactly_the_defaults() -> None:
+    assert make_config("her_paper", {}) == DDPGHERConfig()
+
+
+def test_presets_present_and_reach_is_small() -> None:
+    presets = load_presets()
+    assert {"her_paper", "reach", "push", "slide", "pick_and_place"} <= set(presets)
+    for name in ("push", "slide", "pick_and_place"):
+        assert make_config(name, {}) == DDPGHERConfig()
+    reach = make_config("reach", {})
+    assert max(reach.hidden_sizes) <= 64
+    assert reach.n_cycles < DDPGHERConfig().n_cycles
+    assert default_presets_path().is_file()
+
+
+def test_overrides_are_coerced() -> None:
+    config = make_config(
+        "her_paper",
+        {
+            "hidden_sizes": [8, "16"],
+            "buffer_size": 1e5,
+            "actor_lr": "3e-4",
+            "n_epochs": "7",
+            "clip_return": "false",
+            "success_target": None,
+        },
+    )
+    assert config.hidden_sizes == (8, 16)
+    assert config.buffer_size == 100_000 and isinstance(config.buffer_size, int)
+    assert config.actor_lr == pytest.approx(3e-4)
+    assert config.n_epochs == 7
+    assert config.clip_return is False
+    assert config.success_target is None
+
+
+def test_unknown_preset_names_it_and_the_valid_ones() -> None:
+    with pytest.raises(ValueError, match="nope.*her_paper"):
+        make_config("nope", {})
+
+
+def test_unknown_key_names_it_and_the_valid_ones() -> None:
+    with pytest.raises(ValueError, match="learning_rate.*actor_lr"):
+        make_config("reach", {"learning_rate": 0.1})
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [{"n_epochs": 2.5}, {"batch_size": True}, {"hidden_sizes": "a,b"}, {"gamma": "high"}],
+)
+def test_wrong_types_are_rejected(overrides: dict[str, Any]) -> None:
+    with pytest.raises(ValueError, match=next(iter(overrides))):
+        make_config("her_paper", overrides)
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [
+        ("actor_lr", 0.0),
+        ("critic_lr", -1e-3),
+        ("polyak", 1.5),
+        ("gamma", 1.0),
+        ("gamma", 0.0),
+        ("random_eps", -0.1),
+        ("random_eps", 1.1),
+        ("batch_size", 0),
+        ("hidden_sizes", ()),
+        ("hidden_sizes", (64, 0)),
+        ("replay_strategy", "final"),
+        ("success_target", 0.0),
+        ("success_target", 1.5),
+        ("n_workers", 0),
+    ],
+)
+def test_validation_rejects_out_of_range(field: str, value: Any) -> None:
+    with pytest.raises(ValueError, match=field):
+        validate(dataclasses.replace(DDPGHERConfig(), **{field: value}))
+
+
+def test_future_p_from_replay_k() -> None:
+    assert DDPGHERConfig().future_p == pytest.approx(0.8)
+    assert DDPGHERConfig(replay_strategy="none").future_p == 0.0
+
+
+def test_load_presets_from_explicit_path(tmp_path: Path) -> None:
+    path = tmp_path / "presets.yaml"
+    path.write_text("tiny:\n  n_epochs: 3\n")
+    config = make_config("tiny", {"seed": 4}, presets_path=path)
+    assert config == DDPGHERConfig(n_epochs=3, seed=4)
+
+
+# --- normaliser ---------------------------------------------------------------------------
+
+
+def test_normalizer_matches_numpy_over_several_updates() -> None:
+    rng = np.random.default_rng(1)
+    norm = RunningNormalizer(3, eps=1e-2, clip_range=5.0)
+    seen = []
+    for _ in range(4):
+        x = rng.normal([1.0, -2.0, 0.5], [0.5, 3.0, 2.0], size=(50, 3))
+        norm.update(x)
+        seen.append(x)
+        data = np.concatenate(seen)
+        np.testing.assert_allclose(norm.mean, data.mean(axis=0), rtol=1e-10)
+        np.testing.assert_allclose(norm.std, data.std(axis=0), rtol=1e-8)
+    probe = rng.normal(size=(10, 3))
+    expected = np.clip((probe - data.mean(axis=0)) / data.std(axis=0), -5.0, 5.0)
+    np.testing.assert_allclose(norm.normalize(probe), expected, rtol=1e-8)
+    from_torch = norm.normalize(torch.as_tensor(probe, dtype=torch.float32))
+    np.testing.assert_allclose(from_torch.numpy(), expected, rtol=1e-5, atol=1e-5)
+
+
+def test_normalizer_clips_and_floors_std() -> None:
+    norm = RunningNormalizer(2, eps=1e-2, clip_range=5.0)
+    np.testing.assert_array_equal(norm.normalize(np.array([[3.0, -4.0]])), [[3.0, -4.0]])
+    norm.update(np.array([[1.0, 0.0], [1.0, 2.0]]))
+    np.testing.assert_allclose(norm.std, [1e-2, 1.0])
+    out = norm.normalize(np.array([[1.5, 100.0], [0.5, -100.0]]))
+    np.testing.assert_allclose(out, [[5.0, 5.0], [-5.0, -5.0]])
+
+
+def test_normalizer_state_round_trip() -> None:
+    norm = RunningNormalizer(2)
+    norm.update(np.random.default_rng(2).normal(size=(20, 2)))
+    stream = io.BytesIO()
+    torch.save(norm.state_dict(), stream)
+    stream.seek(0)
+    restored = RunningNormalizer(2)
+    restored.load_state_dict(torch.load(stream, weights_only=True))
+    assert restored.count == 20
+    np.testing.assert_array_equal(restored.mean, norm.mean)
+    np.testing.assert_array_equal(restored.std, norm.std)
+
+
+# --- HER buffer ---------------------------------------------------------------------------
+
+
+def line_episode(horizon: int, offset: float = 0.0) -> EpisodeBatch:
+    """One episode whose achieved goal at index k is (k + offset, 0), goal (-1, -1)."""
+    index = np.arange(horizon + 1, dtype=np.float32) + offset
+    ag = np.stack([index, np.zeros_like(index)], axis=-1)
+    return EpisodeBatch(
+        obs=np.stack([index, 10.0 + index], axis=-1)[None],
+        ag=ag[None],
+        g=np.full((1, horizon, 2), -1.0, dtype=np.float32),
+        actions=np.arange(horizon, dtype=np.float32).reshape(1, horizon, 1),
+    )
+
+
+def exact_reward(achieved: np.ndarray, desired: np.ndarray, info: dict[str, Any]) -> np.ndarray:
+    return -(np.abs(achieved - desired).sum(axis=-1) > 1e-6).astype(np.float32)
+
+
+def make_buffer(horizon: int, future_p: float, buffer_size: int = 100) -> HerReplayBuffer:
+    return HerReplayBuffer(2, 2, 1, horizon, buffer_size, exact_reward, future_p)
+
+
+def test_her_relabels_with_future_achieved_goals() -> None:
+    horizon = 4
+    buffer = make_buffer(horizon, future_p=1.0)
+    buffer.store_episodes(line_episode(horizon))
+    batch = buffer.sample(2000, np.random.default_rng(3))
+    t = batch.obs[:, 0].astype(int)
+    np.testing.assert_array_equal(batch.ag[:, 0], t)
+    np.testing.assert_array_equal(batch.next_ag[:, 0], t + 1)
+    np.testing.assert_array_equal(batch.next_obs[:, 0], t + 1)
+    np.testing.assert_array_equal(batch.actions[:, 0], t)
+    future = batch.g[:, 0].astype(int)
+    assert np.all(batch.g[:, 1] == 0.0)
+    assert np.all((future >= t + 1) & (future <= horizon))
+    # Only the goal reached by the action itself (f = t + 1) gives reward 0.
+    np.testing.assert_array_equal(batch.rewards, np.where(future == t + 1, 0.0, -1.0))
+    np.testing.assert_array_equal(batch.rewards, exact_reward(batch.next_ag, batch.g, {}))
+
+
+def test_her_future_index_covers_exactly_t_plus_1_to_T() -> None:
+    horizon = 5
+    buffer = make_buffer(horizon, future_p=1.0)
+    buffer.store_episodes(line_episode(horizon))
+    batch = buffer.sample(20_000, np.random.default_rng(4))
+    t = batch.obs[:, 0].astype(int)
+    future = batch.g[:, 0].astype(int)
+    assert set(np.unique(t)) == set(range(horizon))
+    for step in range(horizon):
+        chosen = future[t == step]
+        assert set(np.unique(chosen)) == set(range(step + 1, horizon + 1))
+        counts = np.bincount(chosen - step - 1)
+        # Uniform over the horizon - step candidates.
+        assert counts.min() > 0.8 * counts.mean()
+
+
+def test_her_without_relabelling_keeps_goals() -> None:
+    buffer = make_buffer(4, future_p=0.0)
+    buffer.store_episodes(line_episode(4))
+    batch = buffer.sample(500, np.random.default_rng(5))
+    np.testing.assert_array_equal(batch.g, -1.0)
+    np.testing.assert_array_equal(batch.rewards, -1.0)
+
+
+def test_her_relabels_the_expected_fraction() -> None:
+    buffer = make_buffer(4, future_p=0.8)
+    buffer.store_episodes(line_episode(4))
+    batch = buffer.sample(20_000, np.random.default_rng(6))
+    assert np.mean(batch.g[:, 0] != -1.0) == pytest.approx(0.8, abs=0.02)
+
+
+def test_buffer_ring_overwrites_oldest_and_round_trips() -> None:
+    horizon = 3
+    buffer = make_buffer(horizon, future_p=0.0, buffer_size=2 * horizon + 1)
+    assert buffer.capacity == 2
+    for offset in (0.0, 100.0, 200.0):
+        buffer.store_episodes(line_episode(horizon, offset))
+    assert buffer.n_episodes == 2 and buffer.n_transitions == 6
+    starts = set(np.unique(buffer.sample(200, np.random.default_rng(7)).ag[:, 0] // 100))
+    assert starts == {1.0, 2.0}
+    state = buffer.state_dict()
+    np.testing.assert_array_equal(state["ag"][:, 0, 0], [100.0, 200.0])
+    restored = make_buffer(horizon, future_p=0.0, buffer_size=10 * horizon)
+    restored.load_state_dict(state)
+    assert restored.n_episodes == 2
+    restored.store_episodes(line_episode(horizon, 300.0))
+    np.testing.assert_array_equal(restored.state_dict()["ag"][:, 0, 0], [100.0, 200.0, 300.0])
+
+
+def test_sample_for_normalizer_draws_relabelled_goals_from_given_episodes() -> None:
+    horizon = 4
+    buffer = make_buffer(horizon, future_p=1.0)
+    episodes = line_episode(horizon, 50.0)
+    obs, goals = buffer.sample_for_normalizer(episodes, np.random.default_rng(8))
+    assert obs.shape == (horizon, 2) and goals.shape == (horizon, 2)
+    assert np.all(goals[:, 0] >= obs[:, 0] + 1) and np.all(goals[:, 0] <= 50.0 + horizon)
+    assert buffer.n_episodes == 0
+
+
+# --- agent --------------------------------------------------------------------------------
+
+
+def random_batch(rng: np.random.Generator, size: int = 32) -> TransitionBatch:
+    return TransitionBatch(
+        obs=rng.normal(size=(size, 2)).astype(np.float32),
+        ag=rng.normal(size=(size, 2)).astype(np.float32),
+        g=rng.normal(size=(size, 2)).astype(np.float32),
+        actions=rng.uniform(-1, 1, size=(size, 2)).astype(np.float32),
+        rewards=-(rng.random(size) < 0.5).astype(np.float32),
+        next_obs=rng.normal(size=(size, 2)).astype(np.float32),
+        next_ag=rng.normal(size=(size, 2)).astype(np.float32),
+    )
+
+
+def make_agent(**overrides: Any) -> DDPGAgent:
+    torch.manual_seed(0)
+    return DDPGAgent(2, 2, 2, small_config(**overrides))
+
+
+@pytest.mark.parametrize("bias", [1e6, -1e6])
+def test_td_target_is_clipped_to_return_range(bias: float) -> None:
+    agent = make_agent()
+    with torch.no_grad():
+        agent.critic_target.net[-1].bias.fill_(bias)
+    batch = random_batch(np.random.default_rng(9))
+    target = agent.td_target(agent.inputs(batch.next_obs, batch.g), torch.as_tensor(batch.rewards))
+    bound = 1.0 / (1.0 - agent.config.gamma)
+    assert torch.all(target >= -bound - 1e-6) and torch.all(target <= 0.0)
+    assert torch.allclose(target, torch.full_like(target, 0.0 if bias > 0 else -bound))
+
+
+def test_actor_output_is_bounded_by_max_u() -> None:
+    agent = make_agent(max_u=0.5)
+    with torch.no_grad():
+        agent.actor.net[-1].weight.mul_(1000.0)
+    obs = np.random.default_rng(10).normal(scale=100.0, size=(256, 2))
+    actions = agent.act(obs, obs, deterministic=True, rng=np.random.default_rng(0))
+    assert np.all(np.abs(actions) <= 0.5) and np.abs(actions).max() > 0.49
+    noisy = agent.act(obs, obs, deterministic=False, rng=np.random.default_rng(0))
+    assert np.all(np.abs(noisy) <= 0.5)
+
+
+def test_random_eps_one_gives_uniform_actions() -> None:
+    agent = make_agent(random_eps=1.0, max_u=2.0)
+    obs = np.zeros((20_000, 2))
+    actions = agent.act(obs, obs, deterministic=False, rng=np.random.default_rng(11))
+    policy = agent.act(obs[:1], obs[:1], deterministic=True, rng=np.random.default_rng(0))
+    assert np.all(np.abs(actions) <= 2.0)
+    assert not np.any(np.all(actions == policy, axis=1))
+    for dim in range(2):
+        histogram, _ = np.histogram(actions[:, dim], bins=8, range=(-2.0, 2.0))
+        assert histogram.min() > 0.9 * histogram.mean()
+    assert actions.std(axis=0) == pytest.approx([4.0 / np.sqrt(12.0)] * 2, rel=0.03)
+
+
+def test_deterministic_actions_have_no_noise() -> None:
+    agent = make_agent(random_eps=1.0, noise_eps=1.0)
+    obs = np.random.default_rng(12).normal(size=(16, 2))
+    first = agent.act(obs, obs, deterministic=True, rng=np.random.default_rng(1))
+    second = agent.act(obs, obs, deterministic=True, rng=np.random.default_rng(2))
+    np.testing.assert_array_equal(first, second)
+    with torch.no_grad():
+        expected = agent.actor(agent.inputs(obs, obs)).numpy()
+    np.testing.assert_array_equal(first, expected)
+
+
+def test_gaussian_noise_scale() -> None:
+    agent = make_agent(random_eps=0.0, noise_eps=0.1)
+    obs = np.zeros((20_000, 2))
+    mean_action = agent.act(obs[:1], obs[:1], deterministic=True, rng=np.random.default_rng(0))
+    noisy = agent.act(obs, obs, deterministic=False, rng=np.random.default_rng(13))
+    assert (noisy - mean_action).std(axis=0) == pytest.approx([0.1, 0.1], rel=0.05)
+
+
+def snapshot(module: torch.nn.Module) -> list[torch.Tensor]:
+    return [param.detach().clone() for param in module.parameters()]
+
+
+def changed(before: list[torch.Tensor], module: torch.nn.Module) -> list[bool]:
+    return [not torch.equal(old, new) for old, new in zip(before, snapshot(module), strict=True)]
+
+
+def test_soft_update_follows_polyak() -> None:
+    agent = make_agent(polyak=0.9)
+    for _ in range(3):
+        agent.update(random_batch(np.random.default_rng(14)))
+    pairs = [(agent.critic, agent.critic_target), (agent.actor, agent.actor_target)]
+    before = [(snapshot(main), snapshot(target)) for main, target in pairs]
+    agent.soft_update_targets()
+    for (_, target), (main_old, target_old) in zip(pairs, before, strict=True):
+        for new, old, source in zip(snapshot(target), target_old, main_old, strict=True):
+            torch.testing.assert_close(new, 0.9 * old + 0.1 * source)
+
+
+def test_update_reports_losses_and_changes_both_nets() -> None:
+    agent = make_agent()
+    actor_before, critic_before = snapshot(agent.actor), snapshot(agent.critic)
+    target_before = snapshot(agent.critic_target)
+    stats = agent.update(random_batch(np.random.default_rng(15)))
+    assert set(stats) == {"critic_loss", "actor_loss", "mean_q"}
+    assert all(np.isfinite(value) for value in stats.values())
+    assert any(changed(actor_before, agent.actor))
+    assert any(changed(critic_before, agent.critic))
+    assert not any(changed(target_before, agent.critic_target))
+
+
+def test_agent_state_round_trip_reproduces_actions() -> None:
+    rng = np.random.default_rng(16)
+    agent = make_agent()
+    agent.update_normalizers(rng.normal(3.0, 2.0, size=(100, 2)), rng.normal(size=(100, 2)))
+    for _ in range(5):
+        agent.update(random_batch(rng))
+    agent.soft_update_targets()
+    stream = io.BytesIO()
+    torch.save(agent.state_dict(), stream)
+    stream.seek(0)
+    torch.manual_seed(123)
+    restored = DDPGAgent(2, 2, 2, agent.config)
+    restored.load_state_dict(torch.load(stream, weights_only=True))
+    obs = rng.normal(size=(8, 2))
+    for deterministic in (True, False):
+        np.testing.assert_array_equal(
+            agent.act(obs, obs, deterministic, np.random.default_rng(1)),
+            restored.act(obs, obs, deterministic, np.random.default_rng(1)),
+        )
+    batch = random_batch(rng)
+    assert agent.update(batch) == restored.update(batch)
+
+
+# --- trainer ------------------------------------------------------------------------------
+
+
+def success_rate_of_random_policy(n_episodes: int = 200) -> float:
+    env = PointGoalEnv()
+    rng = np.random.default_rng(17)
+    successes = []
+    for seed in range(n_episodes):
+        env.reset(seed=seed)
+        for _ in range(env.spec.max_episode_steps):
+            _, _, _, _, info = env.step(rng.uniform(-1.0, 1.0, 2))
+        successes.append(info["is_success"])
+    return float(np.mean(successes))
+
+
+def test_trainer_learns_point_reaching() -> None:
+    assert success_rate_of_random_policy() < 0.1
+    config = make_config(
+        "reach",
+        {
+            "n_epochs": 20,
+            "n_test_rollouts": 20,
+            "success_target": 0.9,
+            "buffer_size": 100_000,
+            "seed": 1,
+        },
+    )
+    records: list[dict[str, Any]] = []
+    trainer = Trainer(InProcessVecEnv(PointGoalEnv, 1), config, sparse_reward, log=records.append)
+    history = trainer.run()
+    assert history == records
+    assert history[-1]["test_success_rate"] >= 0.9
+    expected_keys = {
+        "epoch",
+        "test_success_rate",
+        "train_success_rate",
+        "mean_q",
+        "critic_loss",
+        "actor_loss",
+        "env_steps",
+        "wall_time",
+        "env_steps_per_s",
+        "updates",
+    }
+    assert set(history[-1]) == expected_keys
+    epochs = len(history)
+    assert history[-1]["updates"] == epochs * config.n_cycles * config.n_batches
+    steps_per_epoch = config.n_cycles * config.n_rollouts_per_cycle * PointSpec.max_episode_steps
+    assert history[-1]["env_steps"] == epochs * steps_per_epoch
+    assert -1.0 / (1.0 - config.gamma) <= history[-1]["mean_q"] <= 0.0
+
+
+class RecordingAgentCalls:
+    """Wraps ``DDPGAgent.act`` and records the batch shape of each call."""
+
+    def __init__(self, act: Any) -> None:
+        self._act = act
+        self.shapes: list[tuple[tuple[int, ...], tuple[int, ...]]] = []
+
+    def __call__(self, obs: np.ndarray, goals: np.ndarray, **kwargs: Any) -> np.ndarray:
+        self.shapes.append((obs.shape, goals.shape))
+        return self._act(obs, goals, **kwargs)
+
+
+def test_trainer_batches_all_envs_in_one_policy_call() -> None:
+    config = small_config(
+        n_workers=3,
+        n_epochs=1,
+        n_cycles=2,
+        n_rollouts_per_cycle=2,
+        n_batches=1,
+        n_test_rollouts=4,
+    )
+    trainer = Trainer(InProcessVecEnv(PointGoalEnv, 3), config, sparse_reward)
+    recorder = RecordingAgentCalls(trainer.agent.act)
+    trainer.agent.act = recorder  # type: ignore[method-assign]
+    stored: list[int] = []
+    store = trainer.buffer.store_episodes
+    trainer.buffer.store_episodes = lambda batch: (  # type: ignore[method-assign]
+        stored.append(batch.obs.shape[0]),
+        store(batch),
+    )
+    history = trainer.run()
+    horizon = PointSpec.max_episode_steps
+    train_calls = config.n_cycles * config.n_rollouts_per_cycle * horizon
+    test_calls = 2 * horizon  # 4 test episodes over 3 envs: 2 batched rollouts
+    assert len(recorder.shapes) == train_calls + test_calls
+    assert set(recorder.shapes) == {((3, 2), (3, 2))}
+    assert stored == [3] * (config.n_cycles * config.n_rollouts_per_cycle)
+    assert trainer.buffer.n_episodes == 12
+    assert history[0]["env_steps"] == 12 * horizon
+
+
+class FailingPointEnv(PointGoalEnv):
+    """Ends its episode after 3 steps (as after a physics failure) and must not be stepped on."""
+
+    def step(
+        self, action: np.ndarray
+    ) -> tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]:
+        assert self._t < 3, "stepped after the episode ended"
+        obs, reward, terminated, _, info = super().step(action)
+        return obs, reward, terminated, self._t == 3, info
+
+
+def test_in_process_env_holds_a_copy_that_ended_early() -> None:
+    env = InProcessVecEnv(FailingPointEnv, 2)
+    first = env.reset(seeds=[1, 2])
+    for _ in range(3):
+        obs, _, _ = env.step(np.ones((2, 2)))
+    for _ in range(4):
+        held, _, _ = env.step(-np.ones((2, 2)))
+        for key in obs:
+            np.testing.assert_array_equal(held[key], obs[key])
+    again = env.reset(seeds=[1, 2])
+    for key in first:
+        np.testing.assert_array_equal(again[key], first[key])
+    env.step(np.zeros((2, 2)))
+
+
+def test_trainer_requires_matching_worker_count() -> None:
+    with pytest.raises(ValueError, match="n_workers"):
+        Trainer(InProcessVecEnv(PointGoalEnv, 2), small_config(), sparse_reward)
+
+
+def test_trainer_is_reproducible_from_seed() -> None:
+    config = small_config(n_epochs=2, n_cycles=2, n_batches=3, n_test_rollouts=3, seed=5)
+
+    def run() -> list[dict[str, Any]]:
+        history = Trainer(InProcessVecEnv(PointGoalEnv, 1), config, sparse_reward).run()
+        return [
+            {k: v for k, v in r.items() if k not in ("wall_time", "env_steps_per_s")}
+            for r in history
+        ]
+
+    assert run() == run()
+
+
+def test_trainer_stop_after_an_epoch_ends_the_run() -> None:
+    config = small_config(n_epochs=5, n_cycles=3, success_target=None)
+    records: list[dict[str, Any]] = []
+
+    def log(record: dict[str, Any]) -> None:
+        records.append(record)
+        trainer.stop()
+
+    trainer = Trainer(InProcessVecEnv(PointGoalEnv, 1), config, sparse_reward, log=log)
+    history = trainer.run()
+    assert len(history) == 1 and records == history
+    assert trainer.env_steps == history[0]["env_steps"]
+
+
+def test_trainer_stop_during_a_rollout_returns_without_the_partial_epoch() -> None:
+    config = small_config(n_epochs=2, success_target=None)
+    env = InProcessVecEnv(PointGoalEnv, 1)
+    trainer = Trainer(env, config, sparse_reward)
+    steps: list[int] = []
+    step = env.step
+
+    def stopping_step(actions: np.ndarray) -> Any:
+        steps.append(1)
+        if len(steps) == 5:
+            trainer.stop()
+        return step(actions)
+
+    env.step = stopping_step  # type: ignore[method-assign]
+    assert trainer.run() == []
+    assert len(steps) == 5 and trainer.buffer.n_episodes == 0 and trainer.updates == 0
