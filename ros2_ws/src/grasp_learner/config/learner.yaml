@@ -1,0 +1,16 @@
+# Defaults of the `train` node's own parameters. Hyperparameters come from the preset named here
+# (config/presets.yaml) and can each be overridden as a parameter of the same name, e.g.
+#   ros2 run grasp_learner train --ros-args -p preset:=reach -p batch_size:=128
+/**:
+  ros__parameters:
+    # Hyperparameter preset from presets.yaml.
+    preset: reach
+    # Namespaces of the environments to drive, one sim node (or robot driver) each.
+    # [""] is a single environment in the learner's own namespace.
+    env_namespaces: [""]
+    # How long to wait for the environments' services at start-up, in seconds.
+    connect_timeout: 30.0
+    # How long to wait for one step's observation before declaring an environment dead, seconds.
+    step_timeout: 10.0
+    # Where each run writes its config, progress log and policy; a new subfolder per run.
+    runs_dir: runs

@@ -1,0 +1,248 @@
+"""The learner's side of the grasp ROS interface: N remote environments as one vectorised env.
+
+:class:`RosVecEnv` implements the trainer's ``VecGoalEnv`` protocol over DDS. Each environment is
+a sim node (or robot driver) under its own namespace. A step publishes one ``ArmCommand`` to every
+environment, then spins until each has answered with the ``GoalObservation`` that echoes the
+command's ``seq``, so all environments advance in lockstep and their observations reach the
+policy as one batch. An environment that stops answering raises :class:`EnvUnavailableError`
+after a timeout instead of hanging.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from grasp_msgs.msg import ArmCommand, GoalObservation
+from grasp_msgs.srv import GetTaskSpec, Reset
+from grasp_sim import interface
+from grasp_sim.spec import TaskSpec
+
+# How often a blocked wait checks whether the environment's node is still there.
+_LIVENESS_PERIOD = 0.5
+
+
+class EnvUnavailableError(RuntimeError):
+    """An environment did not answer (its node died, or was never started)."""
+
+
+class EnvProtocolError(RuntimeError):
+    """An environment refused a command or a reset."""
+
+
+@dataclass
+class _Remote:
+    """One environment: its endpoints and the latest answer received from it."""
+
+    namespace: str
+    command_pub: object
+    observation_sub: object
+    reset_client: object
+    spec_client: object
+    answer: GoalObservation | None = None
+    expected_seq: int = 0
+    seq: int = 0
+    received: int = field(default=0)
+
+
+def _join(namespace: str, name: str) -> str:
+    return f"{namespace.rstrip('/')}/{name}" if namespace else name
+
+
+class RosVecEnv:
+    """Drives ``len(namespaces)`` environments in lockstep through one ROS node.
+
+    Args:
+        node: The learner's node; this class spins it (with a private executor) while waiting.
+        namespaces: One namespace per environment ("" for the node's own namespace).
+        connect_timeout: Seconds to wait for every environment's services at start-up.
+        step_timeout: Seconds to wait for an answer before declaring an environment dead.
+    """
+
+    def __init__(
+        self,
+        node: Node,
+        namespaces: list[str],
+        connect_timeout: float = 30.0,
+        step_timeout: float = 10.0,
+    ) -> None:
+        if not namespaces:
+            raise ValueError("at least one environment namespace is needed")
+        self._node = node
+        self._executor = SingleThreadedExecutor(context=node.context)
+        self._executor.add_node(node)
+        self._step_timeout = step_timeout
+        self._remotes = [self._connect_endpoints(ns) for ns in namespaces]
+        self.num_envs = len(self._remotes)
+        self.commands_sent = 0
+        self.observations_received = 0
+        self._wait_for_services(connect_timeout)
+        self.spec = self._fetch_spec()
+
+    # -- set-up ---------------------------------------------------------------------------------
+
+    def _connect_endpoints(self, namespace: str) -> _Remote:
+        node = self._node
+        remote = _Remote(
+            namespace=namespace,
+            command_pub=node.create_publisher(
+                ArmCommand, _join(namespace, interface.COMMAND_TOPIC), interface.CONTROL_QOS
+            ),
+            observation_sub=None,
+            reset_client=node.create_client(Reset, _join(namespace, interface.RESET_SERVICE)),
+            spec_client=node.create_client(
+                GetTaskSpec, _join(namespace, interface.TASK_SPEC_SERVICE)
+            ),
+        )
+
+        def on_observation(msg: GoalObservation, remote: _Remote = remote) -> None:
+            remote.received += 1
+            if msg.command_seq == remote.expected_seq:
+                remote.answer = msg
+
+        remote.observation_sub = node.create_subscription(
+            GoalObservation,
+            _join(namespace, interface.OBSERVATION_TOPIC),
+            on_observation,
+            interface.CONTROL_QOS,
+        )
+        return remote
+
+    def _describe(self, remote: _Remote) -> str:
+        name = remote.namespace or self._node.get_namespace()
+        return f"environment '{name}' (ROS_DOMAIN_ID and namespace must match its sim node)"
+
+    def _wait_for_services(self, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        for remote in self._remotes:
+            for client in (remote.reset_client, remote.spec_client):
+                while not client.service_is_ready():
+                    if time.monotonic() > deadline:
+                        raise EnvUnavailableError(
+                            f"no answer from {self._describe(remote)}: service "
+                            f"'{client.srv_name}' not available after {timeout:.0f} s"
+                        )
+                    self._executor.spin_once(timeout_sec=0.05)
+        # Services are up; make sure the command and observation topics are matched too, so
+        # that the first command is not published before the sim subscribes to it.
+        for remote in self._remotes:
+            while (
+                remote.command_pub.get_subscription_count() == 0
+                or remote.observation_sub.get_publisher_count() == 0
+            ):
+                if time.monotonic() > deadline:
+                    raise EnvUnavailableError(
+                        f"{self._describe(remote)}: command/observation topics not matched "
+                        f"after {timeout:.0f} s"
+                    )
+                self._executor.spin_once(timeout_sec=0.05)
+
+    def _wait_future(self, remote: _Remote, client, future):
+        """Spin until a service call completes, or fail after the step timeout."""
+        deadline = time.monotonic() + self._step_timeout
+        while not future.done():
+            if time.monotonic() > deadline:
+                client.remove_pending_request(future)
+                raise EnvUnavailableError(
+                    f"{self._describe(remote)} did not answer '{client.srv_name}' within "
+                    f"{self._step_timeout:.0f} s"
+                )
+            self._executor.spin_once(timeout_sec=0.05)
+        return future.result()
+
+    def _fetch_spec(self) -> TaskSpec:
+        specs = [
+            interface.spec_from_msg(
+                self._wait_future(
+                    r, r.spec_client, r.spec_client.call_async(GetTaskSpec.Request())
+                ).spec
+            )
+            for r in self._remotes
+        ]
+        if any(spec != specs[0] for spec in specs[1:]):
+            raise EnvProtocolError(f"the environments serve different tasks: {specs}")
+        return specs[0]
+
+    # -- VecGoalEnv -----------------------------------------------------------------------------
+
+    def reset(self, seeds: list[int | None] | None = None) -> dict[str, np.ndarray]:
+        """Start a new episode in every environment and return the batched first observation."""
+        seeds = seeds if seeds is not None else [None] * self.num_envs
+        futures = []
+        for remote, seed in zip(self._remotes, seeds, strict=True):
+            request = Reset.Request(seed=-1 if seed is None else int(seed))
+            futures.append((remote, remote.reset_client.call_async(request)))
+        answers = []
+        for remote, future in futures:
+            response = self._wait_future(remote, remote.reset_client, future)
+            if not response.success:
+                raise EnvProtocolError(
+                    f"{self._describe(remote)} refused reset: {response.message}"
+                )
+            remote.seq = 0
+            answers.append(response.observation)
+        return self._batch(answers)
+
+    def step(self, actions: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
+        """Send one command to every environment and wait for all of their observations."""
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != (self.num_envs, self.spec.action_dim):
+            raise ValueError(
+                f"actions must have shape {(self.num_envs, self.spec.action_dim)}, "
+                f"got {actions.shape}"
+            )
+        for remote, action in zip(self._remotes, actions, strict=False):
+            remote.seq += 1
+            remote.expected_seq = remote.seq
+            remote.answer = None
+            command = ArmCommand(seq=remote.seq, mode=ArmCommand.MODE_CARTESIAN_DELTA)
+            command.header.stamp = self._node.get_clock().now().to_msg()
+            command.values = interface.to_float_array(action)
+            remote.command_pub.publish(command)
+        self.commands_sent += self.num_envs
+        answers = [self._await_answer(remote) for remote in self._remotes]
+        self.observations_received += self.num_envs
+        rewards = np.array([a.reward for a in answers], dtype=np.float64)
+        successes = np.array([a.is_success for a in answers], dtype=bool)
+        return self._batch(answers), rewards, successes
+
+    def _await_answer(self, remote: _Remote) -> GoalObservation:
+        start = time.monotonic()
+        next_liveness = start + _LIVENESS_PERIOD
+        while remote.answer is None:
+            self._executor.spin_once(timeout_sec=0.01)
+            now = time.monotonic()
+            if remote.answer is not None:
+                break
+            if now > next_liveness:
+                next_liveness = now + _LIVENESS_PERIOD
+                if remote.observation_sub.get_publisher_count() == 0:
+                    raise EnvUnavailableError(f"{self._describe(remote)} has gone away")
+            if now - start > self._step_timeout:
+                raise EnvUnavailableError(
+                    f"{self._describe(remote)} sent no observation for command "
+                    f"seq={remote.seq} within {self._step_timeout:.0f} s"
+                )
+        answer = remote.answer
+        if answer.status == GoalObservation.STATUS_REJECTED:
+            raise EnvProtocolError(
+                f"{self._describe(remote)} rejected command seq={remote.seq}: "
+                f"{answer.status_message}"
+            )
+        return answer
+
+    @staticmethod
+    def _batch(answers: list[GoalObservation]) -> dict[str, np.ndarray]:
+        arrays = [interface.ObservationArrays.from_msg(a) for a in answers]
+        return {
+            key: np.stack([getattr(a, key) for a in arrays])
+            for key in ("observation", "achieved_goal", "desired_goal")
+        }
+
+    def close(self) -> None:
+        self._executor.remove_node(self._node)
+        self._executor.shutdown()

@@ -1,0 +1,190 @@
+"""``train``: the DDPG + HER learner node.
+
+Drives one or more grasp environments (sim nodes or robot drivers, one namespace each) through
+:class:`grasp_learner.ros_env.RosVecEnv`, trains with :class:`grasp_learner.trainer.Trainer`, and
+writes a run directory (config, progress CSV, policy). Every hyperparameter is a ROS parameter
+whose default comes from the chosen preset.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+
+import rclpy
+import torch
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.signals import SignalHandlerOptions
+
+from grasp_learner.config import DDPGHERConfig, make_config
+from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecEnv
+from grasp_learner.trainer import Trainer
+from grasp_sim.params import load_defaults
+from grasp_sim.rewards import make_reward_fn
+
+PACKAGE = "grasp_learner"
+_PROGRESS_FIELDS = (
+    "epoch",
+    "test_success_rate",
+    "train_success_rate",
+    "mean_q",
+    "critic_loss",
+    "actor_loss",
+    "env_steps",
+    "updates",
+    "wall_time",
+    "env_steps_per_s",
+)
+
+
+def _ros_value(value):
+    """Hyperparameter values as ROS parameter values (tuples become lists)."""
+    return list(value) if isinstance(value, tuple) else value
+
+
+class TrainNode(Node):
+    """Holds the learner's parameters; the training loop runs in :func:`main`."""
+
+    def __init__(self) -> None:
+        super().__init__("learner")
+        defaults = load_defaults(PACKAGE, "learner.yaml")
+        for name, value in defaults.items():
+            self.declare_parameter(name, value)
+        preset = self.get_parameter("preset").value
+        preset_config = make_config(preset, {})
+        # Hyperparameters accept ints for floats and the like; make_config checks and coerces.
+        dynamic = ParameterDescriptor(dynamic_typing=True)
+        self.namespaces = list(self.get_parameter("env_namespaces").value)
+        # One worker per environment: the namespaces are the one place their number is set.
+        overrides = {"n_workers": len(self.namespaces)}
+        for f in dataclasses.fields(DDPGHERConfig):
+            if f.name in overrides:
+                continue
+            default = _ros_value(getattr(preset_config, f.name))
+            value = self.declare_parameter(f.name, default, dynamic).value
+            if value != default:
+                overrides[f.name] = value
+        self.config = make_config(preset, overrides)
+        self.preset = preset
+        self.connect_timeout = float(self.get_parameter("connect_timeout").value)
+        self.step_timeout = float(self.get_parameter("step_timeout").value)
+        self.runs_dir = Path(self.get_parameter("runs_dir").value)
+
+
+def _make_run_dir(runs_dir: Path, task: str) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    for attempt in range(100):
+        run_dir = runs_dir / (f"{stamp}-{task}" + (f"-{attempt}" if attempt else ""))
+        try:
+            run_dir.mkdir(parents=True)
+            return run_dir
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"could not create a new run directory under {runs_dir}")
+
+
+class _RunLog:
+    """Prints one line per epoch and appends it to the run's progress.csv."""
+
+    def __init__(self, node: Node, run_dir: Path) -> None:
+        self._logger = node.get_logger()
+        self._file = (run_dir / "progress.csv").open("w", newline="")
+        self._csv = csv.DictWriter(self._file, fieldnames=_PROGRESS_FIELDS, extrasaction="ignore")
+        self._csv.writeheader()
+
+    def __call__(self, row: dict) -> None:
+        self._csv.writerow(row)
+        self._file.flush()
+        self._logger.info(
+            f"epoch {row['epoch']:3d} | test success {row['test_success_rate']:.2f} | "
+            f"train success {row['train_success_rate']:.2f} | mean Q {row['mean_q']:7.3f} | "
+            f"env steps {row['env_steps']:7d} | {row['env_steps_per_s']:6.0f} steps/s | "
+            f"{row['wall_time']:6.1f} s"
+        )
+
+    def close(self) -> None:
+        self._file.close()
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def main(args: list[str] | None = None) -> int:
+    # Ctrl-C raises KeyboardInterrupt instead of shutting the context down under our feet, so the
+    # node can still log how it stopped.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    # Ctrl-C and `docker stop` both stop cleanly, even when started from a shell that ignores
+    # SIGINT for background jobs.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _interrupt)
+    node = None
+    env = None
+    trainer = None
+    try:
+        node = TrainNode()
+        logger = node.get_logger()
+        torch.set_num_threads(node.config.torch_threads)
+        logger.info(
+            f"preset '{node.preset}', waiting for {len(node.namespaces)} environment(s) "
+            f"{node.namespaces}"
+        )
+        env = RosVecEnv(node, node.namespaces, node.connect_timeout, node.step_timeout)
+        spec = env.spec
+        logger.info(f"connected: task '{spec.task}' ({spec.reward_type} reward)")
+        run_dir = _make_run_dir(node.runs_dir, spec.task)
+        (run_dir / "config.json").write_text(
+            json.dumps(
+                {
+                    "preset": node.preset,
+                    "hyperparameters": dataclasses.asdict(node.config),
+                    "task": spec.to_dict(),
+                    "env_namespaces": node.namespaces,
+                },
+                indent=2,
+            )
+        )
+        run_log = _RunLog(node, run_dir)
+        reward_fn = make_reward_fn(spec.reward_type, spec.distance_threshold)
+        trainer = Trainer(env, node.config, reward_fn, log=run_log)
+        history = trainer.run()
+        run_log.close()
+        torch.save(trainer.agent.state_dict(), run_dir / "agent.pt")
+        final = history[-1]["test_success_rate"] if history else 0.0
+        target = node.config.success_target
+        verdict = "reached" if final >= target else "not reached"
+        logger.info(
+            f"done: test success {final:.2f} after {len(history)} epoch(s), target {target:.2f} "
+            f"{verdict}; run saved in {run_dir}"
+        )
+        return 0
+    except (EnvUnavailableError, EnvProtocolError) as error:
+        if node is not None:
+            node.get_logger().error(f"{error}; stopping")
+        else:
+            print(f"train: {error}", file=sys.stderr)
+        return 1
+    except ValueError as error:  # bad parameters or preset
+        print(f"train: {error}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        if node is not None:
+            node.get_logger().info("interrupted; stopping")
+        return 130
+    finally:
+        if env is not None:
+            env.close()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,122 @@
+"""The ROS contract between a grasp environment (simulator or robot driver) and a learner.
+
+One source of truth for topic and service names, their QoS, and the conversions between
+``grasp_msgs`` messages and numpy arrays. Both nodes import it; neither spells a topic name or a
+message layout anywhere else. Names are relative, so a node started under a namespace (one
+namespace per environment) serves ``/<ns>/command``, ``/<ns>/observation`` and so on.
+"""
+
+from __future__ import annotations
+
+import array
+from dataclasses import dataclass
+
+import numpy as np
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from grasp_msgs.msg import GoalObservation
+from grasp_msgs.msg import TaskSpec as TaskSpecMsg
+
+COMMAND_TOPIC = "command"
+OBSERVATION_TOPIC = "observation"
+JOINT_STATES_TOPIC = "joint_states"
+EPISODE_TOPIC = "episode"
+RESET_SERVICE = "reset"
+TASK_SPEC_SERVICE = "get_task_spec"
+
+# Lockstep control: every command must arrive and be answered, in order. KEEP_LAST with a depth
+# well above the number of commands in flight (one per environment) never drops one.
+CONTROL_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=16,
+)
+# Joint states and episode summaries: the ROS default (reliable, depth 10), as
+# robot_state_publisher and rosbag2 expect.
+STATE_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=10,
+)
+
+
+def to_float_array(values: np.ndarray) -> array.array:
+    """Pack a numpy vector for a ``float64[]`` field (rclpy takes ``array('d')`` without copying
+    element by element).
+    """
+    packed = array.array("d")
+    packed.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return packed
+
+
+def from_float_array(values: array.array) -> np.ndarray:
+    """View a ``float64[]`` field as a numpy vector (a copy, so the message can be reused)."""
+    return np.frombuffer(values, dtype=np.float64).copy()
+
+
+@dataclass(frozen=True)
+class ObservationArrays:
+    """The goal-env part of a ``GoalObservation`` as numpy arrays."""
+
+    observation: np.ndarray
+    achieved_goal: np.ndarray
+    desired_goal: np.ndarray
+
+    @classmethod
+    def from_msg(cls, msg: GoalObservation) -> ObservationArrays:
+        return cls(
+            observation=from_float_array(msg.observation),
+            achieved_goal=from_float_array(msg.achieved_goal),
+            desired_goal=from_float_array(msg.desired_goal),
+        )
+
+    def as_dict(self) -> dict[str, np.ndarray]:
+        return {
+            "observation": self.observation,
+            "achieved_goal": self.achieved_goal,
+            "desired_goal": self.desired_goal,
+        }
+
+
+def fill_observation(msg: GoalObservation, obs: dict[str, np.ndarray]) -> GoalObservation:
+    """Write a goal-env observation dict into ``msg`` and return it."""
+    msg.observation = to_float_array(obs["observation"])
+    msg.achieved_goal = to_float_array(obs["achieved_goal"])
+    msg.desired_goal = to_float_array(obs["desired_goal"])
+    return msg
+
+
+def spec_to_msg(spec) -> TaskSpecMsg:
+    """Convert a ``grasp_sim.env.TaskSpec`` into its message."""
+    return TaskSpecMsg(
+        task=spec.task,
+        reward_type=spec.reward_type,
+        observation_dim=spec.observation_dim,
+        goal_dim=spec.goal_dim,
+        action_dim=spec.action_dim,
+        action_low=float(spec.action_low),
+        action_high=float(spec.action_high),
+        distance_threshold=float(spec.distance_threshold),
+        max_episode_steps=spec.max_episode_steps,
+        control_dt=float(spec.control_dt),
+    )
+
+
+def spec_from_msg(msg: TaskSpecMsg):
+    """Convert a ``TaskSpec`` message back into a ``grasp_sim.env.TaskSpec``."""
+    from grasp_sim.spec import TaskSpec
+
+    return TaskSpec(
+        task=msg.task,
+        reward_type=msg.reward_type,
+        observation_dim=msg.observation_dim,
+        goal_dim=msg.goal_dim,
+        action_dim=msg.action_dim,
+        action_low=msg.action_low,
+        action_high=msg.action_high,
+        distance_threshold=msg.distance_threshold,
+        max_episode_steps=msg.max_episode_steps,
+        control_dt=msg.control_dt,
+    )
