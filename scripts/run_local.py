@@ -1,0 +1,109 @@
+"""Start sim node(s) and the learner as separate processes on this machine, as ``ros2 run`` would.
+
+Usage (through ``./grasp train``)::
+
+    run_local.py [--task reach] [--envs N] [--reward-type sparse] [name:=value ...]
+
+``name:=value`` pairs are learner parameters (``preset:=reach``, ``batch_size:=128``...). With
+``--envs N`` there are N sim nodes under the namespaces ``env0`` ... ``env{N-1}``, driven in
+lockstep by the one learner. Executables are resolved through the ament index exactly like
+``ros2 run PKG EXE`` (``<prefix of PKG>/lib/PKG/EXE``). Ctrl-C stops every process cleanly; when
+the learner finishes, the sim nodes are stopped and the learner's exit status is returned.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from ament_index_python.packages import get_package_prefix
+
+STOP_GRACE_S = 10.0
+
+
+def resolve_executable(package: str, executable: str) -> Path:
+    """Find an executable the way ``ros2 run`` does."""
+    path = Path(get_package_prefix(package)) / "lib" / package / executable
+    if not os.access(path, os.X_OK):
+        raise FileNotFoundError(f"{package} has no executable '{executable}' ({path})")
+    return path
+
+
+def stop(processes: list[subprocess.Popen]) -> None:
+    """SIGINT every live process, then SIGKILL whatever is still alive after the grace period."""
+    for process in processes:
+        if process.poll() is None:
+            process.send_signal(signal.SIGINT)
+    deadline = time.monotonic() + STOP_GRACE_S
+    for process in processes:
+        try:
+            process.wait(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            process.kill()
+            process.wait()
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--task", default=None, help="task the sim nodes serve (default: theirs)")
+    parser.add_argument("--reward-type", default=None, help="sparse or dense")
+    parser.add_argument("--envs", type=int, default=1, help="number of sim nodes (default 1)")
+    parser.add_argument("params", nargs="*", help="learner parameters as name:=value")
+    options = parser.parse_args(argv)
+    if options.envs < 1:
+        parser.error("--envs must be at least 1")
+    for param in options.params:
+        if ":=" not in param:
+            parser.error(f"learner parameters are name:=value, got '{param}'")
+
+    sim = resolve_executable("grasp_sim", "sim_node")
+    train = resolve_executable("grasp_learner", "train")
+    namespaces = [""] if options.envs == 1 else [f"env{i}" for i in range(options.envs)]
+
+    sim_params = []
+    if options.task:
+        sim_params += ["-p", f"task:={options.task}"]
+    if options.reward_type:
+        sim_params += ["-p", f"reward_type:={options.reward_type}"]
+    learner_params = [arg for p in options.params for arg in ("-p", p)]
+    if options.envs > 1:
+        learner_params += ["-p", f"env_namespaces:=[{','.join(namespaces)}]"]
+
+    # Each child gets its own process group, so a terminal's Ctrl-C reaches it once, from here.
+    processes: list[subprocess.Popen] = []
+    for namespace in namespaces:
+        ros_args = ["--ros-args", *sim_params]
+        if namespace:
+            ros_args += ["-r", f"__ns:=/{namespace}"]
+        processes.append(subprocess.Popen([str(sim), *ros_args], start_new_session=True))
+    learner = subprocess.Popen([str(train), "--ros-args", *learner_params], start_new_session=True)
+    processes.append(learner)
+
+    def on_signal(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, on_signal)
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        status = learner.wait()
+    except KeyboardInterrupt:
+        print("[grasp] stopping the learner and the sim nodes", file=sys.stderr)
+        stop([learner, *processes[:-1]])
+        return 130
+    stop(processes[:-1])
+    for namespace, process in zip(namespaces, processes[:-1], strict=False):
+        if process.returncode not in (0, -signal.SIGINT):
+            print(
+                f"[grasp] sim node {namespace or '/'} exited with status {process.returncode}",
+                file=sys.stderr,
+            )
+    return status
+
+
+if __name__ == "__main__":
+    sys.exit(main())
