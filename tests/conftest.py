@@ -1,0 +1,111 @@
+"""Shared fixtures: a private ROS domain per test, and node processes started like `ros2 run`."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import signal
+import subprocess
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+LOOPBACK_PROFILE = ROOT / "dds" / "fastdds_loopback.xml"
+
+# Domains 1..100 are free for tests; each test takes the next one (offset by the pid, so two
+# test runs on one machine rarely meet). The main command defaults to domain 0.
+_domains = itertools.count()
+
+
+def _next_domain() -> int:
+    return 1 + (os.getpid() * 7 + next(_domains)) % 100
+
+
+@pytest.fixture
+def ros_domain(monkeypatch) -> int:
+    """Give the test, and every process it starts, a ROS domain of its own, on loopback."""
+    domain = _next_domain()
+    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
+    monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", str(LOOPBACK_PROFILE))
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "SYSTEM_DEFAULT")
+    monkeypatch.setenv("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    monkeypatch.setenv("PYTHONUNBUFFERED", "1")
+    return domain
+
+
+def executable(package: str, name: str) -> Path:
+    """Resolve an executable exactly as `ros2 run PACKAGE NAME` does."""
+    from ament_index_python.packages import get_package_prefix
+
+    return Path(get_package_prefix(package)) / "lib" / package / name
+
+
+class NodeProcess:
+    """A node started as its own process, its output captured to a file for assertions."""
+
+    def __init__(self, package: str, name: str, args: list[str], log_path: Path) -> None:
+        self.log_path = log_path
+        self._log = log_path.open("wb")
+        self.popen = subprocess.Popen(
+            [str(executable(package, name)), *args],
+            stdout=self._log,
+            stderr=subprocess.STDOUT,
+            start_new_session=True,
+        )
+        self.pid = self.popen.pid
+
+    def output(self) -> str:
+        return self.log_path.read_text(errors="replace")
+
+    def wait_for_output(self, text: str, timeout: float = 30.0) -> str:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            out = self.output()
+            if text in out:
+                return out
+            if self.popen.poll() is not None:
+                break
+            time.sleep(0.05)
+        raise AssertionError(f"'{text}' not in the output of pid {self.pid}:\n{self.output()}")
+
+    def stop(self, sig: int = signal.SIGINT, timeout: float = 15.0) -> int:
+        if self.popen.poll() is None:
+            self.popen.send_signal(sig)
+            try:
+                self.popen.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                self.popen.kill()
+                self.popen.wait()
+        self._log.close()
+        return self.popen.returncode
+
+
+@pytest.fixture
+def start_node(ros_domain, tmp_path) -> Iterator:
+    """Start `ros2 run`-style node processes; every one is stopped when the test ends."""
+    started: list[NodeProcess] = []
+
+    def start(package: str, name: str, *args: str) -> NodeProcess:
+        log_path = tmp_path / f"{name}-{len(started)}.log"
+        process = NodeProcess(package, name, list(args), log_path)
+        started.append(process)
+        return process
+
+    yield start
+    for process in started:
+        process.stop()
+
+
+@pytest.fixture
+def rclpy_node(ros_domain) -> Iterator:
+    """An rclpy node in the test process (same private domain), shut down afterwards."""
+    import rclpy
+
+    rclpy.init(domain_id=ros_domain)
+    node = rclpy.create_node(f"test_probe_{os.getpid()}")
+    yield node
+    node.destroy_node()
+    rclpy.shutdown()

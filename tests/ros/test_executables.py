@@ -1,0 +1,48 @@
+"""`ros2 run grasp_sim sim_node` and `ros2 run grasp_learner train` resolve and start."""
+
+import os
+import time
+from pathlib import Path
+
+import pytest
+from ament_index_python.packages import get_package_prefix, get_resource
+
+from grasp_msgs.srv import GetTaskSpec
+from tests.conftest import executable
+
+pytestmark = pytest.mark.ros
+
+
+@pytest.mark.parametrize("package,name", [("grasp_sim", "sim_node"), ("grasp_learner", "train")])
+def test_resolves_like_ros2_run(package, name):
+    # `ros2 run` finds the package through the ament index, then looks in <prefix>/lib/<package>.
+    content, prefix = get_resource("packages", package)
+    assert prefix == get_package_prefix(package)
+    path = executable(package, name)
+    assert path.is_file() and os.access(path, os.X_OK), path
+    assert path == Path(prefix) / "lib" / package / name
+
+
+def test_sim_node_starts_and_serves(start_node, rclpy_node):
+    sim = start_node("grasp_sim", "sim_node")
+    client = rclpy_node.create_client(GetTaskSpec, "get_task_spec")
+    assert client.wait_for_service(timeout_sec=30.0), sim.output()
+    import rclpy
+
+    future = client.call_async(GetTaskSpec.Request())
+    rclpy.spin_until_future_complete(rclpy_node, future, timeout_sec=10.0)
+    spec = future.result().spec
+    assert (spec.task, spec.observation_dim, spec.goal_dim, spec.action_dim) == ("reach", 6, 3, 3)
+    assert sim.stop() == 0
+    assert "serving task 'reach'" in sim.output()
+
+
+def test_train_starts_and_says_when_no_sim_answers(start_node):
+    started = time.monotonic()
+    train = start_node("grasp_learner", "train", "--ros-args", "-p", "connect_timeout:=2.0")
+    status = train.popen.wait(timeout=60)
+    output = train.output()
+    assert status == 1, output
+    assert "no answer from environment" in output
+    assert "ROS_DOMAIN_ID" in output  # the message tells the user what to check
+    assert time.monotonic() - started < 60

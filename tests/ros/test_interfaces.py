@@ -1,0 +1,82 @@
+"""grasp_msgs builds, is registered, and its types round-trip through rclpy serialization."""
+
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import numpy as np
+import pytest
+from ament_index_python.packages import get_package_share_directory
+from rclpy.serialization import deserialize_message, serialize_message
+
+from grasp_msgs.msg import ArmCommand, EpisodeSummary, GoalObservation, TaskSpec
+from grasp_msgs.srv import GetTaskSpec, Reset
+from grasp_sim import interface
+
+pytestmark = pytest.mark.ros
+
+
+def test_packages_are_format_3_and_registered():
+    for package in ("grasp_msgs", "grasp_sim", "grasp_learner"):
+        manifest = Path(get_package_share_directory(package)) / "package.xml"
+        assert ET.parse(manifest).getroot().get("format") == "3"
+    assert (
+        Path(get_package_share_directory("grasp_msgs")) / "msg" / "GoalObservation.msg"
+    ).is_file()
+
+
+def _observation() -> GoalObservation:
+    msg = GoalObservation(episode=7, step=12, command_seq=345, reward=-1.0, truncated=True)
+    msg.header.frame_id = "panda_link0"
+    msg.header.stamp.sec = 17
+    interface.fill_observation(
+        msg,
+        {
+            "observation": np.array([0.1, -0.2, 0.3, 1e-9, 2.5, -3.0]),
+            "achieved_goal": np.array([0.1, -0.2, 0.3]),
+            "desired_goal": np.array([0.0, 0.05, 0.2]),
+        },
+    )
+    msg.status = GoalObservation.STATUS_PHYSICS_ERROR
+    msg.status_message = "object left the workspace"
+    return msg
+
+
+@pytest.mark.parametrize(
+    "message",
+    [
+        _observation(),
+        ArmCommand(seq=2**40, mode=ArmCommand.MODE_CARTESIAN_DELTA, values=[0.5, -1.0, 0.25]),
+        EpisodeSummary(episode=3, steps=50, episode_return=-37.0, is_success=True, seed=-1),
+        TaskSpec(
+            task="reach",
+            reward_type="sparse",
+            observation_dim=6,
+            goal_dim=3,
+            action_dim=3,
+            action_low=-1.0,
+            action_high=1.0,
+            distance_threshold=0.05,
+            max_episode_steps=50,
+            control_dt=0.04,
+        ),
+        Reset.Request(seed=42),
+        Reset.Response(success=False, message="bad seed", observation=_observation()),
+        GetTaskSpec.Response(spec=TaskSpec(task="reach", observation_dim=6)),
+    ],
+    ids=lambda m: type(m).__name__,
+)
+def test_round_trip(message):
+    data = serialize_message(message)
+    assert isinstance(data, bytes) and data
+    assert deserialize_message(data, type(message)) == message
+
+
+def test_observation_arrays_survive_the_wire():
+    decoded = deserialize_message(serialize_message(_observation()), GoalObservation)
+    arrays = interface.ObservationArrays.from_msg(decoded)
+    np.testing.assert_array_equal(arrays.observation, [0.1, -0.2, 0.3, 1e-9, 2.5, -3.0])
+    assert arrays.desired_goal.dtype == np.float64
+
+
+def test_reset_seed_defaults_to_continue():
+    assert Reset.Request().seed == -1

@@ -1,0 +1,204 @@
+"""The sim node and the learner as separate processes over DDS: data flow, loopback, failures."""
+
+from __future__ import annotations
+
+import ipaddress
+import signal
+import time
+
+import psutil
+import pytest
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from grasp_msgs.msg import ArmCommand, GoalObservation
+from grasp_msgs.srv import GetTaskSpec, Reset
+from grasp_sim import interface
+
+pytestmark = pytest.mark.ros
+
+# A few short epochs: enough traffic to check, far too little to learn.
+SHORT_RUN = [
+    "-p",
+    "n_epochs:=2",
+    "-p",
+    "n_cycles:=2",
+    "-p",
+    "n_batches:=2",
+    "-p",
+    "n_test_rollouts:=2",
+    "-p",
+    "success_target:=1.0",
+]
+# A run that would go on for minutes, for the tests that stop it half-way.
+LONG_RUN = ["-p", "n_epochs:=1000", "-p", "success_target:=1.0"]
+
+
+class TrafficProbe:
+    """Listens to the command and observation topics from the test process.
+
+    Its subscriptions keep a deep history: the test spins slower than the nodes talk, and a
+    reliable reader with a shallow KEEP_LAST queue would drop what it has not taken yet.
+    """
+
+    def __init__(self, node) -> None:
+        self.node = node
+        self.commands: list[ArmCommand] = []
+        self.observations: list[GoalObservation] = []
+        deep = QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE)
+        node.create_subscription(ArmCommand, interface.COMMAND_TOPIC, self.commands.append, deep)
+        node.create_subscription(
+            GoalObservation, interface.OBSERVATION_TOPIC, self.observations.append, deep
+        )
+
+    def spin_while(self, condition, timeout: float) -> None:
+        deadline = time.monotonic() + timeout
+        while condition() and time.monotonic() < deadline:
+            rclpy.spin_once(self.node, timeout_sec=0.05)
+
+
+def _wait_for_sim(node, timeout: float = 30.0):
+    client = node.create_client(GetTaskSpec, interface.TASK_SPEC_SERVICE)
+    assert client.wait_for_service(timeout_sec=timeout)
+    return client
+
+
+def _call(node, client, request, timeout: float = 10.0):
+    future = client.call_async(request)
+    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
+    assert future.done(), f"no answer from '{client.srv_name}'"
+    return future.result()
+
+
+def test_training_traffic_flows_both_ways(start_node, rclpy_node, tmp_path):
+    probe = TrafficProbe(rclpy_node)
+    sim = start_node("grasp_sim", "sim_node")
+    _wait_for_sim(rclpy_node)
+    # Let the probe's subscriptions match the sim's publisher before the learner starts.
+    probe.spin_while(lambda: True, timeout=1.0)
+    learner = start_node(
+        "grasp_learner", "train", "--ros-args", *SHORT_RUN, "-p", f"runs_dir:={tmp_path}"
+    )
+    probe.spin_while(lambda: learner.popen.poll() is None, timeout=120.0)
+    probe.spin_while(lambda: True, timeout=0.5)
+    out = learner.output()
+    assert learner.popen.returncode == 0, out
+
+    # 2 epochs x 2 cycles x 2 rollouts + 2 x 2 test episodes, 50 steps each.
+    expected_steps = 2 * (2 * 2 + 2) * 50
+    assert len(probe.commands) == expected_steps
+    assert len(probe.observations) == expected_steps
+    answered = {obs.command_seq for obs in probe.observations}
+    assert all(cmd.seq in answered for cmd in probe.commands)
+    assert all(obs.status == GoalObservation.STATUS_OK for obs in probe.observations)
+    # Each episode's commands count 1..50, and every observation answers them in order.
+    seqs = [obs.command_seq for obs in probe.observations]
+    assert seqs == list(range(1, 51)) * (expected_steps // 50)
+    assert [obs.step for obs in probe.observations] == seqs
+    assert sum(obs.truncated for obs in probe.observations) == expected_steps // 50
+
+    assert "epoch   2" in out
+    progress = next(tmp_path.glob("*/progress.csv")).read_text().splitlines()
+    assert progress[0].startswith("epoch,test_success_rate") and len(progress) == 3
+    assert next(tmp_path.glob("*/agent.pt")).stat().st_size > 0
+    assert sim.popen.poll() is None  # the sim outlives its learner
+
+
+def _udp_addresses(pid: int) -> list[str]:
+    return [c.laddr.ip for c in psutil.Process(pid).net_connections(kind="udp")]
+
+
+def test_every_udp_socket_is_on_loopback(start_node, rclpy_node, tmp_path):
+    sim = start_node("grasp_sim", "sim_node")
+    learner = start_node(
+        "grasp_learner", "train", "--ros-args", *LONG_RUN, "-p", f"runs_dir:={tmp_path}"
+    )
+    learner.wait_for_output("connected", timeout=60.0)
+    time.sleep(1.0)  # let discovery settle: sockets are opened as peers are found
+    for process in (sim, learner):
+        addresses = _udp_addresses(process.pid)
+        assert addresses, f"pid {process.pid} holds no UDP socket: is DDS running?"
+        off_loopback = [a for a in addresses if not ipaddress.ip_address(a).is_loopback]
+        assert not off_loopback, f"pid {process.pid} binds {off_loopback}"
+
+
+def test_bad_commands_are_rejected_and_the_sim_keeps_serving(start_node, rclpy_node):
+    sim = start_node("grasp_sim", "sim_node")
+    probe = TrafficProbe(rclpy_node)
+    reset = rclpy_node.create_client(Reset, interface.RESET_SERVICE)
+    assert reset.wait_for_service(timeout_sec=30.0)
+    publisher = rclpy_node.create_publisher(
+        ArmCommand, interface.COMMAND_TOPIC, interface.CONTROL_QOS
+    )
+    probe.spin_while(lambda: publisher.get_subscription_count() == 0, timeout=10.0)
+    assert _call(rclpy_node, reset, Reset.Request(seed=3)).success
+
+    bad = [
+        ArmCommand(seq=1, values=[float("nan"), 0.0, 0.0]),
+        ArmCommand(seq=2, values=[0.0, float("inf"), 0.0]),
+        ArmCommand(seq=3, values=[0.0, 0.0]),
+        ArmCommand(seq=4, values=[0.0, 0.0, 0.0, 0.0, 0.0]),
+        ArmCommand(seq=5, mode=7, values=[0.0, 0.0, 0.0]),
+    ]
+    for command in bad:
+        publisher.publish(command)
+    probe.spin_while(lambda: len(probe.observations) < len(bad), timeout=10.0)
+    assert [o.command_seq for o in probe.observations] == [1, 2, 3, 4, 5]
+    assert all(o.status == GoalObservation.STATUS_REJECTED for o in probe.observations)
+    assert all(o.step == 0 for o in probe.observations)  # nothing was stepped
+    messages = [o.status_message for o in probe.observations]
+    assert "finite" in messages[0] and "finite" in messages[1]
+    assert "expected 3 values, got 2" in messages[2]
+    assert "control mode" in messages[4]
+
+    good = ArmCommand(seq=6, values=[0.5, 0.0, -0.5])
+    publisher.publish(good)
+    probe.spin_while(lambda: len(probe.observations) < 6, timeout=10.0)
+    assert probe.observations[-1].status == GoalObservation.STATUS_OK
+    assert probe.observations[-1].step == 1
+    sim.stop()
+    log = sim.output()
+    assert log.count("rejected command") == 5
+    assert "6 commands, 5 rejected" in log
+
+
+def test_killing_the_learner_leaves_the_sim_serving(start_node, rclpy_node, tmp_path):
+    sim = start_node("grasp_sim", "sim_node")
+    learner = start_node(
+        "grasp_learner", "train", "--ros-args", *LONG_RUN, "-p", f"runs_dir:={tmp_path}"
+    )
+    learner.wait_for_output("connected", timeout=60.0)
+    time.sleep(1.0)  # mid-episode
+    learner.stop(signal.SIGKILL)
+    assert sim.popen.poll() is None
+    spec_client = _wait_for_sim(rclpy_node)
+    assert _call(rclpy_node, spec_client, GetTaskSpec.Request()).spec.task == "reach"
+    reset = rclpy_node.create_client(Reset, interface.RESET_SERVICE)
+    assert reset.wait_for_service(timeout_sec=10.0)
+    response = _call(rclpy_node, reset, Reset.Request(seed=1))
+    assert response.success and response.observation.step == 0
+
+
+def test_killing_the_sim_makes_the_learner_say_so(start_node, tmp_path):
+    sim = start_node("grasp_sim", "sim_node")
+    learner = start_node(
+        "grasp_learner",
+        "train",
+        "--ros-args",
+        *LONG_RUN,
+        "-p",
+        "step_timeout:=5.0",
+        "-p",
+        f"runs_dir:={tmp_path}",
+    )
+    learner.wait_for_output("connected", timeout=60.0)
+    time.sleep(1.0)
+    killed_at = time.monotonic()
+    sim.stop(signal.SIGKILL)
+    status = learner.popen.wait(timeout=60.0)
+    out = learner.output()
+    assert status == 1, out
+    assert "stopping" in out and (
+        "has gone away" in out or "did not answer" in out or "no observation" in out
+    )
+    assert time.monotonic() - killed_at < 30.0
