@@ -46,3 +46,30 @@ def test_train_starts_and_says_when_no_sim_answers(start_node):
     assert "no answer from environment" in output
     assert "ROS_DOMAIN_ID" in output  # the message tells the user what to check
     assert time.monotonic() - started < 60
+
+
+def test_parameters_come_from_ros_args(start_node, rclpy_node):
+    start_node("grasp_sim", "sim_node", "--ros-args", "-p", "reward_type:=dense")
+    client = rclpy_node.create_client(GetTaskSpec, "get_task_spec")
+    assert client.wait_for_service(timeout_sec=30.0)
+    import rclpy
+
+    future = client.call_async(GetTaskSpec.Request())
+    rclpy.spin_until_future_complete(rclpy_node, future, timeout_sec=10.0)
+    assert future.result().spec.reward_type == "dense"
+
+
+@pytest.mark.parametrize(
+    "package,name,param,message",
+    [
+        ("grasp_sim", "sim_node", "task:=juggle", "juggle"),
+        ("grasp_learner", "train", "preset:=nonsense", "nonsense"),
+        ("grasp_learner", "train", "gamma:=1.5", "gamma"),
+    ],
+)
+def test_bad_parameters_give_one_clear_line(start_node, package, name, param, message):
+    node = start_node(package, name, "--ros-args", "-p", param)
+    assert node.popen.wait(timeout=60) == 2
+    output = node.output()
+    assert message in output
+    assert "Traceback" not in output

@@ -1,0 +1,59 @@
+"""The README's main command: set-up is idempotent, training reaches the target, Ctrl-C stops all."""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import sys
+import time
+
+import psutil
+import pytest
+
+from tests.conftest import ROOT
+
+pytestmark = pytest.mark.ros
+
+
+def test_setup_again_does_nothing():
+    result = subprocess.run(
+        [str(ROOT / "scripts" / "setup.sh")], capture_output=True, text=True, timeout=120
+    )
+    assert result.returncode == 0, result.stderr
+    assert "installing" not in result.stderr and "building" not in result.stderr, result.stderr
+
+
+def _run_local(tmp_path, *args: str) -> subprocess.Popen:
+    return subprocess.Popen(
+        [sys.executable, str(ROOT / "scripts" / "run_local.py"), f"runs_dir:={tmp_path}", *args],
+        stdout=(tmp_path / "out.log").open("wb"),
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+
+
+def test_default_run_trains_reach_to_the_target(ros_domain, tmp_path):
+    launcher = _run_local(tmp_path)
+    status = launcher.wait(timeout=600)
+    out = (tmp_path / "out.log").read_text()
+    assert status == 0, out
+    assert "target 0.95 reached" in out, out
+    rows = next(tmp_path.glob("*/progress.csv")).read_text().splitlines()[1:]
+    assert float(rows[-1].split(",")[1]) >= 0.95
+    assert "exited with status" not in out  # the sim node stopped cleanly
+
+
+def test_ctrl_c_stops_both_processes(ros_domain, tmp_path):
+    launcher = _run_local(tmp_path, "n_epochs:=1000", "success_target:=1.0")
+    deadline = time.monotonic() + 60
+    while "connected" not in (tmp_path / "out.log").read_text():
+        assert time.monotonic() < deadline and launcher.poll() is None
+        time.sleep(0.1)
+    children = psutil.Process(launcher.pid).children()
+    assert len(children) == 2
+    launcher.send_signal(signal.SIGINT)
+    assert launcher.wait(timeout=30) == 130
+    gone, alive = psutil.wait_procs(children, timeout=5)
+    assert not alive
+    out = (tmp_path / "out.log").read_text()
+    assert "interrupted; stopping" in out and "[sim]: stopping" in out
