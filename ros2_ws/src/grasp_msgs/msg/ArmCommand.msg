@@ -5,14 +5,18 @@
 # command is applied at the control rate until a newer one arrives.
 
 # Control modes.
-# Normalised end-effector displacement along x, y, z of the base frame in [-1, 1]
-# (scaled by the task's maximum displacement per step), plus one gripper value in [-1, 1]
-# when the task's gripper is not blocked.
-uint8 MODE_CARTESIAN_DELTA = 0
+# The task's normalised action, each value in [-1, 1], TaskSpec.action_dim values. With
+# TaskSpec.control_mode "ee": end-effector displacement along x, y, z of the base frame (times
+# the task's maximum displacement per step, 5 cm), plus a gripper value when the task's gripper
+# is not blocked. With "joints": the 7 arm joints' displacements (times 0.05 rad), plus gripper.
+uint8 MODE_ACTION = 0
+# Absolute joint position targets: 7 arm joint angles in radians, optionally followed by the
+# finger opening width in metres (8 values). Clipped to the joint limits.
+uint8 MODE_JOINT_POSITION = 1
 
 std_msgs/Header header
 # Sender's sequence number, strictly increasing; echoed back in GoalObservation.command_seq.
 uint64 seq
 uint8 mode
-# Length must equal the task's action dimension (see TaskSpec.action_dim).
+# Length: TaskSpec.action_dim for MODE_ACTION; 7 or 8 for MODE_JOINT_POSITION.
 float64[] values

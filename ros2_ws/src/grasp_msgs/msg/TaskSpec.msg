@@ -6,6 +6,8 @@ string reward_type
 uint32 observation_dim
 uint32 goal_dim
 uint32 action_dim
+# What MODE_ACTION commands move: "ee" (end-effector displacement) or "joints".
+string control_mode
 float64 action_low
 float64 action_high
 # Success radius in metres.
@@ -13,3 +15,10 @@ float64 distance_threshold
 uint32 max_episode_steps
 # Control period in seconds.
 float64 control_dt
+
+# Layout of the observation vector: entry i spans [observation_starts[i], observation_stops[i])
+# and is named observation_names[i], in observation_units[i].
+string[] observation_names
+uint32[] observation_starts
+uint32[] observation_stops
+string[] observation_units

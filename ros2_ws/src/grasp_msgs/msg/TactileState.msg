@@ -1,0 +1,4 @@
+# Tactile readings of the gripper's finger pads at one instant.
+
+std_msgs/Header header
+FingerContact[] fingers
