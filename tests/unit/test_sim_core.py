@@ -1,4 +1,4 @@
-"""Behaviour of the plain-Python simulator core: rewards, task spec and the Reach environment."""
+"""Behaviour of the plain-Python simulator core: rewards, task spec, tasks and command paths."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ from grasp_sim.env import (
 )
 from grasp_sim.physics import PyBullet
 from grasp_sim.robot import Panda
-from grasp_sim.tasks import Reach
+from grasp_sim.tasks import ObjectTask, PickAndPlace, Push, Reach, Slide
 
 OBS_KEYS = ("observation", "achieved_goal", "desired_goal")
 # Position control lets the end effector overshoot its clipped target by a few millimetres.
@@ -361,3 +361,559 @@ def test_physics_blow_up_truncates_with_last_valid_observation(
     monkeypatch.undo()
     obs = env.reset(seed=0)
     assert np.isfinite(obs["observation"]).all()
+
+
+# --- all tasks and control modes -----------------------------------------------------------------
+
+MODES = ("ee", "joints")
+# (task, observation_dim, ee action_dim, joints action_dim)
+DIMENSIONS = [
+    ("reach", 6, 3, 7),
+    ("push", 18, 3, 7),
+    ("slide", 18, 3, 7),
+    ("pick_and_place", 19, 4, 8),
+]
+
+
+@pytest.fixture(scope="module")
+def envs() -> Iterator[dict[tuple[str, str], GoalEnvCore]]:
+    cores = {(task, mode): GoalEnvCore(task, control_mode=mode) for task in TASKS for mode in MODES}
+    yield cores
+    for core in cores.values():
+        core.close()
+
+
+def test_tasks_table_has_all_tasks() -> None:
+    assert dict(TASKS) == {
+        "reach": Reach,
+        "push": Push,
+        "slide": Slide,
+        "pick_and_place": PickAndPlace,
+    }
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize(("task", "obs_dim", "ee_dim", "joints_dim"), DIMENSIONS)
+def test_dimensions_per_task_and_mode(
+    envs: dict[tuple[str, str], GoalEnvCore],
+    task: str,
+    obs_dim: int,
+    ee_dim: int,
+    joints_dim: int,
+    mode: str,
+) -> None:
+    env = envs[(task, mode)]
+    spec = env.spec
+    action_dim = ee_dim if mode == "ee" else joints_dim
+    assert (spec.task, spec.control_mode) == (task, mode)
+    assert (spec.observation_dim, spec.goal_dim, spec.action_dim) == (obs_dim, 3, action_dim)
+    assert spec.max_episode_steps == 50
+    assert spec.distance_threshold == 0.05
+    assert spec.control_dt == pytest.approx(0.04)
+    obs = env.reset(seed=0)
+    assert obs["observation"].shape == (obs_dim,)
+    obs, *_ = env.step(np.zeros(action_dim))
+    assert all(obs[key].dtype == np.float64 for key in OBS_KEYS)
+    assert obs["observation"].shape == (obs_dim,)
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_observation_layout_tiles_the_observation(
+    envs: dict[tuple[str, str], GoalEnvCore], task: str
+) -> None:
+    env = envs[(task, "ee")]
+    layout = env.observation_layout()
+    assert layout == TASKS[task].observation_layout()
+    assert layout[0].start == 0
+    assert layout[-1].stop == env.spec.observation_dim
+    for before, after in itertools.pairwise(layout):
+        assert before.stop == after.start
+    for name, start, stop, unit in layout:
+        assert stop > start and unit in ("m", "m/s", "rad", "rad/s"), name
+    fields = {field.name: field for field in layout}
+    assert len(fields) == len(layout)
+    assert ("finger_width" in fields) is (task == "pick_and_place")
+    env.reset(seed=1)
+    obs, *_ = env.step(np.zeros(env.spec.action_dim))
+    goal_field = fields["object_position"] if task != "reach" else fields["ee_position"]
+    np.testing.assert_array_equal(
+        obs["observation"][goal_field.start : goal_field.stop], obs["achieved_goal"]
+    )
+
+
+def test_object_task_layout_names_the_object_state() -> None:
+    names = [field.name for field in Push.observation_layout()]
+    assert names == [
+        "ee_position",
+        "ee_linear_velocity",
+        "object_position",
+        "object_euler_xyz",
+        "object_linear_velocity",
+        "object_angular_velocity",
+    ]
+    assert [(f.start, f.stop) for f in PickAndPlace.observation_layout()][2:4] == [(6, 7), (7, 10)]
+
+
+@pytest.mark.parametrize("task", ["push", "slide", "pick_and_place"])
+def test_objects_start_at_rest_on_the_table_in_their_range(
+    envs: dict[tuple[str, str], GoalEnvCore], task: str
+) -> None:
+    env = envs[(task, "ee")]
+    task_cls = TASKS[task]
+    assert issubclass(task_cls, ObjectTask)
+    starts, goals = [], []
+    for seed in range(40):
+        obs = env.reset(seed=seed)
+        starts.append(obs["achieved_goal"])
+        goals.append(obs["desired_goal"])
+        object_obs = obs["observation"][-12:]
+        np.testing.assert_array_equal(object_obs[3:], np.zeros(9))  # upright and at rest
+        assert task_cls.object_range.contains(obs["achieved_goal"])
+        assert task_cls.goal_range.contains(obs["desired_goal"])
+    starts, goals = np.array(starts), np.array(goals)
+    rest_height = task_cls.object_range.low[2]
+    np.testing.assert_array_equal(starts[:, 2], rest_height)
+    half = {"slide": 0.05}.get(task, 0.15)
+    assert np.all(np.abs(starts[:, :2]) <= half)
+    assert np.ptp(starts[:, 0]) > half  # spread over the range, not a point
+    if task == "slide":
+        assert np.all((goals[:, 0] >= 0.25) & (goals[:, 0] <= 0.55))
+        assert np.all(np.abs(goals[:, 1]) <= 0.15)
+    else:
+        assert np.all(np.abs(goals[:, :2]) <= 0.15)
+    if task == "pick_and_place":
+        on_table = goals[:, 2] == rest_height
+        assert 0 < on_table.sum() < len(goals)
+        assert np.all((goals[:, 2] >= 0.02) & (goals[:, 2] <= 0.22))
+        assert goals[:, 2].max() > 0.1
+    else:
+        np.testing.assert_array_equal(goals[:, 2], rest_height)
+
+
+@pytest.mark.parametrize("mode", MODES)
+@pytest.mark.parametrize("task", list(TASKS))
+def test_same_seed_is_bit_identical_for_every_task_and_mode(
+    envs: dict[tuple[str, str], GoalEnvCore], task: str, mode: str
+) -> None:
+    env = envs[(task, mode)]
+    first = rollout(env, seed=3, action_seed=11)
+    rollout(env, seed=4, action_seed=12)  # a different episode in between changes nothing
+    assert np.array_equal(rollout(env, seed=3, action_seed=11), first)
+    with GoalEnvCore(task, control_mode=mode) as fresh:
+        assert np.array_equal(rollout(fresh, seed=3, action_seed=11), first)
+    assert not np.array_equal(rollout(env, seed=5, action_seed=11), first)
+
+
+def test_unknown_control_mode_is_rejected() -> None:
+    with pytest.raises(ValueError, match="control_mode"):
+        GoalEnvCore(control_mode="torque")
+
+
+def test_spec_control_mode_round_trips_and_defaults_to_ee(
+    envs: dict[tuple[str, str], GoalEnvCore],
+) -> None:
+    data = envs[("push", "joints")].spec.to_dict()
+    assert data["control_mode"] == "joints"
+    assert TaskSpec.from_dict(data) == envs[("push", "joints")].spec
+    del data["control_mode"]
+    assert TaskSpec.from_dict(data).control_mode == "ee"
+    with pytest.raises(ValueError, match="control_mode"):
+        TaskSpec.from_dict({**data, "control_mode": "velocity"})
+
+
+def test_reward_from_distance_matches_compute_reward() -> None:
+    distance = rewards.goal_distance(ACHIEVED, DESIRED)
+    for reward_type in rewards.REWARD_TYPES:
+        np.testing.assert_array_equal(
+            rewards.reward_from_distance(
+                distance, reward_type=reward_type, distance_threshold=0.06
+            ),
+            rewards.compute_reward(
+                ACHIEVED, DESIRED, reward_type=reward_type, distance_threshold=0.06
+            ),
+        )
+
+
+# --- scripted policies ---------------------------------------------------------------------------
+
+
+def toward(target: np.ndarray, position: np.ndarray, limit: float = 1.0) -> np.ndarray:
+    """A proportional end-effector action toward ``target``, saturated at ``limit``."""
+    return np.clip((target - position) / Panda.EE_STEP, -limit, limit)
+
+
+def scripted_push(env: GoalEnvCore, seed: int) -> bool:
+    """Goes behind the cube at a safe height, lowers, then pushes it along the line to the goal."""
+    obs = env.reset(seed=seed)
+    phase = "approach"
+    for _ in range(env.spec.max_episode_steps):
+        ee, cube, goal = obs["observation"][:3], obs["achieved_goal"], obs["desired_goal"]
+        line = (goal - cube)[:2]
+        distance = float(np.linalg.norm(line))
+        line /= max(distance, 1e-9)
+        behind = np.append(cube[:2] - 0.06 * line, Push.OBJECT_SIZE / 2)
+        if phase == "pushing":
+            offset = ee[:2] - cube[:2]
+            if abs(line[0] * offset[1] - line[1] * offset[0]) > 0.02 or offset @ line > -0.015:
+                phase = "approach"  # slipped off the cube: go round again
+        limit = 1.0
+        if phase == "approach":
+            target = behind + (0.0, 0.0, 0.1)
+            if ee[2] < 0.08 and np.linalg.norm(target[:2] - ee[:2]) > 0.02:
+                target = np.append(ee[:2], 0.12)  # lift before travelling
+            if np.linalg.norm(target[:2] - ee[:2]) < 0.01:
+                phase = "lowering"
+        elif phase == "lowering":
+            target = behind
+            if abs(ee[2] - behind[2]) < 0.005:
+                phase = "pushing"
+        else:
+            target = np.append(cube[:2] + line * min(distance, 0.02), behind[2])
+            limit = 0.3  # push gently so that the cube does not slide past the goal
+        obs, _, _, truncated, info = env.step(toward(target, ee, limit))
+        if info["is_success"] or truncated:
+            break
+    return info["is_success"]
+
+
+def scripted_pick_and_place(env: GoalEnvCore, seed: int) -> bool:
+    """Opens above the cube, lowers, closes, then carries the cube to the goal."""
+    obs = env.reset(seed=seed)
+    phase, closing = "above", 0
+    for _ in range(env.spec.max_episode_steps):
+        ee, width = obs["observation"][:3], obs["observation"][6]
+        cube, goal = obs["achieved_goal"], obs["desired_goal"]
+        grip = 1.0
+        if phase == "above":
+            target = cube + (0.0, 0.0, 0.05)
+            if np.linalg.norm(target - ee) < 0.01 and width > 0.06:
+                phase = "lowering"
+        elif phase == "lowering":
+            target = cube
+            if np.linalg.norm(target - ee) < 0.006:
+                phase = "closing"
+        elif phase == "closing":
+            target, grip = cube, -1.0
+            closing += 1
+            if closing >= 3:
+                phase = "carrying"
+        else:
+            target, grip = goal, -1.0
+        obs, _, _, truncated, info = env.step(np.append(toward(target, ee), grip))
+        if (phase == "carrying" and info["is_success"]) or truncated:
+            break
+    return phase == "carrying" and info["is_success"] and obs["achieved_goal"][2] > 0.0
+
+
+@pytest.mark.parametrize("seed", [0, 2, 3, 4])  # seed 1 asks for a push from beyond reach
+def test_scripted_pushing_moves_the_cube_to_the_goal(
+    envs: dict[tuple[str, str], GoalEnvCore], seed: int
+) -> None:
+    assert scripted_push(envs[("push", "ee")], seed)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2, 3])
+def test_scripted_grasping_carries_the_cube_to_the_goal(
+    envs: dict[tuple[str, str], GoalEnvCore], seed: int
+) -> None:
+    assert scripted_pick_and_place(envs[("pick_and_place", "ee")], seed)
+
+
+def test_a_lifted_goal_needs_the_cube_in_the_air(envs: dict[tuple[str, str], GoalEnvCore]) -> None:
+    env = envs[("pick_and_place", "ee")]
+    seeds = [s for s in range(20) if env.reset(seed=s)["desired_goal"][2] > 0.1]
+    assert seeds
+    assert scripted_pick_and_place(env, seeds[0])
+    assert env.poses()["object"][0][2] > 0.05
+
+
+# --- joint commands ------------------------------------------------------------------------------
+
+
+def arm_angles(env: GoalEnvCore) -> np.ndarray:
+    return env.joint_state().positions[:7]
+
+
+def test_joint_actions_move_each_joint_by_the_scaled_step(
+    envs: dict[tuple[str, str], GoalEnvCore],
+) -> None:
+    env = envs[("reach", "joints")]
+    env.reset(seed=0)
+    start = arm_angles(env)
+    action = np.array([1.0, -0.5, 0.0, 0.5, 0.0, -1.0, 0.0])
+    for _ in range(3):
+        before = arm_angles(env)
+        env.step(action)
+    np.testing.assert_allclose(arm_angles(env) - before, action * Panda.JOINT_STEP, atol=0.01)
+    moved = arm_angles(env) - start
+    assert np.all(np.sign(moved[action != 0]) == np.sign(action[action != 0]))
+
+
+def test_joint_targets_are_reached_and_clipped_to_the_limits(
+    envs: dict[tuple[str, str], GoalEnvCore],
+) -> None:
+    env = envs[("push", "ee")]  # the command path ignores the control mode
+    env.reset(seed=0)
+    target = np.array(Panda.NEUTRAL_ANGLES[:7]) + np.array([0.3, -0.2, 0.1, 0.2, -0.3, 0.1, 0.4])
+    for _ in range(25):
+        obs, reward, terminated, truncated, info = env.step_joint_targets(target)
+    np.testing.assert_allclose(arm_angles(env), target, atol=0.01)
+    assert set(info) == {"is_success"} and not terminated and not truncated
+    assert obs["observation"].shape == (18,)
+    assert env.step_count == 25
+    beyond = np.array(Panda.NEUTRAL_ANGLES[:7])
+    beyond[3] = 5.0  # joint 4 stops at its upper limit, 0 rad
+    for _ in range(20):
+        env.step_joint_targets(beyond)
+    assert -0.05 < arm_angles(env)[3] <= 0.005
+
+
+@pytest.mark.parametrize(
+    ("positions", "finger_width", "message"),
+    [
+        (np.full(7, np.nan), None, "finite"),
+        (np.zeros(6), None, "shape"),
+        (np.array(["a"] * 7), None, "numeric"),
+        (np.zeros(7), 0.04, "blocks the gripper"),
+    ],
+)
+def test_bad_joint_targets_raise(
+    envs: dict[tuple[str, str], GoalEnvCore],
+    positions: np.ndarray,
+    finger_width: float | None,
+    message: str,
+) -> None:
+    env = envs[("push", "ee")]
+    env.reset(seed=0)
+    with pytest.raises(InvalidActionError, match=message):
+        env.step_joint_targets(positions, finger_width)
+    assert env.step_count == 0
+
+
+def test_joint_targets_set_the_finger_width(envs: dict[tuple[str, str], GoalEnvCore]) -> None:
+    env = envs[("pick_and_place", "joints")]
+    env.reset(seed=0)
+    for _ in range(5):
+        obs, *_ = env.step_joint_targets(np.array(Panda.NEUTRAL_ANGLES[:7]), 0.06)
+    assert env.finger_width() == pytest.approx(0.06, abs=0.002)
+    assert obs["observation"][6] == pytest.approx(env.finger_width())
+    with pytest.raises(InvalidActionError, match="finger_width"):
+        env.step_joint_targets(np.zeros(7), float("nan"))
+
+
+def test_joint_limits_come_from_the_robot_model() -> None:
+    sim = PyBullet()
+    try:
+        panda = Panda(sim)
+        np.testing.assert_allclose(panda.arm_joint_low[[1, 3]], [-1.8326, -3.1416])
+        np.testing.assert_allclose(panda.arm_joint_high[[1, 3]], [1.8326, 0.0])
+        assert np.all(panda.arm_joint_low < panda.arm_joint_high)
+    finally:
+        sim.close()
+
+
+# --- gripper requests ----------------------------------------------------------------------------
+
+
+def lower_open_gripper_onto_cube(env: GoalEnvCore) -> None:
+    """Places the cube under the neutral gripper, opens it and lowers it around the cube."""
+    ee = env.reset(seed=0)["observation"][:3]
+    env.reset(seed=0, object_position=(ee[0], ee[1], Push.OBJECT_SIZE / 2))
+    assert env.gripper_move(0.08, 0.1)
+    target = np.append(ee[:2], Push.OBJECT_SIZE / 2)
+    for _ in range(12):
+        obs, *_ = env.step(np.append(toward(target, ee), 1.0))
+        ee = obs["observation"][:3]
+    assert ee[2] == pytest.approx(0.02, abs=0.005)
+
+
+def test_gripper_move_reaches_the_requested_width(
+    envs: dict[tuple[str, str], GoalEnvCore],
+) -> None:
+    env = envs[("pick_and_place", "ee")]
+    env.reset(seed=0)
+    for width in (0.08, 0.03, 0.055, 0.0):
+        assert env.gripper_move(width, 0.1)
+        assert env.finger_width() == pytest.approx(width, abs=Panda.MAX_FINGER_WIDTH / 40)
+    assert env.step_count == 0  # gripper motions are not episode steps
+
+
+def test_gripper_speed_sets_the_motion_time(
+    envs: dict[tuple[str, str], GoalEnvCore], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    env = envs[("pick_and_place", "ee")]
+    env.reset(seed=0)
+    steps = []
+    step = env.sim.step
+    monkeypatch.setattr(env.sim, "step", lambda: (steps.append(None), step())[1])
+    assert env.gripper_move(0.08, 0.2)
+    fast = len(steps)
+    steps.clear()
+    assert env.gripper_move(0.0, 0.02)
+    slow = len(steps)
+    assert fast < 30  # 0.4 s of motion at 25 Hz, then settling
+    assert slow >= 0.08 / 0.02 / env.spec.control_dt  # 4 s of motion
+
+
+def test_grasp_holds_the_cube_while_lifting(envs: dict[tuple[str, str], GoalEnvCore]) -> None:
+    env = envs[("pick_and_place", "ee")]
+    lower_open_gripper_onto_cube(env)
+    assert env.gripper_grasp(0.04, 0.05, 40.0, 0.005, 0.005)
+    assert env.finger_width() == pytest.approx(0.04, abs=0.005)
+    for _ in range(10):
+        obs, *_ = env.step_joint_targets(
+            env.joint_state().positions[:7] + np.array([0.0, -0.03, 0.0, 0.03, 0.0, 0.0, 0.0])
+        )
+    cube = obs["achieved_goal"]
+    assert cube[2] > 0.08, cube
+    assert np.linalg.norm(cube - obs["observation"][:3]) < 0.03
+    assert not env.gripper_grasp(0.06, 0.05, 40.0, 0.005, 0.005)  # holding 40 mm, not 60 mm
+
+
+def test_grasp_on_nothing_fails(envs: dict[tuple[str, str], GoalEnvCore]) -> None:
+    env = envs[("pick_and_place", "ee")]
+    env.reset(seed=0)
+    assert env.gripper_move(0.08, 0.1)
+    assert not env.gripper_grasp(0.04, 0.1, 20.0, 0.005, 0.005)
+    assert env.finger_width() < 0.005
+
+
+@pytest.mark.parametrize(
+    ("request_kwargs", "message"),
+    [
+        ({"width": -0.01}, "width"),
+        ({"width": 0.09}, "width"),
+        ({"width": float("nan")}, "width must be finite"),
+        ({"speed": 0.0}, "speed"),
+        ({"speed": -0.1}, "speed"),
+        ({"force": -1.0}, "force"),
+        ({"epsilon_inner": -0.001}, "epsilon_inner"),
+        ({"epsilon_outer": float("inf")}, "epsilon_outer"),
+        ({"width": "wide"}, "real number"),
+    ],
+)
+def test_bad_gripper_requests_raise(
+    envs: dict[tuple[str, str], GoalEnvCore], request_kwargs: dict, message: str
+) -> None:
+    env = envs[("pick_and_place", "ee")]
+    env.reset(seed=0)
+    grasp = {
+        "width": 0.04,
+        "speed": 0.1,
+        "force": 20.0,
+        "epsilon_inner": 0.005,
+        "epsilon_outer": 0.005,
+        **request_kwargs,
+    }
+    with pytest.raises(InvalidActionError, match=message):
+        env.gripper_grasp(**grasp)
+    if set(request_kwargs) <= {"width", "speed"}:
+        move = {"width": 0.04, "speed": 0.1, **request_kwargs}
+        with pytest.raises(InvalidActionError, match=message):
+            env.gripper_move(**move)
+
+
+def test_gripper_requests_are_refused_when_the_gripper_is_blocked(
+    envs: dict[tuple[str, str], GoalEnvCore],
+) -> None:
+    env = envs[("push", "ee")]
+    env.reset(seed=0)
+    with pytest.raises(InvalidActionError, match="blocks the gripper"):
+        env.gripper_move(0.04, 0.1)
+    with pytest.raises(InvalidActionError, match="blocks the gripper"):
+        env.gripper_grasp(0.04, 0.1, 10.0)
+    assert env.finger_width() == 0.0
+
+
+# --- poses, overrides and physics failures -------------------------------------------------------
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_poses_report_goal_and_object(envs: dict[tuple[str, str], GoalEnvCore], task: str) -> None:
+    env = envs[(task, "ee")]
+    env.reset(seed=2)
+    obs, *_ = env.step(np.zeros(env.spec.action_dim))
+    poses = env.poses()
+    assert set(poses) == ({"goal"} if task == "reach" else {"goal", "object"})
+    for position, orientation in poses.values():
+        assert position.shape == (3,) and orientation.shape == (4,)
+        assert np.linalg.norm(orientation) == pytest.approx(1.0)
+    np.testing.assert_array_equal(poses["goal"][0], obs["desired_goal"])
+    if task != "reach":
+        np.testing.assert_array_equal(poses["object"][0], obs["achieved_goal"])
+    position, orientation = env.ee_pose()
+    np.testing.assert_allclose(position, obs["observation"][:3])
+    # The gripper points down: the end-effector z axis is the world's -z.
+    x, y, z, w = orientation
+    assert 1.0 - 2.0 * (x * x + y * y) == pytest.approx(-1.0, abs=0.01)
+
+
+def test_reset_overrides_goal_and_object_position(
+    envs: dict[tuple[str, str], GoalEnvCore],
+) -> None:
+    env = envs[("push", "ee")]
+    obs = env.reset(seed=0, goal=(0.1, -0.1, 0.02), object_position=[0.0, 0.05, 0.02])
+    np.testing.assert_array_equal(obs["desired_goal"], [0.1, -0.1, 0.02])
+    np.testing.assert_array_equal(obs["achieved_goal"], [0.0, 0.05, 0.02])
+    following = env.reset()["desired_goal"]
+    assert np.array_equal(following, (env.reset(seed=0), env.reset())[1]["desired_goal"])
+    with pytest.raises(ValueError, match="shape"):
+        env.reset(goal=(0.1, 0.2))
+    with pytest.raises(ValueError, match="finite"):
+        env.reset(object_position=(np.nan, 0.0, 0.02))
+    with pytest.raises(ValueError, match="outside the workspace"):
+        env.reset(object_position=(5.0, 0.0, 0.02))
+    with pytest.raises(ValueError, match="no object"):
+        envs[("reach", "ee")].reset(object_position=(0.0, 0.0, 0.02))
+
+
+@pytest.mark.parametrize(
+    ("position", "message"),
+    [((3.0, 0.0, 0.02), "from the table centre"), ((0.0, 0.0, -0.6), "below the floor")],
+)
+@pytest.mark.parametrize("task", ["push", "slide", "pick_and_place"])
+def test_object_leaving_the_workspace_ends_the_episode(
+    envs: dict[tuple[str, str], GoalEnvCore], task: str, position: tuple, message: str
+) -> None:
+    env = envs[(task, "ee")]
+    env.reset(seed=0)
+    valid, *_ = env.step(np.zeros(env.spec.action_dim))
+    env.sim.set_base_pose("object", position)
+    obs, reward, terminated, truncated, info = env.step(np.zeros(env.spec.action_dim))
+    assert truncated and not terminated
+    assert message in info["physics_error"] and "after step 2" in info["physics_error"]
+    assert env.physics_error is not None and message in env.physics_error
+    for key in OBS_KEYS:
+        np.testing.assert_array_equal(obs[key], valid[key])
+    with pytest.raises(ResetNeededError, match="physics failure"):
+        env.step(np.zeros(env.spec.action_dim))
+    obs = env.reset(seed=0)
+    assert env.physics_error is None
+    assert TASKS[task].object_range.contains(obs["achieved_goal"])
+    _, _, _, truncated, info = env.step(np.zeros(env.spec.action_dim))
+    assert not truncated and "physics_error" not in info
+
+
+def test_object_knocked_off_the_table_is_not_a_physics_failure(
+    envs: dict[tuple[str, str], GoalEnvCore],
+) -> None:
+    env = envs[("push", "ee")]
+    env.reset(seed=0, object_position=(0.4, 0.0, 0.02))  # beyond the table edge: it falls
+    for _ in range(20):
+        obs, _, _, truncated, info = env.step(np.zeros(3))
+        assert "physics_error" not in info
+    assert obs["achieved_goal"][2] < -0.3  # on the floor
+
+
+def test_gripper_request_during_a_physics_failure_fails_and_ends_the_episode(
+    envs: dict[tuple[str, str], GoalEnvCore],
+) -> None:
+    env = envs[("pick_and_place", "ee")]
+    env.reset(seed=0)
+    env.sim.set_base_pose("object", (0.0, 0.0, -1.0))
+    assert not env.gripper_move(0.08, 0.1)
+    assert "below the floor" in (env.physics_error or "")
+    with pytest.raises(ResetNeededError):
+        env.step(np.zeros(4))
+    env.reset(seed=0)
+    assert env.gripper_move(0.08, 0.1)

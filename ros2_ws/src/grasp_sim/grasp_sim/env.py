@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import math
+from collections.abc import Mapping, Sequence
 from types import MappingProxyType, TracebackType
 from typing import Any
 
@@ -11,19 +12,22 @@ from numpy.typing import ArrayLike
 
 from grasp_sim import rewards
 from grasp_sim.physics import PyBullet
-from grasp_sim.robot import JointState, Panda
-from grasp_sim.spec import N_SUBSTEPS, TIMESTEP, TaskSpec
-from grasp_sim.tasks import Reach, Task
+from grasp_sim.robot import JointState, ObservationField, Panda
+from grasp_sim.spec import N_SUBSTEPS, TIMESTEP, TaskSpec, validate_control_mode
+from grasp_sim.tasks import ObjectTask, PickAndPlace, Pose, Push, Reach, Slide, Task
 
-TASKS: Mapping[str, type[Task]] = MappingProxyType({Reach.name: Reach})
+TASKS: Mapping[str, type[Task]] = MappingProxyType(
+    {cls.name: cls for cls in (Reach, Push, Slide, PickAndPlace)}
+)
 """Task classes by name."""
 
 
 Observation = dict[str, np.ndarray]
+StepResult = tuple[Observation, float, bool, bool, dict[str, Any]]
 
 
 class InvalidActionError(ValueError):
-    """Raised when an action is not a finite numeric vector of the action dimension."""
+    """Raised when an action or a command is malformed or outside its valid range."""
 
 
 class ResetNeededError(RuntimeError):
@@ -34,26 +38,51 @@ class GoalEnvCore:
     """A goal-conditioned robot environment without any middleware.
 
     Observations are dictionaries with float64 vectors under ``"observation"``,
-    ``"achieved_goal"`` and ``"desired_goal"``. Episodes are truncated after
-    ``spec.max_episode_steps`` steps and never terminate early.
+    ``"achieved_goal"`` and ``"desired_goal"``; :meth:`observation_layout` names the slices of
+    ``"observation"``. Episodes are truncated after ``spec.max_episode_steps`` steps and never
+    terminate early. The simulation runs at 500 Hz and is controlled at 25 Hz.
+
+    Two command paths drive the robot:
+
+    * :meth:`step` takes a normalised action in the spec's control mode (for learners).
+    * :meth:`step_joint_targets`, :meth:`gripper_move` and :meth:`gripper_grasp` take absolute
+      joint targets and gripper requests shaped like the real robot's driver interfaces.
+
+    After every control step the state is checked; a non-finite state or an object far
+    outside the workspace ends the episode with ``info["physics_error"]`` (see :meth:`step`),
+    and :meth:`reset` starts afresh.
 
     Args:
         task: Task name, a key of :data:`TASKS`.
         reward_type: ``"sparse"`` or ``"dense"``.
+        control_mode: ``"ee"`` (end-effector displacements) or ``"joints"`` (arm joint
+            displacements) for the actions of :meth:`step`.
 
     Raises:
-        ValueError: If the task or the reward type is unknown.
+        ValueError: If the task, the reward type or the control mode is unknown.
     """
 
-    def __init__(self, task: str = "reach", reward_type: str = "sparse") -> None:
+    GRIPPER_SETTLE_TIME = 1.0
+    """Simulated seconds a gripper request may take beyond its nominal motion time."""
+    GRIPPER_SETTLED_SPEED = 0.005
+    """Finger width speed in m/s below which the fingers count as settled."""
+    GRIPPER_MOVE_TOLERANCE = 0.002
+    """Largest distance in metres from the requested width for a successful move."""
+
+    def __init__(
+        self, task: str = "reach", reward_type: str = "sparse", control_mode: str = "ee"
+    ) -> None:
         try:
             task_cls = TASKS[task]
         except KeyError:
             raise ValueError(f"unknown task {task!r}; expected one of {sorted(TASKS)}") from None
         rewards.validate_reward_type(reward_type)
+        validate_control_mode(control_mode)
         self._sim = PyBullet(timestep=TIMESTEP, n_substeps=N_SUBSTEPS)
         try:
-            self._robot = Panda(self._sim, block_gripper=task_cls.block_gripper)
+            self._robot = Panda(
+                self._sim, block_gripper=task_cls.block_gripper, control_mode=control_mode
+            )
             self._task = task_cls(self._sim, self._robot)
             self._initial_state = self._sim.save_state()
         except BaseException:
@@ -67,12 +96,14 @@ class GoalEnvCore:
             action_dim=self._robot.action_dim,
             distance_threshold=task_cls.distance_threshold,
             control_dt=self._sim.dt,
+            control_mode=control_mode,
         )
         self._rng = np.random.default_rng()
         self._obs: Observation = {}
         self._step_count = 0
         self._episode = 0
         self._needs_reset = True
+        self._physics_error: str | None = None
 
     @property
     def spec(self) -> TaskSpec:
@@ -89,29 +120,70 @@ class GoalEnvCore:
         """Episodes started so far; 0 before the first reset."""
         return self._episode
 
-    def reset(self, seed: int | None = None) -> Observation:
+    @property
+    def sim(self) -> PyBullet:
+        """The physics server, for sensors that observe the scene."""
+        return self._sim
+
+    @property
+    def physics_error(self) -> str | None:
+        """Why the current episode ended on a physics failure; ``None`` when it did not."""
+        return self._physics_error
+
+    def observation_layout(self) -> list[ObservationField]:
+        """Names the slices of the ``"observation"`` vector.
+
+        Returns:
+            ``(name, start, stop, unit)`` entries covering ``[0, spec.observation_dim)`` without
+            gaps; all quantities are in the world frame.
+        """
+        return self._task.observation_layout()
+
+    def reset(
+        self,
+        seed: int | None = None,
+        goal: Sequence[float] | np.ndarray | None = None,
+        object_position: Sequence[float] | np.ndarray | None = None,
+    ) -> Observation:
         """Starts an episode from the neutral pose with a newly sampled goal.
 
         Args:
             seed: Reseeds the random generator when given; ``None`` continues the current one.
                 The same seed and the same actions reproduce an episode bit for bit.
+            goal: Replaces the sampled goal, shape ``(goal_dim,)``, metres.
+            object_position: Replaces the sampled object start position (3,) in metres, for
+                tasks with an object; the object starts upright and at rest there.
 
         Returns:
             The first observation.
+
+        Raises:
+            ValueError: If an override has the wrong shape, is not finite, or (for the object)
+                lies outside the workspace or the task has no object.
         """
+        goal_array = self._validate_point("goal", goal, self._spec.goal_dim)
+        object_array = self._validate_point("object_position", object_position, 3)
+        if object_array is not None:
+            if not isinstance(self._task, ObjectTask):
+                raise ValueError(f"task {self._spec.task!r} has no object to place")
+            if not self._task.object_in_bounds(object_array):
+                raise ValueError(
+                    f"object_position {object_array.tolist()} lies outside the workspace"
+                )
         if seed is not None:
             self._rng = np.random.default_rng(seed)
         self._sim.restore_state(self._initial_state)
-        self._robot.update_state()
-        self._task.reset(self._rng)
+        self._robot.reset()
+        self._task.reset(self._rng, goal_array, object_array)
         self._obs = self._observe()
         self._step_count = 0
         self._episode += 1
         self._needs_reset = False
+        self._physics_error = None
         return self._obs
 
-    def step(self, action: ArrayLike) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
-        """Applies an action for one control step.
+    def step(self, action: ArrayLike) -> StepResult:
+        """Applies a normalised action for one control step.
 
         Args:
             action: Numeric vector of shape ``(action_dim,)``; finite values are clipped to
@@ -120,47 +192,130 @@ class GoalEnvCore:
         Returns:
             The observation, the reward, ``terminated`` (always False), ``truncated`` (True on
             the last step of the episode or after a physics failure) and an info dictionary with
-            ``"is_success"``, plus ``"physics_error"`` describing a physics failure. After a
-            failure the observation and reward are those of the last valid state.
+            ``"is_success"``, plus ``"physics_error"`` describing a physics failure (a
+            non-finite state, or an object far outside the workspace). After a failure the
+            observation and reward are those of the last valid state.
 
         Raises:
             InvalidActionError: If the action has the wrong shape or type, or is not finite.
             ResetNeededError: If no episode is running.
         """
-        if self._needs_reset:
-            raise ResetNeededError(
-                "no episode is running: call reset() first"
-                if self._episode == 0
-                else f"the episode ended after {self._step_count} steps: call reset()"
-            )
+        self._require_episode()
         clipped = self._validate_action(action)
         self._robot.set_action(clipped)
-        self._sim.step()
-        self._robot.update_state()
-        self._step_count += 1
-        obs = self._observe()
-        info: dict[str, Any] = {}
-        if np.isfinite(obs["observation"]).all() and np.isfinite(obs["achieved_goal"]).all():
-            self._obs = obs
-            truncated = self._step_count >= self._spec.max_episode_steps
-        else:
-            obs = {key: value.copy() for key, value in self._obs.items()}
-            info["physics_error"] = (
-                f"non-finite simulation state after step {self._step_count}; reset required"
-            )
-            truncated = True
-        self._needs_reset = truncated
-        achieved, desired = obs["achieved_goal"], obs["desired_goal"]
-        reward = float(
-            rewards.compute_reward(
-                achieved,
-                desired,
-                reward_type=self._spec.reward_type,
-                distance_threshold=self._spec.distance_threshold,
-            )
+        return self._finish_step()
+
+    def step_joint_targets(
+        self, positions: ArrayLike, finger_width: float | None = None
+    ) -> StepResult:
+        """Drives the arm toward absolute joint targets for one control step.
+
+        This command path ignores the control mode; it is meant for drivers that command the
+        robot like the real one.
+
+        Args:
+            positions: Target positions of the 7 arm joints in radians, clipped to the joint
+                limits of the robot model.
+            finger_width: Target distance between the fingers in metres, clipped to [0, 0.08];
+                ``None`` keeps the current finger target (and the force of the last grasp).
+
+        Returns:
+            The same as :meth:`step`.
+
+        Raises:
+            InvalidActionError: If the targets are not 7 finite numbers, the finger width is not
+                finite, or a finger width is given while the task blocks the gripper.
+            ResetNeededError: If no episode is running.
+        """
+        self._require_episode()
+        targets = self._validate_vector("joint targets", positions, len(Panda.ARM_JOINTS))
+        if finger_width is not None:
+            if self._robot.block_gripper:
+                raise InvalidActionError(
+                    f"task {self._spec.task!r} blocks the gripper: finger_width must be None"
+                )
+            finger_width = self._validate_scalar("finger_width", finger_width)
+        self._robot.set_joint_targets(targets, finger_width)
+        return self._finish_step()
+
+    def gripper_move(self, width: float, speed: float) -> bool:
+        """Moves the fingers to a width at a speed, like a franka_gripper move request.
+
+        The arm holds its current target while the simulation advances in control steps until
+        the fingers settle or :attr:`GRIPPER_SETTLE_TIME` seconds beyond the nominal motion time
+        have passed. The steps are not counted as episode steps. A physics failure during the
+        motion ends the episode (:attr:`physics_error`) and the request fails.
+
+        Args:
+            width: Target distance between the fingers in metres, in [0, 0.08].
+            speed: Finger closing or opening speed in m/s, > 0.
+
+        Returns:
+            Whether the final width is within :attr:`GRIPPER_MOVE_TOLERANCE` of ``width``.
+
+        Raises:
+            InvalidActionError: If a value is out of range or not finite, or the task blocks
+                the gripper.
+        """
+        width, speed = self._validate_gripper(width=width, speed=speed)
+        final = self._run_gripper(width, speed, Panda.FINGER_FORCE)
+        return final is not None and abs(final - width) <= self.GRIPPER_MOVE_TOLERANCE
+
+    def gripper_grasp(
+        self,
+        width: float,
+        speed: float,
+        force: float,
+        epsilon_inner: float = 0.005,
+        epsilon_outer: float = 0.005,
+    ) -> bool:
+        """Closes the fingers on an object, like a franka_gripper grasp request.
+
+        The fingers close from their current opening at ``speed``, each finger pushing with at
+        most ``force`` (the grasping force on an object between them), until they settle or
+        time runs out as for :meth:`gripper_move`. The fingers keep squeezing afterwards, until
+        the next finger command.
+
+        Args:
+            width: Expected object width in metres, in [0, 0.08].
+            speed: Closing speed in m/s, > 0.
+            force: Grasping force in newtons, >= 0.
+            epsilon_inner: Tolerance in metres below ``width``, >= 0.
+            epsilon_outer: Tolerance in metres above ``width``, >= 0.
+
+        Returns:
+            Whether the final width lies in ``[width - epsilon_inner, width + epsilon_outer]``.
+
+        Raises:
+            InvalidActionError: If a value is out of range or not finite, or the task blocks
+                the gripper.
+        """
+        width, speed, force, epsilon_inner, epsilon_outer = self._validate_gripper(
+            width=width,
+            speed=speed,
+            force=force,
+            epsilon_inner=epsilon_inner,
+            epsilon_outer=epsilon_outer,
         )
-        info["is_success"] = self._task.is_success(achieved, desired)
-        return obs, reward, False, truncated, info
+        final = self._run_gripper(0.0, speed, force)
+        return final is not None and width - epsilon_inner <= final <= width + epsilon_outer
+
+    def finger_width(self) -> float:
+        """Queries the distance between the fingers in metres."""
+        return self._robot.measure_finger_width()
+
+    def ee_pose(self) -> Pose:
+        """Queries the end-effector pose: position (3,) in metres and quaternion (x, y, z, w)."""
+        return self._robot.ee_pose()
+
+    def poses(self) -> dict[str, Pose]:
+        """Poses of the task's things at the last control step, world frame.
+
+        Returns:
+            ``"goal"`` (identity orientation) and, for tasks with one, ``"object"``, each as a
+            position (3,) in metres and a quaternion (x, y, z, w).
+        """
+        return self._task.poses()
 
     def joint_state(self) -> JointState:
         """Returns names, positions, velocities and efforts of the 9 robot joints."""
@@ -181,6 +336,127 @@ class GoalEnvCore:
     ) -> None:
         self.close()
 
+    def _require_episode(self) -> None:
+        if not self._needs_reset:
+            return
+        if self._episode == 0:
+            raise ResetNeededError("no episode is running: call reset() first")
+        reason = (
+            f"a physics failure ({self._physics_error})"
+            if self._physics_error
+            else f"{self._step_count} steps"
+        )
+        raise ResetNeededError(f"the episode ended after {reason}: call reset()")
+
+    def _advance(self) -> Observation | None:
+        """Steps the physics once; returns the new observation, or ``None`` on a failure."""
+        self._sim.step()
+        self._robot.update_state()
+        self._task.update_state()
+        obs = self._observe()
+        if not (np.isfinite(obs["observation"]).all() and np.isfinite(obs["achieved_goal"]).all()):
+            problem: str | None = "non-finite simulation state"
+        else:
+            problem = self._task.check_state()
+        if problem is None:
+            self._obs = obs
+            return obs
+        self._physics_error = f"{problem}; reset required"
+        self._needs_reset = True
+        return None
+
+    def _finish_step(self) -> StepResult:
+        obs = self._advance()
+        self._step_count += 1
+        info: dict[str, Any] = {}
+        if obs is None:
+            obs = {key: value.copy() for key, value in self._obs.items()}
+            info["physics_error"] = f"after step {self._step_count}: {self._physics_error}"
+            truncated = True
+        else:
+            truncated = self._step_count >= self._spec.max_episode_steps
+        self._needs_reset = truncated
+        distance = rewards.goal_distance(obs["achieved_goal"], obs["desired_goal"])
+        reward = float(
+            rewards.reward_from_distance(
+                distance,
+                reward_type=self._spec.reward_type,
+                distance_threshold=self._spec.distance_threshold,
+            )
+        )
+        info["is_success"] = bool(distance <= self._spec.distance_threshold)
+        return obs, reward, False, truncated, info
+
+    def _run_gripper(self, target: float, speed: float, force: float) -> float | None:
+        """Ramps the finger target toward ``target``; returns the final width or ``None``."""
+        dt = self._sim.dt
+        start = self._robot.finger_width
+        n_steps = math.ceil((abs(target - start) / speed + self.GRIPPER_SETTLE_TIME) / dt)
+        ramp = speed * dt
+        command = start
+        previous = start
+        for _ in range(n_steps):
+            command = min(max(target, command - ramp), command + ramp)
+            self._robot.set_finger_target(command, force)
+            if self._advance() is None:
+                return None
+            width = self._robot.finger_width
+            if command == target and abs(width - previous) < self.GRIPPER_SETTLED_SPEED * dt:
+                return width
+            previous = width
+        return self._robot.finger_width
+
+    def _validate_gripper(self, **values: float) -> list[float]:
+        if self._robot.block_gripper:
+            raise InvalidActionError(f"task {self._spec.task!r} blocks the gripper")
+        checked = [self._validate_scalar(name, value) for name, value in values.items()]
+        for name, value in zip(values, checked, strict=True):
+            if name == "width" and not 0.0 <= value <= Panda.MAX_FINGER_WIDTH:
+                raise InvalidActionError(
+                    f"width must be in [0, {Panda.MAX_FINGER_WIDTH}] m, got {value}"
+                )
+            if name == "speed" and not value > 0.0:
+                raise InvalidActionError(f"speed must be > 0 m/s, got {value}")
+            if name in ("force", "epsilon_inner", "epsilon_outer") and not value >= 0.0:
+                raise InvalidActionError(f"{name} must be >= 0, got {value}")
+        return checked
+
+    @staticmethod
+    def _validate_scalar(name: str, value: object) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+            raise InvalidActionError(f"{name} must be a real number, got {value!r}")
+        result = float(value)
+        if not math.isfinite(result):
+            raise InvalidActionError(f"{name} must be finite, got {result}")
+        return result
+
+    @staticmethod
+    def _validate_vector(name: str, values: ArrayLike, size: int) -> np.ndarray:
+        try:
+            array = np.asarray(values)
+        except (TypeError, ValueError) as error:
+            raise InvalidActionError(f"{name} is not a numeric vector: {error}") from error
+        if array.dtype.kind not in "iuf":
+            raise InvalidActionError(
+                f"{name} must be a real numeric array, got dtype {array.dtype}"
+            )
+        if array.shape != (size,):
+            raise InvalidActionError(f"{name} must have shape ({size},), got {array.shape}")
+        if not np.isfinite(array).all():
+            raise InvalidActionError(f"{name} must be finite, got {array.tolist()}")
+        return array.astype(np.float64, copy=False)
+
+    @staticmethod
+    def _validate_point(
+        name: str, values: Sequence[float] | np.ndarray | None, size: int
+    ) -> np.ndarray | None:
+        if values is None:
+            return None
+        try:
+            return GoalEnvCore._validate_vector(name, values, size).copy()
+        except InvalidActionError as error:
+            raise ValueError(str(error)) from None
+
     def _observe(self) -> Observation:
         return {
             "observation": np.concatenate((self._robot.get_obs(), self._task.get_obs())),
@@ -189,19 +465,5 @@ class GoalEnvCore:
         }
 
     def _validate_action(self, action: ArrayLike) -> np.ndarray:
-        try:
-            array = np.asarray(action)
-        except (TypeError, ValueError) as error:
-            raise InvalidActionError(f"action is not a numeric vector: {error}") from error
-        if array.dtype.kind not in "iuf":
-            raise InvalidActionError(
-                f"action must be a real numeric array, got dtype {array.dtype}"
-            )
-        if array.shape != (self._spec.action_dim,):
-            raise InvalidActionError(
-                f"action must have shape ({self._spec.action_dim},), got {array.shape}"
-            )
-        if not np.isfinite(array).all():
-            raise InvalidActionError(f"action must be finite, got {array.tolist()}")
-        clipped = np.clip(array, self._spec.action_low, self._spec.action_high)
-        return clipped.astype(np.float64, copy=False)
+        array = self._validate_vector("action", action, self._spec.action_dim)
+        return np.clip(array, self._spec.action_low, self._spec.action_high)

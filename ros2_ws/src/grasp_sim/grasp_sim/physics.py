@@ -7,7 +7,11 @@ world frame (REP-103: x forward, y left, z up).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import contextlib
+import tempfile
+from collections.abc import Iterator, Mapping, Sequence
+from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 import pybullet
@@ -16,6 +20,33 @@ import pybullet_data
 Vector = Sequence[float] | np.ndarray
 
 _IDENTITY_QUATERNION = (0.0, 0.0, 0.0, 1.0)
+# Collision filter PyBullet assigns to dynamic colliders: the default group, colliding with all.
+_DYNAMIC_GROUP = 1
+_DYNAMIC_MASK = -1
+
+
+@contextlib.contextmanager
+def _urdf_with_fixed_joints(path: Path, joints: Sequence[str]) -> Iterator[Path]:
+    """Writes a temporary copy of a URDF whose named joints are fixed; yields its path.
+
+    Relative and ``package://`` mesh paths are made absolute so that the copy loads from anywhere.
+    """
+    tree = ElementTree.parse(path)
+    found = {joint.get("name"): joint for joint in tree.getroot().iter("joint")}
+    missing = sorted(set(joints) - set(found))
+    if missing:
+        raise ValueError(f"{path.name} has no joints named {missing}")
+    for joint in joints:
+        found[joint].set("type", "fixed")
+    for element in tree.getroot().iter():
+        mesh_file = element.get("filename")
+        if mesh_file is not None:
+            mesh_file = mesh_file.removeprefix("package://")
+            element.set("filename", str(path.parent / mesh_file))
+    with tempfile.TemporaryDirectory() as directory:
+        copy = Path(directory) / path.name
+        tree.write(copy)
+        yield copy
 
 
 class PyBullet:
@@ -47,6 +78,7 @@ class PyBullet:
         self.n_substeps = n_substeps
         self._client: int | None = pybullet.connect(pybullet.DIRECT)
         self._bodies: dict[str, int] = {}
+        self._dynamic_colliders: list[tuple[int, int]] = []
         pybullet.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=self._id)
         pybullet.setTimeStep(timestep, physicsClientId=self._id)
         pybullet.setGravity(0.0, 0.0, gravity, physicsClientId=self._id)
@@ -69,10 +101,11 @@ class PyBullet:
             known = sorted(self._bodies)
             raise KeyError(f"no body named {name!r}; known bodies: {known}") from None
 
-    def _register(self, name: str, body_id: int) -> int:
+    def _register(self, name: str, body_id: int, dynamic_links: Sequence[int] = ()) -> int:
         if name in self._bodies:
             raise ValueError(f"a body named {name!r} already exists")
         self._bodies[name] = body_id
+        self._dynamic_colliders.extend((body_id, link) for link in dynamic_links)
         return body_id
 
     def load_urdf(
@@ -82,6 +115,7 @@ class PyBullet:
         base_position: Vector,
         base_orientation: Vector = _IDENTITY_QUATERNION,
         use_fixed_base: bool = False,
+        fixed_joints: Sequence[str] = (),
     ) -> int:
         """Loads a URDF model, resolved against the bundled ``pybullet_data`` directory.
 
@@ -91,18 +125,30 @@ class PyBullet:
             base_position: Base position (x, y, z).
             base_orientation: Base orientation as a quaternion (x, y, z, w).
             use_fixed_base: Whether the base is fixed to the world.
+            fixed_joints: Names of joints to weld at their zero position: they keep their index
+                and name but have no degree of freedom, so the solver has fewer rows to solve.
 
         Returns:
             The PyBullet body id.
+
+        Raises:
+            ValueError: If a joint of ``fixed_joints`` is not in the model.
         """
-        body_id = pybullet.loadURDF(
-            file_name,
-            basePosition=base_position,
-            baseOrientation=base_orientation,
-            useFixedBase=use_fixed_base,
-            physicsClientId=self._id,
-        )
-        return self._register(name, body_id)
+        with contextlib.ExitStack() as stack:
+            if fixed_joints:
+                path = Path(file_name)
+                if not path.is_absolute():
+                    path = Path(pybullet_data.getDataPath()) / path
+                file_name = str(stack.enter_context(_urdf_with_fixed_joints(path, fixed_joints)))
+            body_id = pybullet.loadURDF(
+                file_name,
+                basePosition=base_position,
+                baseOrientation=base_orientation,
+                useFixedBase=use_fixed_base,
+                physicsClientId=self._id,
+            )
+        links = range(pybullet.getNumJoints(body_id, physicsClientId=self._id))
+        return self._register(name, body_id, links if use_fixed_base else (-1, *links))
 
     def create_box(
         self,
@@ -136,7 +182,8 @@ class PyBullet:
             rgba_color,
             ghost,
             lateral_friction,
-            halfExtents=half_extents,
+            {"halfExtents": half_extents},
+            {"halfExtents": half_extents},
         )
 
     def create_sphere(
@@ -171,7 +218,46 @@ class PyBullet:
             rgba_color,
             ghost,
             lateral_friction,
-            radius=radius,
+            {"radius": radius},
+            {"radius": radius},
+        )
+
+    def create_cylinder(
+        self,
+        name: str,
+        radius: float,
+        height: float,
+        mass: float,
+        position: Vector,
+        rgba_color: Vector,
+        ghost: bool = False,
+        lateral_friction: float | None = None,
+    ) -> int:
+        """Creates a cylinder with its axis along z; a mass of zero makes it static.
+
+        Args:
+            name: Name to address the body by.
+            radius: Radius in metres.
+            height: Length along the axis in metres.
+            mass: Mass in kg.
+            position: Centre position (x, y, z).
+            rgba_color: Visual colour, components in [0, 1].
+            ghost: Whether the cylinder is visual only (no collision), as for goal markers.
+            lateral_friction: Lateral friction coefficient; ``None`` keeps the default.
+
+        Returns:
+            The PyBullet body id.
+        """
+        return self._create_shape(
+            name,
+            pybullet.GEOM_CYLINDER,
+            mass,
+            position,
+            rgba_color,
+            ghost,
+            lateral_friction,
+            {"radius": radius, "length": height},
+            {"radius": radius, "height": height},
         )
 
     def _create_shape(
@@ -183,15 +269,18 @@ class PyBullet:
         rgba_color: Vector,
         ghost: bool,
         lateral_friction: float | None,
-        **shape_kwargs: object,
+        visual_kwargs: Mapping[str, object],
+        collision_kwargs: Mapping[str, object],
     ) -> int:
         visual = pybullet.createVisualShape(
-            shape_type, rgbaColor=rgba_color, physicsClientId=self._id, **shape_kwargs
+            shape_type, rgbaColor=rgba_color, physicsClientId=self._id, **visual_kwargs
         )
         collision = (
             -1
             if ghost
-            else pybullet.createCollisionShape(shape_type, physicsClientId=self._id, **shape_kwargs)
+            else pybullet.createCollisionShape(
+                shape_type, physicsClientId=self._id, **collision_kwargs
+            )
         )
         body_id = pybullet.createMultiBody(
             baseMass=mass,
@@ -204,7 +293,7 @@ class PyBullet:
             pybullet.changeDynamics(
                 body_id, -1, lateralFriction=lateral_friction, physicsClientId=self._id
             )
-        return self._register(name, body_id)
+        return self._register(name, body_id, (-1,) if mass > 0.0 and not ghost else ())
 
     def set_base_pose(
         self, name: str, position: Vector, orientation: Vector = _IDENTITY_QUATERNION
@@ -232,6 +321,38 @@ class PyBullet:
         linear, _ = pybullet.getBaseVelocity(self._body(name), physicsClientId=self._id)
         return np.array(linear)
 
+    def get_base_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Returns a body's base position (3,) in metres and orientation quaternion (x, y, z, w)."""
+        position, orientation = pybullet.getBasePositionAndOrientation(
+            self._body(name), physicsClientId=self._id
+        )
+        return np.array(position), np.array(orientation)
+
+    def get_base_state(self, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Returns a body's base pose and velocity with two queries.
+
+        Args:
+            name: Body name.
+
+        Returns:
+            The position (3,) in metres, the orientation quaternion (x, y, z, w), the linear
+            velocity (3,) in m/s and the angular velocity (3,) in rad/s.
+        """
+        body = self._body(name)
+        client = self._id
+        position, orientation = pybullet.getBasePositionAndOrientation(body, physicsClientId=client)
+        linear, angular = pybullet.getBaseVelocity(body, physicsClientId=client)
+        return np.array(position), np.array(orientation), np.array(linear), np.array(angular)
+
+    @staticmethod
+    def euler_from_quaternion(quaternion: Vector) -> np.ndarray:
+        """Converts a quaternion (x, y, z, w) to roll, pitch and yaw in radians.
+
+        The angles are extrinsic rotations about the world x, y and z axes, applied in that
+        order (the rotation matrix is ``Rz(yaw) @ Ry(pitch) @ Rx(roll)``).
+        """
+        return np.array(pybullet.getEulerFromQuaternion(quaternion))
+
     def get_link_state(self, name: str, link: int) -> tuple[np.ndarray, np.ndarray]:
         """Returns a link frame's position and linear velocity with a single query.
 
@@ -250,6 +371,13 @@ class PyBullet:
             physicsClientId=self._id,
         )
         return np.array(state[4]), np.array(state[6])
+
+    def get_link_pose(self, name: str, link: int) -> tuple[np.ndarray, np.ndarray]:
+        """Returns a link frame's position (3,) in metres and quaternion (x, y, z, w)."""
+        state = pybullet.getLinkState(
+            self._body(name), link, computeForwardKinematics=1, physicsClientId=self._id
+        )
+        return np.array(state[4]), np.array(state[5])
 
     def get_link_position(self, name: str, link: int) -> np.ndarray:
         """Returns a link frame's position (3,) in metres."""
@@ -296,6 +424,20 @@ class PyBullet:
             pybullet.getJointInfo(body, joint, physicsClientId=self._id)[1].decode()
             for joint in joints
         )
+
+    def get_joint_limits(self, name: str, joints: Sequence[int]) -> tuple[np.ndarray, np.ndarray]:
+        """Returns the lower and upper position limits (rad or m) of joints from the model file.
+
+        Args:
+            name: Body name.
+            joints: Joint indices.
+
+        Returns:
+            Lower and upper limits, each of shape ``(len(joints),)``.
+        """
+        body = self._body(name)
+        infos = [pybullet.getJointInfo(body, joint, physicsClientId=self._id) for joint in joints]
+        return np.array([info[8] for info in infos]), np.array([info[9] for info in infos])
 
     def set_joint_angles(self, name: str, joints: Sequence[int], angles: Vector) -> None:
         """Teleports joints to the given positions with zero velocity.
@@ -364,11 +506,301 @@ class PyBullet:
         return pybullet.saveState(physicsClientId=self._id)
 
     def restore_state(self, state_id: int) -> None:
-        """Restores a snapshot taken with :meth:`save_state`."""
-        pybullet.restoreState(stateId=state_id, physicsClientId=self._id)
+        """Restores a snapshot taken with :meth:`save_state` and forgets all cached contacts.
+
+        PyBullet keeps contact manifolds (and their warm-starting impulses) across a restore, so
+        the simulation after it would depend on what happened before. Re-inserting every dynamic
+        collider into the collision world drops them: the simulation then continues exactly as
+        from a freshly built scene in the snapshot's state.
+        """
+        client = self._id
+        pybullet.restoreState(stateId=state_id, physicsClientId=client)
+        for body, link in self._dynamic_colliders:
+            # Same group and mask as PyBullet gives dynamic colliders; re-adding clears pairs.
+            pybullet.setCollisionFilterGroupMask(
+                body, link, _DYNAMIC_GROUP, _DYNAMIC_MASK, physicsClientId=client
+            )
 
     def close(self) -> None:
         """Disconnects from the physics server; calling it again does nothing."""
         if self._client is not None:
             pybullet.disconnect(physicsClientId=self._client)
             self._client = None
+
+    # -- sensors --
+
+    @staticmethod
+    def _shape_record(
+        link: int,
+        geometry: int,
+        dimensions: Sequence[float],
+        mesh_file: bytes,
+        position: Sequence[float],
+        orientation: Sequence[float],
+        rgba: Sequence[float],
+    ) -> dict[str, object]:
+        names = {
+            pybullet.GEOM_SPHERE: "sphere",
+            pybullet.GEOM_BOX: "box",
+            pybullet.GEOM_CAPSULE: "capsule",
+            pybullet.GEOM_CYLINDER: "cylinder",
+            pybullet.GEOM_PLANE: "plane",
+            pybullet.GEOM_MESH: "mesh",
+        }
+        return {
+            "link": link,
+            "geometry": names.get(geometry, "unknown"),
+            "dimensions": tuple(dimensions),
+            "mesh_file": mesh_file.decode(),
+            "position": tuple(position),
+            "orientation": tuple(orientation),
+            "rgba": tuple(rgba),
+        }
+
+    def body_names(self) -> tuple[str, ...]:
+        """Returns the names of all bodies, in creation order."""
+        return tuple(self._bodies)
+
+    def num_links(self, name: str) -> int:
+        """Returns the number of links of a body, not counting its base."""
+        return pybullet.getNumJoints(self._body(name), physicsClientId=self._id)
+
+    def has_fixed_base(self, name: str) -> bool:
+        """Whether a body's base is massless, so that only a teleport moves it."""
+        return pybullet.getDynamicsInfo(self._body(name), -1, physicsClientId=self._id)[0] == 0.0
+
+    def get_visual_shapes(self, name: str) -> list[dict[str, object]]:
+        """Describes a body's visual shapes.
+
+        Args:
+            name: Body name.
+
+        Returns:
+            One record per shape with ``link`` (-1 for the base), ``geometry`` (``"box"``,
+            ``"sphere"``, ``"capsule"``, ``"cylinder"``, ``"plane"``, ``"mesh"`` or
+            ``"unknown"``), ``dimensions`` (full box extents; sphere radius first; capsule and
+            cylinder length then radius; mesh scale), ``mesh_file``, the shape's ``position``
+            and ``orientation`` (x, y, z, w) relative to the link's centre-of-mass frame, and its
+            ``rgba`` colour.
+        """
+        body = self._body(name)
+        client = self._id
+        records = []
+        for data in pybullet.getVisualShapeData(body, physicsClientId=client):
+            link = data[1]
+            # Visual offsets are reported relative to the link frame; re-express them in the
+            # centre-of-mass frame, which link poses and collision offsets use.
+            inertial = pybullet.getDynamicsInfo(body, link, physicsClientId=client)[3:5]
+            to_com = pybullet.invertTransform(*inertial)
+            position, orientation = pybullet.multiplyTransforms(*to_com, data[5], data[6])
+            records.append(
+                self._shape_record(link, data[2], data[3], data[4], position, orientation, data[7])
+            )
+        return records
+
+    def get_collision_shapes(self, name: str, link: int) -> list[dict[str, object]]:
+        """Describes one link's collision shapes, as :meth:`get_visual_shapes` does.
+
+        Args:
+            name: Body name.
+            link: Link index; -1 is the base.
+
+        Returns:
+            One record per shape, with the keys of :meth:`get_visual_shapes`; ``rgba`` is grey.
+        """
+        grey = (0.7, 0.7, 0.7, 1.0)
+        return [
+            self._shape_record(link, data[2], data[3], data[4], data[5], data[6], grey)
+            for data in pybullet.getCollisionShapeData(
+                self._body(name), link, physicsClientId=self._id
+            )
+        ]
+
+    def get_com_frames(
+        self, name: str, links: Sequence[int] | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Returns centre-of-mass frames of a body's links with at most two queries.
+
+        Args:
+            name: Body name.
+            links: Link indices, -1 for the base; ``None`` for the base followed by every link.
+
+        Returns:
+            Positions (N, 3) and orientations (N, 4) as quaternions (x, y, z, w), in the order of
+            ``links``.
+        """
+        body = self._body(name)
+        client = self._id
+        if links is None:
+            links = range(-1, pybullet.getNumJoints(body, physicsClientId=client))
+        children = [link for link in links if link >= 0]
+        states = (
+            pybullet.getLinkStates(
+                body, children, computeForwardKinematics=1, physicsClientId=client
+            )
+            if children
+            else []
+        )
+        base = (
+            pybullet.getBasePositionAndOrientation(body, physicsClientId=client)
+            if len(children) < len(links)
+            else None
+        )
+        positions = []
+        orientations = []
+        child = iter(states)
+        for link in links:
+            position, orientation = base if link < 0 else next(child)[:2]
+            positions.append(position)
+            orientations.append(orientation)
+        return np.array(positions).reshape(-1, 3), np.array(orientations).reshape(-1, 4)
+
+    def get_base_frames(self, names: Sequence[str]) -> np.ndarray:
+        """Returns the base centre-of-mass frames (N, 7) of bodies: position, then quaternion."""
+        client = self._id
+        frames = np.empty((len(names), 7))
+        for row, name in zip(frames, names, strict=True):
+            position, orientation = pybullet.getBasePositionAndOrientation(
+                self._body(name), physicsClientId=client
+            )
+            row[:3] = position
+            row[3:] = orientation
+        return frames
+
+    def create_visual_body(
+        self,
+        name: str,
+        geometry: str,
+        dimensions: Vector,
+        rgba_color: Vector,
+        mesh_file: str = "",
+        position: Vector = (0.0, 0.0, 0.0),
+        orientation: Vector = _IDENTITY_QUATERNION,
+    ) -> int:
+        """Creates a massless, visual-only body (no collision) at the world origin.
+
+        The shape sits at the given offset from the body's base frame, so teleporting the base to
+        a link's centre-of-mass frame puts a shape described by :meth:`get_visual_shapes` or
+        :meth:`get_collision_shapes` where it lies on that link.
+
+        Args:
+            name: Name to address the body by.
+            geometry: ``"box"``, ``"sphere"``, ``"capsule"``, ``"cylinder"`` or ``"mesh"``.
+            dimensions: As in :meth:`get_visual_shapes`.
+            rgba_color: Colour, components in [0, 1].
+            mesh_file: Mesh path, for ``"mesh"``.
+            position: Offset of the shape from the base frame.
+            orientation: Orientation of the shape in the base frame, quaternion (x, y, z, w).
+
+        Returns:
+            The PyBullet body id.
+
+        Raises:
+            ValueError: If the geometry cannot be drawn.
+        """
+        dims = [float(d) for d in dimensions]
+        kwargs: dict[str, object]
+        if geometry == "box":
+            shape_type, kwargs = pybullet.GEOM_BOX, {"halfExtents": [d / 2.0 for d in dims]}
+        elif geometry == "sphere":
+            shape_type, kwargs = pybullet.GEOM_SPHERE, {"radius": dims[0]}
+        elif geometry == "capsule":
+            shape_type, kwargs = pybullet.GEOM_CAPSULE, {"length": dims[0], "radius": dims[1]}
+        elif geometry == "cylinder":
+            shape_type, kwargs = pybullet.GEOM_CYLINDER, {"length": dims[0], "radius": dims[1]}
+        elif geometry == "mesh":
+            shape_type, kwargs = pybullet.GEOM_MESH, {"fileName": mesh_file, "meshScale": dims}
+        else:
+            raise ValueError(f"cannot draw a shape of geometry {geometry!r}")
+        visual = pybullet.createVisualShape(
+            shape_type,
+            rgbaColor=rgba_color,
+            visualFramePosition=position,
+            visualFrameOrientation=orientation,
+            physicsClientId=self._id,
+            **kwargs,
+        )
+        body_id = pybullet.createMultiBody(
+            baseMass=0.0,
+            baseCollisionShapeIndex=-1,
+            baseVisualShapeIndex=visual,
+            physicsClientId=self._id,
+        )
+        return self._register(name, body_id)
+
+    def set_base_poses(
+        self, names: Sequence[str], positions: np.ndarray, orientations: np.ndarray
+    ) -> None:
+        """Teleports the bases of several bodies.
+
+        Args:
+            names: Body names.
+            positions: Base positions (N, 3).
+            orientations: Base orientations (N, 4) as quaternions (x, y, z, w).
+        """
+        client = self._id
+        for name, position, orientation in zip(
+            names, np.asarray(positions).tolist(), np.asarray(orientations).tolist(), strict=True
+        ):
+            pybullet.resetBasePositionAndOrientation(
+                self._body(name), position, orientation, physicsClientId=client
+            )
+
+    def render(
+        self, width: int, height: int, view_matrix: np.ndarray, projection_matrix: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Rasterises the scene on the CPU with TinyRenderer (no shadows, no segmentation).
+
+        Args:
+            width: Image width in pixels.
+            height: Image height in pixels.
+            view_matrix: OpenGL view matrix (4, 4), world to camera coordinates.
+            projection_matrix: OpenGL projection matrix (4, 4).
+
+        Returns:
+            The colour image (height, width, 4) uint8 as RGBA and the depth buffer (height, width)
+            float32 in [0, 1], non-linear in distance; row 0 is the top of the image.
+        """
+        _, _, rgba, zbuffer, _ = pybullet.getCameraImage(
+            width,
+            height,
+            viewMatrix=np.asarray(view_matrix, dtype=np.float64).T.ravel().tolist(),
+            projectionMatrix=np.asarray(projection_matrix, dtype=np.float64).T.ravel().tolist(),
+            shadow=0,
+            renderer=pybullet.ER_TINY_RENDERER,
+            flags=pybullet.ER_NO_SEGMENTATION_MASK,
+            physicsClientId=self._id,
+        )
+        rgba = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)
+        zbuffer = np.asarray(zbuffer, dtype=np.float32).reshape(height, width)
+        return rgba, zbuffer
+
+    def get_contacts(
+        self, name: str, link: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Returns the contact points of one link found by the last physics step.
+
+        Args:
+            name: Body name.
+            link: Link index; -1 is the base.
+
+        Returns:
+            For N contact points: positions on the link (N, 3) in metres, contact normals
+            (N, 3) pointing from the other body towards the link, normal forces (N,) in N and
+            lateral friction forces (N, 3) in N (the two friction components along their
+            directions, summed); all vectors in the world frame.
+        """
+        points = pybullet.getContactPoints(
+            bodyA=self._body(name), linkIndexA=link, physicsClientId=self._id
+        )
+        n = len(points)
+        positions = np.zeros((n, 3))
+        normals = np.zeros((n, 3))
+        normal_forces = np.zeros(n)
+        friction = np.zeros((n, 3))
+        for i, point in enumerate(points):
+            positions[i] = point[5]
+            normals[i] = point[7]
+            normal_forces[i] = point[9]
+            friction[i] = np.multiply(point[10], point[11]) + np.multiply(point[12], point[13])
+        return positions, normals, normal_forces, friction

@@ -110,7 +110,33 @@ def compute_reward(
     del info
     validate_reward_type(reward_type)
     _validate_threshold(distance_threshold)
-    distance = goal_distance(achieved_goal, desired_goal)
+    return _reward(goal_distance(achieved_goal, desired_goal), reward_type, distance_threshold)
+
+
+def reward_from_distance(
+    distance: ArrayLike, *, reward_type: str, distance_threshold: float
+) -> np.ndarray:
+    """Reward for given goal distances, as :func:`compute_reward` gives for goals that far apart.
+
+    Lets a caller that needs the distance anyway (for success) compute it only once.
+
+    Args:
+        distance: Non-negative goal distances of any shape.
+        reward_type: ``"sparse"`` or ``"dense"``.
+        distance_threshold: Success radius for the sparse reward.
+
+    Returns:
+        Float64 rewards of the shape of ``distance``.
+
+    Raises:
+        ValueError: If ``reward_type`` is unknown or ``distance_threshold`` is not positive.
+    """
+    validate_reward_type(reward_type)
+    _validate_threshold(distance_threshold)
+    return _reward(np.asarray(distance, dtype=np.float64), reward_type, distance_threshold)
+
+
+def _reward(distance: np.ndarray, reward_type: str, distance_threshold: float) -> np.ndarray:
     if reward_type == "sparse":
         return np.where(distance <= distance_threshold, 0.0, -1.0)
     return -distance
@@ -136,12 +162,7 @@ def make_reward_fn(reward_type: str, distance_threshold: float) -> RewardFn:
     def reward_fn(
         achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any = None
     ) -> np.ndarray:
-        return compute_reward(
-            achieved_goal,
-            desired_goal,
-            info,
-            reward_type=reward_type,
-            distance_threshold=distance_threshold,
-        )
+        del info
+        return _reward(goal_distance(achieved_goal, desired_goal), reward_type, distance_threshold)
 
     return reward_fn

@@ -1,4 +1,4 @@
-"""Franka Emika Panda arm with Cartesian end-effector control."""
+"""Franka Emika Panda arm with Cartesian end-effector or joint-space control."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from typing import NamedTuple
 import numpy as np
 
 from grasp_sim.physics import PyBullet
+from grasp_sim.spec import validate_control_mode
 
 
 class JointState(NamedTuple):
@@ -19,19 +20,58 @@ class JointState(NamedTuple):
     efforts: np.ndarray
 
 
-class Panda:
-    """Panda arm driven by end-effector displacements solved with inverse kinematics.
+class ObservationField(NamedTuple):
+    """A named slice ``[start, stop)`` of an observation vector and the unit of its values."""
 
-    An action is ``[dx, dy, dz]`` (plus a finger-width command when the gripper is not blocked),
-    each component in [-1, 1]. The displacement is scaled by :attr:`EE_STEP` and added to the
-    current end-effector position; the resulting target is clipped to the workspace box and
-    converted to arm joint targets by inverse kinematics with the gripper pointing down.
+    name: str
+    start: int
+    stop: int
+    unit: str
+
+
+def build_layout(fields: Sequence[tuple[str, int, str]], start: int = 0) -> list[ObservationField]:
+    """Lays named fields out one after the other.
+
+    Args:
+        fields: ``(name, size, unit)`` triples in observation order.
+        start: Index of the first field.
+
+    Returns:
+        One :class:`ObservationField` per field, contiguous from ``start``.
+    """
+    layout = []
+    for name, size, unit in fields:
+        layout.append(ObservationField(name, start, start + size, unit))
+        start += size
+    return layout
+
+
+class Panda:
+    """Panda arm driven by normalised actions, in one of two control modes.
+
+    An action has components in [-1, 1]:
+
+    * ``"ee"`` mode: ``[dx, dy, dz]``, scaled by :attr:`EE_STEP` (metres) and added to the current
+      end-effector position; the target is clipped to the workspace box and converted to arm
+      joint targets by inverse kinematics with the gripper pointing down.
+    * ``"joints"`` mode: seven arm joint displacements, scaled by :attr:`JOINT_STEP` (radians)
+      and added to the current joint positions; the targets are clipped to the joint limits of
+      the URDF.
+
+    When the gripper is not blocked, a last component changes the finger width by up to
+    :attr:`FINGER_STEP` metres. A blocked gripper has its finger joints welded shut: a closed
+    gripper that cannot open, with no finger degrees of freedom for the solver to handle.
+
+    Besides the learning actions, :meth:`set_joint_targets` takes absolute joint targets and
+    :meth:`set_finger_target` a finger width with a force limit, for drivers that command the
+    robot like the real one. Motor targets persist until they are replaced, so the arm holds its
+    last target while only the fingers move.
 
     The robot state is read once per control step by :meth:`update_state` and cached, so the
     observation, the achieved goal and the next action all share one physics query.
 
     All positions and velocities are in the world frame (REP-103: x forward, y left, z up), whose
-    origin lies on the table top surface.
+    origin lies on the table top surface; the robot base stands at ``base_position``.
 
     Args:
         sim: Physics server to load the robot into.
@@ -39,18 +79,25 @@ class Panda:
         base_position: Position of the fixed base.
         workspace_low: Lower corner of the box end-effector targets are clipped to.
         workspace_high: Upper corner of the box end-effector targets are clipped to.
+        control_mode: ``"ee"`` or ``"joints"``.
+
+    Raises:
+        ValueError: If the workspace bounds or the control mode are invalid.
     """
 
     BODY_NAME = "panda"
     URDF = "franka_panda/panda.urdf"
     ARM_JOINTS = (0, 1, 2, 3, 4, 5, 6)
     FINGER_JOINTS = (9, 10)
+    FINGER_JOINT_NAMES = ("panda_finger_joint1", "panda_finger_joint2")
     JOINTS = ARM_JOINTS + FINGER_JOINTS
     EE_LINK = 11
     NEUTRAL_ANGLES = (0.00, 0.41, 0.00, -1.85, 0.00, 2.26, 0.79, 0.0, 0.0)
     JOINT_FORCES = (87.0, 87.0, 87.0, 87.0, 12.0, 120.0, 120.0, 170.0, 170.0)
+    FINGER_FORCE = JOINT_FORCES[-1]
     EE_ORIENTATION = (1.0, 0.0, 0.0, 0.0)
     EE_STEP = 0.05
+    JOINT_STEP = 0.05
     FINGER_STEP = 0.2
     MAX_FINGER_WIDTH = 0.08
     WORKSPACE_LOW = (-0.3, -0.3, 0.0)
@@ -63,9 +110,11 @@ class Panda:
         base_position: Sequence[float] = (-0.6, 0.0, 0.0),
         workspace_low: Sequence[float] = WORKSPACE_LOW,
         workspace_high: Sequence[float] = WORKSPACE_HIGH,
+        control_mode: str = "ee",
     ) -> None:
         self._sim = sim
         self.block_gripper = block_gripper
+        self.control_mode = validate_control_mode(control_mode)
         self.workspace_low = np.array(workspace_low, dtype=np.float64)
         self.workspace_high = np.array(workspace_high, dtype=np.float64)
         if self.workspace_low.shape != (3,) or not np.all(self.workspace_low < self.workspace_high):
@@ -73,23 +122,57 @@ class Panda:
                 f"workspace bounds must be 3-vectors with low < high, got {workspace_low} and "
                 f"{workspace_high}"
             )
-        sim.load_urdf(self.BODY_NAME, self.URDF, base_position, use_fixed_base=True)
-        sim.set_joint_angles(self.BODY_NAME, self.JOINTS, self.NEUTRAL_ANGLES)
+        self._controlled = self.ARM_JOINTS if block_gripper else self.JOINTS
+        sim.load_urdf(
+            self.BODY_NAME,
+            self.URDF,
+            base_position,
+            use_fixed_base=True,
+            fixed_joints=self.FINGER_JOINT_NAMES if block_gripper else (),
+        )
+        sim.set_joint_angles(
+            self.BODY_NAME, self._controlled, self.NEUTRAL_ANGLES[: len(self._controlled)]
+        )
         self.joint_names = sim.get_joint_names(self.BODY_NAME, self.JOINTS)
+        self.arm_joint_low, self.arm_joint_high = sim.get_joint_limits(
+            self.BODY_NAME, self.ARM_JOINTS
+        )
+        self.arm_joint_low.flags.writeable = False
+        self.arm_joint_high.flags.writeable = False
+        self._forces = np.array(self.JOINT_FORCES)
+        self._targets = np.array(self.NEUTRAL_ANGLES)
         self._ee_position = np.zeros(3)
         self._ee_velocity = np.zeros(3)
+        self._arm_angles = np.array(self.NEUTRAL_ANGLES[: len(self.ARM_JOINTS)])
         self._finger_width = 0.0
-        self.update_state()
+        self.reset()
 
     @property
     def action_dim(self) -> int:
         """Number of action components."""
-        return 3 if self.block_gripper else 4
+        arm = 3 if self.control_mode == "ee" else len(self.ARM_JOINTS)
+        return arm if self.block_gripper else arm + 1
 
     @property
     def observation_dim(self) -> int:
         """Number of proprioceptive observation components."""
         return 6 if self.block_gripper else 7
+
+    @staticmethod
+    def observation_layout(block_gripper: bool) -> list[ObservationField]:
+        """Describes the proprioceptive observation returned by :meth:`get_obs`.
+
+        Args:
+            block_gripper: Whether the gripper is blocked (no finger width in the observation).
+
+        Returns:
+            ``ee_position`` (m) and ``ee_linear_velocity`` (m/s), world frame, then
+            ``finger_width`` (m) when the gripper is not blocked.
+        """
+        fields = [("ee_position", 3, "m"), ("ee_linear_velocity", 3, "m/s")]
+        if not block_gripper:
+            fields.append(("finger_width", 1, "m"))
+        return build_layout(fields)
 
     @property
     def ee_position(self) -> np.ndarray:
@@ -103,43 +186,108 @@ class Panda:
 
     @property
     def finger_width(self) -> float:
-        """Distance between the fingers in metres at the last state update."""
+        """Distance between the fingers in metres at the last state update.
+
+        Always 0 when the gripper is blocked; :meth:`measure_finger_width` queries it anyway.
+        """
         return self._finger_width
 
+    def reset(self) -> None:
+        """Returns the motor targets to the neutral pose and refreshes the cached state.
+
+        Called after the simulation has been restored to its initial state.
+        """
+        self._targets[:] = self.NEUTRAL_ANGLES
+        self._forces[:] = self.JOINT_FORCES
+        self.update_state()
+
     def update_state(self) -> None:
-        """Reads the end-effector state (and finger width) from the simulation into the cache."""
+        """Reads the end-effector state (and the joints the action needs) into the cache."""
         position, velocity = self._sim.get_link_state(self.BODY_NAME, self.EE_LINK)
         position.flags.writeable = False
         velocity.flags.writeable = False
         self._ee_position = position
         self._ee_velocity = velocity
-        if not self.block_gripper:
+        if self.control_mode == "joints":
+            angles = self._sim.get_joint_angles(self.BODY_NAME, self._controlled)
+            self._arm_angles = angles[: len(self.ARM_JOINTS)]
+            if not self.block_gripper:
+                self._finger_width = float(angles[-2] + angles[-1])
+        elif not self.block_gripper:
             self._finger_width = float(
                 self._sim.get_joint_angles(self.BODY_NAME, self.FINGER_JOINTS).sum()
             )
 
+    def measure_finger_width(self) -> float:
+        """Queries the distance between the fingers in metres, even when the gripper is blocked."""
+        return float(self._sim.get_joint_angles(self.BODY_NAME, self.FINGER_JOINTS).sum())
+
     def set_action(self, action: np.ndarray) -> None:
-        """Sets joint motor targets for one control step.
+        """Sets joint motor targets for one control step from a normalised action.
 
         Args:
             action: Float array of shape ``(action_dim,)`` with components in [-1, 1].
         """
-        target = np.clip(
-            self._ee_position + action[:3] * self.EE_STEP, self.workspace_low, self.workspace_high
-        )
-        arm_angles = self._sim.inverse_kinematics(
-            self.BODY_NAME, self.EE_LINK, target, self.EE_ORIENTATION
-        )[: len(self.ARM_JOINTS)]
-        if self.block_gripper:
-            finger_angle = 0.0
+        n_arm = self.action_dim - (0 if self.block_gripper else 1)
+        if self.control_mode == "ee":
+            target = np.clip(
+                self._ee_position + action[:3] * self.EE_STEP,
+                self.workspace_low,
+                self.workspace_high,
+            )
+            arm_angles = self._sim.inverse_kinematics(
+                self.BODY_NAME, self.EE_LINK, target, self.EE_ORIENTATION
+            )[: len(self.ARM_JOINTS)]
         else:
-            width = self._finger_width + float(action[3]) * self.FINGER_STEP
-            finger_angle = min(max(width, 0.0), self.MAX_FINGER_WIDTH) / 2.0
+            arm_angles = np.clip(
+                self._arm_angles + action[:n_arm] * self.JOINT_STEP,
+                self.arm_joint_low,
+                self.arm_joint_high,
+            )
+        self._targets[: len(self.ARM_JOINTS)] = arm_angles
+        if not self.block_gripper:
+            self._set_finger(self._finger_width + float(action[n_arm]) * self.FINGER_STEP)
+        self._forces[-2:] = self.FINGER_FORCE
+        self._apply()
+
+    def set_joint_targets(self, positions: np.ndarray, finger_width: float | None) -> None:
+        """Sets absolute arm joint targets, clipped to the joint limits.
+
+        Args:
+            positions: Finite arm joint targets (7,) in radians.
+            finger_width: Finite finger width target in metres, clipped to
+                [0, :attr:`MAX_FINGER_WIDTH`] and held with the default finger force; ``None``
+                keeps the current finger target and force. Must be ``None`` when the gripper is
+                blocked.
+        """
+        self._targets[: len(self.ARM_JOINTS)] = np.clip(
+            positions, self.arm_joint_low, self.arm_joint_high
+        )
+        if finger_width is not None:
+            self._set_finger(finger_width)
+            self._forces[-2:] = self.FINGER_FORCE
+        self._apply()
+
+    def set_finger_target(self, width: float, force: float) -> None:
+        """Sets the finger width target, the arm holding its target.
+
+        Args:
+            width: Target distance between the fingers in metres, clipped to
+                [0, :attr:`MAX_FINGER_WIDTH`].
+            force: Maximum force of each finger motor in newtons; the grasping force on an
+                object held between the fingers.
+        """
+        self._set_finger(width)
+        self._forces[-2:] = force
+        self._apply()
+
+    def _set_finger(self, width: float) -> None:
+        self._targets[-2:] = min(max(width, 0.0), self.MAX_FINGER_WIDTH) / 2.0
+
+    def _apply(self) -> None:
+        n = len(self._controlled)
         self._sim.control_joints(
-            self.BODY_NAME,
-            self.JOINTS,
-            np.append(arm_angles, (finger_angle, finger_angle)),
-            self.JOINT_FORCES,
+            self.BODY_NAME, self._controlled, self._targets[:n], self._forces[:n]
         )
 
     def get_obs(self) -> np.ndarray:
@@ -147,11 +295,16 @@ class Panda:
 
         Returns:
             End-effector position (m) and linear velocity (m/s), followed by the finger width (m)
-            when the gripper is not blocked; shape ``(observation_dim,)``.
+            when the gripper is not blocked; shape ``(observation_dim,)``. See
+            :meth:`observation_layout`.
         """
         if self.block_gripper:
             return np.concatenate((self._ee_position, self._ee_velocity))
         return np.concatenate((self._ee_position, self._ee_velocity, (self._finger_width,)))
+
+    def ee_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Queries the end-effector pose: position (3,) in metres, quaternion (x, y, z, w)."""
+        return self._sim.get_link_pose(self.BODY_NAME, self.EE_LINK)
 
     def joint_state(self) -> JointState:
         """Queries the 7 arm joints and the 2 finger joints.

@@ -20,6 +20,25 @@ N_SUBSTEPS = 20
 """Physics steps per control step (25 Hz control)."""
 MAX_EPISODE_STEPS = 50
 """Control steps per episode."""
+CONTROL_MODES = ("ee", "joints")
+"""Action spaces: end-effector displacements or arm joint displacements."""
+
+
+def validate_control_mode(control_mode: str) -> str:
+    """Checks a control mode name.
+
+    Args:
+        control_mode: ``"ee"`` or ``"joints"``.
+
+    Returns:
+        The validated control mode.
+
+    Raises:
+        ValueError: If the control mode is unknown.
+    """
+    if control_mode not in CONTROL_MODES:
+        raise ValueError(f"unknown control_mode {control_mode!r}; expected one of {CONTROL_MODES}")
+    return control_mode
 
 
 @dataclass(frozen=True)
@@ -37,6 +56,8 @@ class TaskSpec:
         distance_threshold: Success radius in metres.
         max_episode_steps: Steps after which an episode is truncated.
         control_dt: Simulated seconds per step.
+        control_mode: ``"ee"`` when the action moves the end effector in Cartesian space,
+            ``"joints"`` when it moves the 7 arm joints; see :data:`CONTROL_MODES`.
     """
 
     task: str
@@ -49,9 +70,11 @@ class TaskSpec:
     distance_threshold: float = 0.05
     max_episode_steps: int = MAX_EPISODE_STEPS
     control_dt: float = TIMESTEP * N_SUBSTEPS
+    control_mode: str = "ee"
 
     def __post_init__(self) -> None:
         rewards.validate_reward_type(self.reward_type)
+        validate_control_mode(self.control_mode)
         for name in ("observation_dim", "goal_dim", "action_dim", "max_episode_steps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:

@@ -1,4 +1,8 @@
-"""Goal-conditioned tasks: the scene, the goal and what counts as achieving it."""
+"""Goal-conditioned tasks: the scene, the goal and what counts as achieving it.
+
+All positions are in the world frame (REP-103: x forward, y left, z up) whose origin lies on the
+table top surface, 0.6 m in front of the robot base.
+"""
 
 from __future__ import annotations
 
@@ -11,12 +15,21 @@ import numpy as np
 
 from grasp_sim import rewards
 from grasp_sim.physics import PyBullet
-from grasp_sim.robot import Panda
+from grasp_sim.robot import ObservationField, Panda, build_layout
+
+Pose = tuple[np.ndarray, np.ndarray]
+"""A position (3,) in metres and an orientation quaternion (x, y, z, w)."""
+
+_IDENTITY_QUATERNION = np.array([0.0, 0.0, 0.0, 1.0])
+_GOAL_COLOUR = (0.1, 0.9, 0.1, 0.3)
+_OBJECT_COLOUR = (0.1, 0.1, 0.9, 1.0)
 
 
 @dataclass(frozen=True)
 class SamplingBox:
     """Axis-aligned box that positions are sampled from uniformly.
+
+    A degenerate side (``low == high``) fixes that coordinate.
 
     Attributes:
         low: Lower corner.
@@ -32,6 +45,17 @@ class SamplingBox:
         half = side / 2.0
         return cls(tuple(c - half for c in centre), tuple(c + half for c in centre))
 
+    @classmethod
+    def rectangle(
+        cls, centre: Sequence[float], x_side: float, y_side: float, z_side: float = 0.0
+    ) -> SamplingBox:
+        """Builds a box with the given edge lengths centred at ``centre``."""
+        half = (x_side / 2.0, y_side / 2.0, z_side / 2.0)
+        return cls(
+            tuple(c - h for c, h in zip(centre, half, strict=True)),
+            tuple(c + h for c, h in zip(centre, half, strict=True)),
+        )
+
     def sample(self, rng: np.random.Generator) -> np.ndarray:
         """Draws one point uniformly from the box."""
         return rng.uniform(self.low, self.high)
@@ -45,10 +69,13 @@ class SamplingBox:
 class Task(abc.ABC):
     """A goal-conditioned task built on a table in front of the robot.
 
-    The scene is a floor plane, a table whose top surface lies at z = 0, and whatever a
-    subclass adds. Subclasses set the class attributes, sample the goal in :meth:`reset` and
-    report observations from state that is already cached where possible, so that a control step
-    costs as few physics queries as it can.
+    The scene is a floor, a table whose top surface lies at z = 0, and whatever a subclass adds.
+    Subclasses set the class attributes, sample the goal in :meth:`reset` and report
+    observations from state cached by :meth:`update_state`, so that a control step costs as few
+    physics queries as it can.
+
+    The full observation is the robot's proprioceptive observation followed by the task's;
+    :meth:`observation_layout` names its slices.
 
     Args:
         sim: Physics server to build the scene in.
@@ -65,6 +92,7 @@ class Task(abc.ABC):
     table_width: ClassVar[float] = 0.7
     table_height: ClassVar[float] = 0.4
     table_x_offset: ClassVar[float] = -0.3
+    has_object: ClassVar[bool] = False
 
     def __init__(self, sim: PyBullet, robot: Panda) -> None:
         self._sim = sim
@@ -90,15 +118,43 @@ class Task(abc.ABC):
         """The desired goal of the current episode, shape ``(goal_dim,)``."""
         return self._goal.copy()
 
+    @classmethod
+    def task_observation_layout(cls) -> list[tuple[str, int, str]]:
+        """The task's own observation fields as ``(name, size, unit)``, in order."""
+        return []
+
+    @classmethod
+    def observation_layout(cls) -> list[ObservationField]:
+        """Names the slices of the full observation (robot part, then task part).
+
+        Returns:
+            ``(name, start, stop, unit)`` entries covering the whole observation (the robot's
+            part and then :attr:`observation_dim` task values) without gaps, world frame.
+        """
+        robot = Panda.observation_layout(cls.block_gripper)
+        return robot + build_layout(cls.task_observation_layout(), start=robot[-1].stop)
+
     @abc.abstractmethod
-    def reset(self, rng: np.random.Generator) -> None:
+    def reset(
+        self,
+        rng: np.random.Generator,
+        goal: np.ndarray | None = None,
+        object_position: np.ndarray | None = None,
+    ) -> None:
         """Samples a new goal (and task objects) for an episode.
 
-        Called after the simulation has been restored to its initial state.
+        Called after the simulation has been restored to its initial state. The samples are
+        drawn even when overridden, so that the random stream does not depend on the overrides.
 
         Args:
             rng: The environment's random generator; the only source of randomness.
+            goal: Replaces the sampled goal when given; already validated.
+            object_position: Replaces the sampled object position when given; already validated.
         """
+
+    def update_state(self) -> None:
+        """Reads the task's physical state (if any) into the cache, once per control step."""
+        return None
 
     @abc.abstractmethod
     def get_obs(self) -> np.ndarray:
@@ -108,6 +164,14 @@ class Task(abc.ABC):
     def get_achieved_goal(self) -> np.ndarray:
         """Returns the achieved goal, shape ``(goal_dim,)``."""
 
+    def check_state(self) -> str | None:
+        """Describes a physically implausible task state, or returns ``None`` when it is sound."""
+        return None
+
+    def poses(self) -> dict[str, Pose]:
+        """Poses of the task's named things: always ``"goal"``, ``"object"`` if there is one."""
+        return {"goal": (self._goal.copy(), _IDENTITY_QUATERNION.copy())}
+
     def is_success(self, achieved_goal: np.ndarray, desired_goal: np.ndarray) -> bool:
         """Whether ``achieved_goal`` is within :attr:`distance_threshold` of ``desired_goal``."""
         return bool(rewards.is_success(achieved_goal, desired_goal, self.distance_threshold))
@@ -115,6 +179,14 @@ class Task(abc.ABC):
 
 class Reach(Task):
     """Move the end effector to a goal position shown by a green ghost sphere.
+
+    Observation (6 values, world frame)::
+
+        [0:3]  ee_position          m
+        [3:6]  ee_linear_velocity   m/s
+
+    The achieved goal is the end-effector position. The goal is sampled uniformly in a 0.3 m
+    cube centred 0.15 m above the table centre: x, y in [-0.15, 0.15], z in [0, 0.3].
 
     Args:
         sim: Physics server to build the scene in.
@@ -134,12 +206,19 @@ class Reach(Task):
             radius=self.GOAL_RADIUS,
             mass=0.0,
             position=self._goal,
-            rgba_color=(0.1, 0.9, 0.1, 0.3),
+            rgba_color=_GOAL_COLOUR,
             ghost=True,
         )
 
-    def reset(self, rng: np.random.Generator) -> None:
-        self._goal = self.goal_range.sample(rng)
+    def reset(
+        self,
+        rng: np.random.Generator,
+        goal: np.ndarray | None = None,
+        object_position: np.ndarray | None = None,
+    ) -> None:
+        del object_position
+        sampled = self.goal_range.sample(rng)
+        self._goal = sampled if goal is None else np.array(goal, dtype=np.float64)
         self._sim.set_base_pose("goal", self._goal)
 
     def get_obs(self) -> np.ndarray:
@@ -147,3 +226,232 @@ class Reach(Task):
 
     def get_achieved_goal(self) -> np.ndarray:
         return self._robot.ee_position.copy()
+
+
+class ObjectTask(Task):
+    """A task about moving one rigid object (the ``"object"`` body) to a goal position.
+
+    The task observation is the object's state, world frame::
+
+        object_position          3   m
+        object_euler_xyz         3   rad   roll, pitch, yaw: rotations about the world x, y and
+                                           z axes applied in that order (R = Rz Ry Rx)
+        object_linear_velocity   3   m/s
+        object_angular_velocity  3   rad/s
+
+    The achieved goal is the object position. Each episode the object starts upright and at
+    rest at a position sampled from :attr:`object_range`; the goal is shown by a ghost marker of
+    the object's shape.
+
+    An object farther than :attr:`max_object_distance` from the table top centre, below the
+    floor, faster than :attr:`max_object_speed` or with a non-finite state is reported by
+    :meth:`check_state` as a physics failure.
+
+    Args:
+        sim: Physics server to build the scene in.
+        robot: The robot acting in the scene.
+    """
+
+    has_object = True
+    observation_dim = 12
+    object_range: ClassVar[SamplingBox]
+    object_mass: ClassVar[float] = 1.0
+    max_object_distance: ClassVar[float] = 2.0
+    max_object_speed: ClassVar[float] = 20.0
+
+    def __init__(self, sim: PyBullet, robot: Panda) -> None:
+        super().__init__(sim, robot)
+        self._create_object()
+        self._table_centre = np.array([self.table_x_offset, 0.0, 0.0])
+        self._floor_z = -self.table_height - 0.05
+        self._object_position = np.zeros(3)
+        self._object_orientation = _IDENTITY_QUATERNION.copy()
+        self._object_obs = np.zeros(self.observation_dim)
+
+    @classmethod
+    def task_observation_layout(cls) -> list[tuple[str, int, str]]:
+        return [
+            ("object_position", 3, "m"),
+            ("object_euler_xyz", 3, "rad"),
+            ("object_linear_velocity", 3, "m/s"),
+            ("object_angular_velocity", 3, "rad/s"),
+        ]
+
+    @abc.abstractmethod
+    def _create_object(self) -> None:
+        """Creates the ``"object"`` body and the ``"goal"`` ghost marker."""
+
+    def _sample_goal(self, rng: np.random.Generator) -> np.ndarray:
+        return self.goal_range.sample(rng)
+
+    def reset(
+        self,
+        rng: np.random.Generator,
+        goal: np.ndarray | None = None,
+        object_position: np.ndarray | None = None,
+    ) -> None:
+        sampled_goal = self._sample_goal(rng)
+        sampled_object = self.object_range.sample(rng)
+        self._goal = sampled_goal if goal is None else np.array(goal, dtype=np.float64)
+        start = sampled_object if object_position is None else object_position
+        self._sim.set_base_pose("goal", self._goal)
+        self._sim.set_base_pose("object", start)
+        self.update_state()
+
+    def update_state(self) -> None:
+        position, orientation, linear, angular = self._sim.get_base_state("object")
+        self._object_position = position
+        self._object_orientation = orientation
+        self._object_obs = np.concatenate(
+            (position, self._sim.euler_from_quaternion(orientation), linear, angular)
+        )
+
+    def get_obs(self) -> np.ndarray:
+        return self._object_obs.copy()
+
+    def get_achieved_goal(self) -> np.ndarray:
+        return self._object_position.copy()
+
+    def check_state(self) -> str | None:
+        if not np.isfinite(self._object_obs).all():
+            return "non-finite object state"
+        distance = float(np.linalg.norm(self._object_position - self._table_centre))
+        if distance > self.max_object_distance:
+            return (
+                f"object {distance:.2f} m from the table centre, beyond "
+                f"{self.max_object_distance:.2f} m"
+            )
+        if self._object_position[2] < self._floor_z:
+            return f"object below the floor (z = {self._object_position[2]:.2f} m)"
+        speed = float(np.linalg.norm(self._object_obs[6:9]))
+        if speed > self.max_object_speed:
+            return f"object moving at {speed:.1f} m/s, above {self.max_object_speed:.1f} m/s"
+        return None
+
+    def poses(self) -> dict[str, Pose]:
+        poses = super().poses()
+        poses["object"] = (self._object_position.copy(), self._object_orientation.copy())
+        return poses
+
+    def object_in_bounds(self, position: np.ndarray) -> bool:
+        """Whether a start position passes :meth:`check_state`'s distance and floor limits."""
+        distance = float(np.linalg.norm(np.asarray(position) - self._table_centre))
+        return distance <= self.max_object_distance and position[2] >= self._floor_z
+
+
+class Push(ObjectTask):
+    """Push a 40 mm cube across the table to a goal on the table; the gripper stays closed.
+
+    Observation (18 values, world frame)::
+
+        [0:3]    ee_position              m
+        [3:6]    ee_linear_velocity       m/s
+        [6:9]    object_position          m
+        [9:12]   object_euler_xyz         rad
+        [12:15]  object_linear_velocity   m/s
+        [15:18]  object_angular_velocity  rad/s
+
+    The cube (1 kg) starts at x, y in [-0.15, 0.15] resting on the table (z = 0.02); the goal is
+    sampled from the same square at the same height.
+
+    Args:
+        sim: Physics server to build the scene in.
+        robot: The robot acting in the scene.
+    """
+
+    name = "push"
+    OBJECT_SIZE = 0.04
+    object_range = SamplingBox.rectangle((0.0, 0.0, OBJECT_SIZE / 2), 0.3, 0.3)
+    goal_range = SamplingBox.rectangle((0.0, 0.0, OBJECT_SIZE / 2), 0.3, 0.3)
+
+    def _create_object(self) -> None:
+        half = (self.OBJECT_SIZE / 2,) * 3
+        start = self.object_range.low
+        self._sim.create_box("object", half, self.object_mass, start, _OBJECT_COLOUR)
+        self._sim.create_box("goal", half, 0.0, start, _GOAL_COLOUR, ghost=True)
+
+
+class Slide(ObjectTask):
+    """Slide a low-friction puck along a long table to a goal beyond the robot's reach.
+
+    Observation (18 values, world frame)::
+
+        [0:3]    ee_position              m
+        [3:6]    ee_linear_velocity       m/s
+        [6:9]    object_position          m
+        [9:12]   object_euler_xyz         rad
+        [12:15]  object_linear_velocity   m/s
+        [15:18]  object_angular_velocity  rad/s
+
+    The puck is a 1 kg cylinder of 60 mm diameter and 30 mm height with a lateral friction
+    coefficient of 0.04; the table is 1.9 m long. The puck starts at x, y in [-0.05, 0.05]
+    resting on the table (z = 0.015); the goal lies on the table at x in [0.25, 0.55] and y in
+    [-0.15, 0.15], 0.2 m to 0.6 m ahead of the puck. The gripper stays closed.
+
+    Args:
+        sim: Physics server to build the scene in.
+        robot: The robot acting in the scene.
+    """
+
+    name = "slide"
+    PUCK_RADIUS = 0.03
+    PUCK_HEIGHT = 0.03
+    PUCK_FRICTION = 0.04
+    table_length = 1.9
+    table_x_offset = -0.1
+    max_object_distance = 2.5
+    object_range = SamplingBox.rectangle((0.0, 0.0, PUCK_HEIGHT / 2), 0.1, 0.1)
+    goal_range = SamplingBox.rectangle((0.4, 0.0, PUCK_HEIGHT / 2), 0.3, 0.3)
+
+    def _create_object(self) -> None:
+        start = self.object_range.low
+        self._sim.create_cylinder(
+            "object",
+            self.PUCK_RADIUS,
+            self.PUCK_HEIGHT,
+            self.object_mass,
+            start,
+            _OBJECT_COLOUR,
+            lateral_friction=self.PUCK_FRICTION,
+        )
+        self._sim.create_cylinder(
+            "goal", self.PUCK_RADIUS, self.PUCK_HEIGHT, 0.0, start, _GOAL_COLOUR, ghost=True
+        )
+
+
+class PickAndPlace(Push):
+    """Pick up a 40 mm cube and place it at a goal that may be in the air.
+
+    Observation (19 values, world frame)::
+
+        [0:3]    ee_position              m
+        [3:6]    ee_linear_velocity       m/s
+        [6:7]    finger_width             m
+        [7:10]   object_position          m
+        [10:13]  object_euler_xyz         rad
+        [13:16]  object_linear_velocity   m/s
+        [16:19]  object_angular_velocity  rad/s
+
+    The action has a fourth component that opens (+) or closes (-) the fingers. The cube (1 kg)
+    starts at x, y in [-0.15, 0.15] on the table; the goal has x, y in [-0.15, 0.15] and its
+    centre z in [0.02, 0.22] m, except that with probability :attr:`TABLE_GOAL_PROBABILITY` it
+    lies on the table (z = 0.02).
+
+    Args:
+        sim: Physics server to build the scene in.
+        robot: The robot acting in the scene.
+    """
+
+    name = "pick_and_place"
+    block_gripper = False
+    MAX_GOAL_HEIGHT = 0.2
+    TABLE_GOAL_PROBABILITY = 0.3
+    goal_range = SamplingBox(
+        (-0.15, -0.15, Push.OBJECT_SIZE / 2), (0.15, 0.15, Push.OBJECT_SIZE / 2 + MAX_GOAL_HEIGHT)
+    )
+
+    def _sample_goal(self, rng: np.random.Generator) -> np.ndarray:
+        goal = self.goal_range.sample(rng)
+        if rng.random() < self.TABLE_GOAL_PROBABILITY:
+            goal[2] = self.OBJECT_SIZE / 2
+        return goal

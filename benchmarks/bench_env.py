@@ -1,0 +1,130 @@
+"""Environment steps per second with random actions: grasp_sim against panda-gym.
+
+Measures the in-process :class:`grasp_sim.env.GoalEnvCore` (and its gymnasium wrapper, when
+gymnasium is installed) for every task and, when ``panda_gym`` is importable, the matching
+panda-gym 3 environment (``PandaReach-v3`` ...) in the same process. The environments take turns
+one episode (a reset and 50 steps) at a time, in an order that flips every round, so that other
+load on the machine affects them alike; the table gives the median over rounds of the steps per
+second (reset time included) and the median over rounds of the per-round speed ratio. Both
+simulators advance 20 physics steps of 2 ms per control step and use the same random actions.
+
+Usage::
+
+    PYTHONPATH=ros2_ws/src/grasp_sim python benchmarks/bench_env.py [--rounds N] [--tasks ...]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import statistics
+import time
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from grasp_sim.env import TASKS, GoalEnvCore
+
+EPISODE_STEPS = 50
+PANDA_GYM_IDS = {
+    "reach": "PandaReach-v3",
+    "push": "PandaPush-v3",
+    "slide": "PandaSlide-v3",
+    "pick_and_place": "PandaPickAndPlace-v3",
+}
+
+StepFn = Callable[[np.ndarray], Any]
+ResetFn = Callable[[int], Any]
+
+
+def time_episode(reset: ResetFn, step: StepFn, actions: np.ndarray, seed: int) -> float:
+    """Resets and steps through ``actions``; returns the elapsed seconds."""
+    start = time.perf_counter()
+    reset(seed)
+    for action in actions:
+        step(action)
+    return time.perf_counter() - start
+
+
+def make_ours(task: str) -> tuple[ResetFn, StepFn, Callable[[], None], int]:
+    env = GoalEnvCore(task=task)
+    return (lambda seed: env.reset(seed=seed)), env.step, env.close, env.spec.action_dim
+
+
+def make_ours_gym(task: str) -> tuple[ResetFn, StepFn, Callable[[], None], int] | None:
+    try:
+        from grasp_sim.gym_env import GraspGoalEnv
+    except ImportError:
+        return None
+    env = GraspGoalEnv(task=task)
+    return (lambda seed: env.reset(seed=seed)), env.step, env.close, env.action_space.shape[0]
+
+
+def make_panda_gym(task: str) -> tuple[ResetFn, StepFn, Callable[[], None], int] | None:
+    try:
+        import gymnasium
+        import panda_gym  # noqa: F401  (registers the environments)
+    except ImportError:
+        return None
+    env = gymnasium.make(PANDA_GYM_IDS[task]).unwrapped
+    return (lambda seed: env.reset(seed=seed)), env.step, env.close, env.action_space.shape[0]
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--rounds", type=int, default=60, help="timed episodes per environment")
+    parser.add_argument("--tasks", nargs="+", default=list(TASKS), choices=list(TASKS))
+    args = parser.parse_args()
+
+    makers = {"ours": make_ours, "ours (gym)": make_ours_gym, "panda-gym": make_panda_gym}
+    rates: dict[tuple[str, str], list[float]] = {}
+    ratios: dict[str, list[float]] = {}
+    for task in args.tasks:
+        envs = {}
+        for label, make in makers.items():
+            made = make(task)
+            if made is not None:
+                envs[label] = made
+        action_dims = {made[3] for made in envs.values()}
+        if len(action_dims) != 1:
+            raise RuntimeError(f"{task}: action dimensions differ: {action_dims}")
+        rng = np.random.default_rng(0)
+        action_dim = action_dims.pop()
+        for reset, step, _, _ in envs.values():  # warm-up
+            time_episode(reset, step, np.zeros((EPISODE_STEPS, action_dim), np.float32), seed=0)
+        order = list(envs)
+        for round_index in range(args.rounds):
+            actions = rng.uniform(-1.0, 1.0, (EPISODE_STEPS, action_dim)).astype(np.float32)
+            elapsed = {}
+            for label in order if round_index % 2 == 0 else order[::-1]:
+                reset, step, _, _ = envs[label]
+                elapsed[label] = time_episode(reset, step, actions, seed=round_index)
+                rates.setdefault((task, label), []).append(EPISODE_STEPS / elapsed[label])
+            if "panda-gym" in elapsed:
+                ratios.setdefault(task, []).append(elapsed["panda-gym"] / elapsed["ours"])
+        for _, _, close, _ in envs.values():
+            close()
+
+    labels = [label for label in makers if any((t, label) in rates for t in args.tasks)]
+    print(
+        f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, load average "
+        f"{os.getloadavg()[0]:.2f}; {args.rounds} episodes of {EPISODE_STEPS} steps per "
+        "environment; median steps/s"
+    )
+    header = f"{'task':<16}" + "".join(f"{label:>14}" for label in labels)
+    if ratios:
+        header += f"{'ours/panda-gym':>16}"
+    print(header)
+    for task in args.tasks:
+        row = f"{task:<16}"
+        for label in labels:
+            row += f"{statistics.median(rates.get((task, label), [float('nan')])):>14.0f}"
+        if task in ratios:
+            row += f"{statistics.median(ratios[task]):>15.2f}x"
+        print(row)
+
+
+if __name__ == "__main__":
+    main()
