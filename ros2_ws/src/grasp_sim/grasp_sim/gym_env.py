@@ -1,0 +1,182 @@
+"""Gymnasium goal-conditioned environments around :class:`grasp_sim.env.GoalEnvCore`.
+
+Importing this module registers the environments (see :func:`register_envs`), so that::
+
+    import gymnasium
+    import grasp_sim.gym_env  # noqa: F401
+
+    env = gymnasium.make("GraspPushDense-v0")
+
+Every task comes in four variants: ``Grasp<Task>-v0`` (sparse reward, end-effector control),
+``Grasp<Task>Dense-v0`` (dense reward), ``Grasp<Task>Joints-v0`` (joint control) and
+``Grasp<Task>JointsDense-v0``; ``<Task>`` is ``Reach``, ``Push``, ``Slide`` or ``PickAndPlace``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium
+import numpy as np
+from gymnasium import spaces
+from numpy.typing import ArrayLike
+
+from grasp_sim import rewards
+from grasp_sim.env import TASKS, GoalEnvCore, Observation
+from grasp_sim.spec import MAX_EPISODE_STEPS
+
+ENV_VERSION = "v0"
+TASK_IDS = {
+    "reach": "Reach",
+    "push": "Push",
+    "slide": "Slide",
+    "pick_and_place": "PickAndPlace",
+}
+"""Task names and the CamelCase names used in environment ids."""
+VARIANTS = {
+    "": {"reward_type": "sparse", "control_mode": "ee"},
+    "Dense": {"reward_type": "dense", "control_mode": "ee"},
+    "Joints": {"reward_type": "sparse", "control_mode": "joints"},
+    "JointsDense": {"reward_type": "dense", "control_mode": "joints"},
+}
+"""Environment id suffixes and the keyword arguments they stand for."""
+
+
+class GraspGoalEnv(gymnasium.Env):
+    """A goal-conditioned gymnasium environment (the ``GoalEnv`` dictionary convention).
+
+    Observations are dictionaries of float64 vectors: ``"observation"`` (laid out as
+    :meth:`GoalEnvCore.observation_layout` says), ``"achieved_goal"`` and ``"desired_goal"``.
+    Actions are float32 vectors in [-1, 1]. :meth:`compute_reward` recomputes rewards for any
+    batch of goals, for hindsight relabelling. Episodes are truncated after
+    ``spec.max_episode_steps`` steps (also on a physics failure, with ``info["physics_error"]``)
+    and never terminate.
+
+    Args:
+        task: Task name, a key of :data:`grasp_sim.env.TASKS`.
+        reward_type: ``"sparse"`` or ``"dense"``.
+        control_mode: ``"ee"`` or ``"joints"``.
+        render_mode: Only ``None``: the environment does not render.
+
+    Attributes:
+        core: The wrapped environment core, for the driver-style commands and poses.
+        task_spec: The core's interface description (gymnasium's ``spec`` is the registration).
+
+    Raises:
+        ValueError: If an argument is unknown.
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}
+
+    def __init__(
+        self,
+        task: str = "reach",
+        reward_type: str = "sparse",
+        control_mode: str = "ee",
+        render_mode: str | None = None,
+    ) -> None:
+        if render_mode is not None:
+            raise ValueError(f"render_mode must be None, got {render_mode!r}")
+        self.render_mode = render_mode
+        self.core = GoalEnvCore(task=task, reward_type=reward_type, control_mode=control_mode)
+        self.task_spec = self.core.spec
+        vector = {
+            "observation": self.task_spec.observation_dim,
+            "achieved_goal": self.task_spec.goal_dim,
+            "desired_goal": self.task_spec.goal_dim,
+        }
+        self.observation_space = spaces.Dict(
+            {
+                key: spaces.Box(-np.inf, np.inf, shape=(dim,), dtype=np.float64)
+                for key, dim in vector.items()
+            }
+        )
+        self.action_space = spaces.Box(
+            self.task_spec.action_low,
+            self.task_spec.action_high,
+            shape=(self.task_spec.action_dim,),
+            dtype=np.float32,
+        )
+        self._reward_fn = rewards.make_reward_fn(
+            self.task_spec.reward_type, self.task_spec.distance_threshold
+        )
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Observation, dict[str, Any]]:
+        """Starts an episode.
+
+        Args:
+            seed: Seeds the episode sampling; the same seed and actions reproduce an episode.
+            options: Optional ``"goal"`` and ``"object_position"`` overrides, as for
+                :meth:`GoalEnvCore.reset`.
+
+        Returns:
+            The first observation and an info dictionary with ``"is_success"``.
+        """
+        super().reset(seed=seed)
+        options = options or {}
+        obs = self.core.reset(
+            seed=seed, goal=options.get("goal"), object_position=options.get("object_position")
+        )
+        obs = {key: value.copy() for key, value in obs.items()}
+        success = bool(
+            rewards.is_success(
+                obs["achieved_goal"], obs["desired_goal"], self.task_spec.distance_threshold
+            )
+        )
+        return obs, {"is_success": success}
+
+    def step(self, action: ArrayLike) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
+        """Applies an action for one control step; see :meth:`GoalEnvCore.step`."""
+        obs, reward, terminated, truncated, info = self.core.step(action)
+        return (
+            {key: value.copy() for key, value in obs.items()},
+            reward,
+            terminated,
+            truncated,
+            info,
+        )
+
+    def compute_reward(
+        self, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any = None
+    ) -> np.ndarray:
+        """Rewards for batches of goals, shape ``achieved_goal.shape[:-1]`` (float64)."""
+        return self._reward_fn(achieved_goal, desired_goal, info)
+
+    def close(self) -> None:
+        """Releases the physics server."""
+        self.core.close()
+
+
+def env_ids() -> dict[str, dict[str, str]]:
+    """Every environment id with the keyword arguments of :class:`GraspGoalEnv` it stands for."""
+    return {
+        f"Grasp{camel}{suffix}-{ENV_VERSION}": {"task": task, **kwargs}
+        for task, camel in TASK_IDS.items()
+        for suffix, kwargs in VARIANTS.items()
+    }
+
+
+def register_envs() -> list[str]:
+    """Registers every environment id with gymnasium; already registered ids are kept.
+
+    Returns:
+        The environment ids.
+    """
+    missing = sorted(set(TASKS) - set(TASK_IDS))
+    if missing:
+        raise RuntimeError(f"tasks without an environment id: {missing}")
+    ids = env_ids()
+    for env_id, kwargs in ids.items():
+        if env_id not in gymnasium.registry:
+            gymnasium.register(
+                id=env_id,
+                entry_point=f"{__name__}:GraspGoalEnv",
+                kwargs=kwargs,
+                max_episode_steps=MAX_EPISODE_STEPS,
+            )
+    return list(ids)
+
+
+register_envs()
