@@ -45,7 +45,7 @@ def _observation() -> GoalObservation:
     "message",
     [
         _observation(),
-        ArmCommand(seq=2**40, mode=ArmCommand.MODE_CARTESIAN_DELTA, values=[0.5, -1.0, 0.25]),
+        ArmCommand(seq=2**40, mode=ArmCommand.MODE_ACTION, values=[0.5, -1.0, 0.25]),
         EpisodeSummary(episode=3, steps=50, episode_return=-37.0, is_success=True, seed=-1),
         TaskSpec(
             task="reach",

@@ -11,7 +11,7 @@ after a timeout instead of hanging.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 from rclpy.executors import SingleThreadedExecutor
@@ -20,6 +20,7 @@ from rclpy.node import Node
 from grasp_msgs.msg import ArmCommand, GoalObservation
 from grasp_msgs.srv import GetTaskSpec, Reset
 from grasp_sim import interface
+from grasp_sim.lockstep import SubscriptionWaiter
 from grasp_sim.spec import TaskSpec
 
 # How often a blocked wait checks whether the environment's node is still there.
@@ -46,7 +47,11 @@ class _Remote:
     answer: GoalObservation | None = None
     expected_seq: int = 0
     seq: int = 0
-    received: int = field(default=0)
+
+
+def _on_observation(remote: _Remote, msg: GoalObservation) -> None:
+    if msg.command_seq == remote.expected_seq:
+        remote.answer = msg
 
 
 def _join(namespace: str, name: str) -> str:
@@ -82,6 +87,9 @@ class RosVecEnv:
         self.observations_received = 0
         self._wait_for_services(connect_timeout)
         self.spec = self._fetch_spec()
+        self._waiter = SubscriptionWaiter(
+            node.context, [remote.observation_sub for remote in self._remotes]
+        )
 
     # -- set-up ---------------------------------------------------------------------------------
 
@@ -99,15 +107,10 @@ class RosVecEnv:
             ),
         )
 
-        def on_observation(msg: GoalObservation, remote: _Remote = remote) -> None:
-            remote.received += 1
-            if msg.command_seq == remote.expected_seq:
-                remote.answer = msg
-
         remote.observation_sub = node.create_subscription(
             GoalObservation,
             _join(namespace, interface.OBSERVATION_TOPIC),
-            on_observation,
+            lambda msg, remote=remote: _on_observation(remote, msg),
             interface.CONTROL_QOS,
         )
         return remote
@@ -199,7 +202,7 @@ class RosVecEnv:
             remote.seq += 1
             remote.expected_seq = remote.seq
             remote.answer = None
-            command = ArmCommand(seq=remote.seq, mode=ArmCommand.MODE_CARTESIAN_DELTA)
+            command = ArmCommand(seq=remote.seq, mode=ArmCommand.MODE_ACTION)
             command.header.stamp = self._node.get_clock().now().to_msg()
             command.values = interface.to_float_array(action)
             remote.command_pub.publish(command)
@@ -214,7 +217,11 @@ class RosVecEnv:
         start = time.monotonic()
         next_liveness = start + _LIVENESS_PERIOD
         while remote.answer is None:
-            self._executor.spin_once(timeout_sec=0.01)
+            ready, _ = self._waiter.wait(timeout_s=0.05)
+            for index in ready:
+                msg = self._waiter.take(index)
+                if msg is not None:
+                    _on_observation(self._remotes[index], msg)
             now = time.monotonic()
             if remote.answer is not None:
                 break

@@ -12,17 +12,33 @@ import array
 from dataclasses import dataclass
 
 import numpy as np
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import (
+    DurabilityPolicy,
+    HistoryPolicy,
+    QoSProfile,
+    ReliabilityPolicy,
+    qos_profile_sensor_data,
+)
 
 from grasp_msgs.msg import GoalObservation
 from grasp_msgs.msg import TaskSpec as TaskSpecMsg
+from grasp_sim.spec import TaskSpec
 
 COMMAND_TOPIC = "command"
 OBSERVATION_TOPIC = "observation"
 JOINT_STATES_TOPIC = "joint_states"
 EPISODE_TOPIC = "episode"
+TACTILE_TOPIC = "tactile"
+OBJECT_POSE_TOPIC = "object_pose"
+GOAL_POSE_TOPIC = "goal_pose"
+RGB_IMAGE_TOPIC = "camera/color/image_raw"
+RGB_INFO_TOPIC = "camera/color/camera_info"
+DEPTH_IMAGE_TOPIC = "camera/depth/image_raw"
+DEPTH_INFO_TOPIC = "camera/depth/camera_info"
 RESET_SERVICE = "reset"
 TASK_SPEC_SERVICE = "get_task_spec"
+GRIPPER_MOVE_ACTION = "gripper/move"
+GRIPPER_GRASP_ACTION = "gripper/grasp"
 
 # Lockstep control: every command must arrive and be answered, in order. KEEP_LAST with a depth
 # well above the number of commands in flight (one per environment) never drops one.
@@ -32,7 +48,7 @@ CONTROL_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=16,
 )
-# Joint states and episode summaries: the ROS default (reliable, depth 10), as
+# Joint states, poses, tactile and episode summaries: the ROS default (reliable, depth 10), as
 # robot_state_publisher and rosbag2 expect.
 STATE_QOS = QoSProfile(
     reliability=ReliabilityPolicy.RELIABLE,
@@ -40,6 +56,10 @@ STATE_QOS = QoSProfile(
     history=HistoryPolicy.KEEP_LAST,
     depth=10,
 )
+
+# Camera images: sensor-data QoS (best effort, shallow), like camera drivers: a late frame is
+# worth less than the next one.
+SENSOR_QOS = qos_profile_sensor_data
 
 
 def to_float_array(values: np.ndarray) -> array.array:
@@ -88,9 +108,14 @@ def fill_observation(msg: GoalObservation, obs: dict[str, np.ndarray]) -> GoalOb
     return msg
 
 
-def spec_to_msg(spec) -> TaskSpecMsg:
-    """Convert a ``grasp_sim.env.TaskSpec`` into its message."""
+def spec_to_msg(spec, layout: list[tuple[str, int, int, str]] = ()) -> TaskSpecMsg:
+    """Convert a ``grasp_sim.spec.TaskSpec`` and its observation layout into a message."""
     return TaskSpecMsg(
+        control_mode=spec.control_mode,
+        observation_names=[name for name, _, _, _ in layout],
+        observation_starts=[start for _, start, _, _ in layout],
+        observation_stops=[stop for _, _, stop, _ in layout],
+        observation_units=[unit for _, _, _, unit in layout],
         task=spec.task,
         reward_type=spec.reward_type,
         observation_dim=spec.observation_dim,
@@ -105,10 +130,9 @@ def spec_to_msg(spec) -> TaskSpecMsg:
 
 
 def spec_from_msg(msg: TaskSpecMsg):
-    """Convert a ``TaskSpec`` message back into a ``grasp_sim.env.TaskSpec``."""
-    from grasp_sim.spec import TaskSpec
-
+    """Convert a ``TaskSpec`` message back into a ``grasp_sim.spec.TaskSpec``."""
     return TaskSpec(
+        control_mode=msg.control_mode,
         task=msg.task,
         reward_type=msg.reward_type,
         observation_dim=msg.observation_dim,

@@ -1,10 +1,16 @@
-"""``sim_node``: the PyBullet Franka Panda environment behind the grasp ROS interface.
+"""``sim_node``: a grasp environment (the PyBullet Franka Panda) behind the grasp ROS interface.
 
-The node holds no task logic: it wires a :class:`grasp_sim.env.GoalEnvCore` to the topics and
-services of :mod:`grasp_sim.interface`. In lockstep mode each ``ArmCommand`` advances the
-environment by one control step and is answered by one ``GoalObservation`` carrying the
-command's ``seq``. Bad commands are answered with ``STATUS_REJECTED`` and counted; the node keeps
-serving.
+The node holds no task logic: it wires a :class:`grasp_sim.backend.RobotBackend` to the topics,
+services and actions of :mod:`grasp_sim.interface`.
+
+- **lockstep** (default): each ``ArmCommand`` advances the environment by exactly one control
+  step and is answered by one ``GoalObservation`` carrying the command's ``seq``: deterministic,
+  and as fast as the learner.
+- **free_running**: a timer steps the environment at the control rate (25 Hz) with the latest
+  command, like a robot; when no command arrived for ``command_timeout`` seconds it holds
+  position.
+
+Bad commands are answered with ``STATUS_REJECTED`` and counted; the node keeps serving.
 """
 
 from __future__ import annotations
@@ -16,92 +22,186 @@ import time
 
 import numpy as np
 import rclpy
+from geometry_msgs.msg import PoseStamped
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.action import ActionServer
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
-from sensor_msgs.msg import JointState
+from sensor_msgs.msg import CameraInfo, Image, JointState
 
-from grasp_msgs.msg import ArmCommand, EpisodeSummary, GoalObservation
+from grasp_msgs.action import Grasp, Move
+from grasp_msgs.msg import (
+    ArmCommand,
+    EpisodeSummary,
+    FingerContact,
+    GoalObservation,
+    TactileState,
+)
 from grasp_msgs.srv import GetTaskSpec, Reset
 from grasp_sim import interface
-from grasp_sim.env import GoalEnvCore, InvalidActionError
+from grasp_sim.backend import CameraModel, RobotBackend
+from grasp_sim.env import InvalidActionError, ResetNeededError
+from grasp_sim.lockstep import SubscriptionWaiter
 from grasp_sim.params import load_defaults
 
 PACKAGE = "grasp_sim"
+MODES = ("lockstep", "free_running")
+N_ARM_JOINTS = 7
+
+
+def make_backend(task: str, reward_type: str, control_mode: str) -> RobotBackend:
+    """The PyBullet simulation (imported here so the node module itself needs no pybullet)."""
+    from grasp_sim.pybullet_backend import PyBulletBackend
+
+    return PyBulletBackend(task=task, reward_type=reward_type, control_mode=control_mode)
+
+
+class _Every:
+    """Fires on every ``period``-th control step; a rate of 0 never fires."""
+
+    def __init__(self, rate_hz: float, control_dt: float) -> None:
+        self.period = 0 if rate_hz <= 0 else max(1, round(1.0 / (rate_hz * control_dt)))
+
+    def __call__(self, step: int) -> bool:
+        return self.period > 0 and step % self.period == 0
 
 
 class SimNode(Node):
     """Serves one goal-conditioned environment over ROS 2."""
 
-    def __init__(self) -> None:
+    def __init__(self, backend: RobotBackend | None = None) -> None:
         super().__init__("sim")
-        defaults = load_defaults(PACKAGE, "sim.yaml")
-        self.declare_parameter(
-            "task", defaults["task"], ParameterDescriptor(description="reach", read_only=True)
+        for name, value in load_defaults(PACKAGE, "sim.yaml").items():
+            self.declare_parameter(name, value, ParameterDescriptor(read_only=True))
+        param = self._param
+        self._mode = param("mode")
+        if self._mode not in MODES:
+            raise ValueError(f"mode must be one of {MODES}, got '{self._mode}'")
+        self._frame_id = param("frame_id")
+        self._backend = backend or make_backend(
+            param("task"), param("reward_type"), param("control_mode")
         )
-        self.declare_parameter(
-            "reward_type",
-            defaults["reward_type"],
-            ParameterDescriptor(description="sparse | dense", read_only=True),
-        )
-        self.declare_parameter(
-            "seed",
-            defaults["seed"],
-            ParameterDescriptor(description="seed of the first episode when none is requested"),
-        )
-        self.declare_parameter(
-            "frame_id",
-            defaults["frame_id"],
-            ParameterDescriptor(description="frame of positions in observations (REP-103)"),
-        )
-        task = self.get_parameter("task").value
-        reward_type = self.get_parameter("reward_type").value
-        self._frame_id = self.get_parameter("frame_id").value
+        spec = self._backend.spec
+        self._spec_msg = interface.spec_to_msg(spec, self._backend.observation_layout())
+        self._joint_every = _Every(param("joint_state_rate"), spec.control_dt)
+        self._pose_every = _Every(param("pose_rate"), spec.control_dt)
+        self._tactile_every = _Every(param("tactile_rate"), spec.control_dt)
+        self._camera_every = _Every(param("camera_rate"), spec.control_dt)
+        self._command_timeout = float(param("command_timeout"))
 
-        self._env = GoalEnvCore(task=task, reward_type=reward_type)
-        self._spec = interface.spec_to_msg(self._env.spec)
-        self._last_obs = self._env.reset(seed=int(self.get_parameter("seed").value))
         self._episode = 0
-        self._episode_seed = int(self.get_parameter("seed").value)
+        self._episode_seed = int(param("seed"))
+        self._obs = self._backend.reset(seed=self._episode_seed)
         self._episode_return = 0.0
         self._episode_start = time.monotonic()
         self._episode_over = False
         self._last_seq = 0
+        self._latest: ArmCommand | None = None
+        self._latest_time = 0.0
         self.commands_received = 0
         self.commands_rejected = 0
 
+        qos = interface.STATE_QOS
         self._obs_pub = self.create_publisher(
             GoalObservation, interface.OBSERVATION_TOPIC, interface.CONTROL_QOS
         )
-        self._joint_pub = self.create_publisher(
-            JointState, interface.JOINT_STATES_TOPIC, interface.STATE_QOS
-        )
-        self._episode_pub = self.create_publisher(
-            EpisodeSummary, interface.EPISODE_TOPIC, interface.STATE_QOS
-        )
-        self.create_subscription(
+        self._joint_pub = self.create_publisher(JointState, interface.JOINT_STATES_TOPIC, qos)
+        self._episode_pub = self.create_publisher(EpisodeSummary, interface.EPISODE_TOPIC, qos)
+        self._tactile_pub = self.create_publisher(TactileState, interface.TACTILE_TOPIC, qos)
+        self._object_pub = self.create_publisher(PoseStamped, interface.OBJECT_POSE_TOPIC, qos)
+        self._goal_pub = self.create_publisher(PoseStamped, interface.GOAL_POSE_TOPIC, qos)
+        self._camera = None
+        if self._camera_every.period:
+            self._setup_camera()
+        self.command_subscription = self.create_subscription(
             ArmCommand, interface.COMMAND_TOPIC, self._on_command, interface.CONTROL_QOS
         )
-        self.create_service(Reset, interface.RESET_SERVICE, self._on_reset)
-        self.create_service(GetTaskSpec, interface.TASK_SPEC_SERVICE, self._on_task_spec)
-        spec = self._env.spec
+        self.lockstep_services = [
+            self.create_service(Reset, interface.RESET_SERVICE, self._on_reset),
+            self.create_service(GetTaskSpec, interface.TASK_SPEC_SERVICE, self._on_task_spec),
+        ]
+        ActionServer(self, Move, interface.GRIPPER_MOVE_ACTION, self._on_gripper_move)
+        ActionServer(self, Grasp, interface.GRIPPER_GRASP_ACTION, self._on_gripper_grasp)
+        if self._mode == "free_running":
+            self.create_timer(spec.control_dt, self._on_tick)
+        self._publish_sensors(self.get_clock().now().to_msg(), step=0)
         self.get_logger().info(
-            f"serving task '{spec.task}' ({spec.reward_type} reward, observation "
-            f"{spec.observation_dim}, goal {spec.goal_dim}, action {spec.action_dim}) in lockstep"
+            f"serving task '{spec.task}' ({spec.reward_type} reward, {spec.control_mode} "
+            f"control, observation {spec.observation_dim}, goal {spec.goal_dim}, action "
+            f"{spec.action_dim}) in {self._mode} mode"
+        )
+
+    @property
+    def lockstep(self) -> bool:
+        return self._mode == "lockstep"
+
+    def serve(self, executor: SingleThreadedExecutor) -> None:
+        """Serve until shutdown. In lockstep, commands skip the executor (see lockstep.py)."""
+        if not self.lockstep:
+            while rclpy.ok():
+                executor.spin_once(timeout_sec=0.1)
+            return
+        waiter = SubscriptionWaiter(
+            self.context, [self.command_subscription], self.lockstep_services
+        )
+        while rclpy.ok():
+            # The timeout bounds how long actions and parameter requests wait, and lets Python
+            # see Ctrl-C.
+            ready, service_ready = waiter.wait(timeout_s=0.1)
+            if ready:
+                command = waiter.take(0)
+                if command is not None:
+                    self._on_command(command)
+            if service_ready or not ready:
+                executor.spin_once(timeout_sec=0.0)
+
+    def _param(self, name: str):
+        return self.get_parameter(name).value
+
+    def _setup_camera(self) -> None:
+        param = self._param
+        model = self._backend.configure_camera(
+            width=int(param("camera_width")),
+            height=int(param("camera_height")),
+            fov_deg=float(param("camera_fov")),
+            eye=list(param("camera_eye")),
+            target=list(param("camera_target")),
+        )
+        frame = param("camera_frame_id")
+        sensor = interface.SENSOR_QOS
+        self._camera = (
+            model,
+            _camera_info(model, frame),
+            self.create_publisher(Image, interface.RGB_IMAGE_TOPIC, sensor),
+            self.create_publisher(CameraInfo, interface.RGB_INFO_TOPIC, sensor),
+            self.create_publisher(Image, interface.DEPTH_IMAGE_TOPIC, sensor),
+            self.create_publisher(CameraInfo, interface.DEPTH_INFO_TOPIC, sensor),
         )
 
     # -- services -------------------------------------------------------------------------------
 
     def _on_task_spec(self, request: GetTaskSpec.Request, response: GetTaskSpec.Response):
-        response.spec = self._spec
+        response.spec = self._spec_msg
         return response
 
     def _on_reset(self, request: Reset.Request, response: Reset.Response):
         seed = None if request.seed < 0 else int(request.seed)
-        if not self._episode_over and self._env.step_count > 0:
-            self._publish_episode_summary(status="reset before the step limit")
-        self._last_obs = self._env.reset(seed=seed)
+        goal = np.asarray(request.goal, dtype=np.float64) if len(request.goal) else None
+        start = request.object_position
+        object_position = np.asarray(start, dtype=np.float64) if len(start) else None
+        previous_steps = self._backend.step_count
+        try:
+            obs = self._backend.reset(seed=seed, goal=goal, object_position=object_position)
+        except ValueError as error:
+            self.get_logger().error(f"rejected reset: {error}")
+            response.success = False
+            response.message = str(error)
+            response.observation = self._make_observation(self._last_seq, 0.0, False, False)
+            return response
+        if not self._episode_over and previous_steps > 0:
+            self._publish_episode_summary(previous_steps, "reset before the step limit", False)
+        self._obs = obs
         self._episode += 1
         self._episode_seed = -1 if seed is None else seed
         self._episode_return = 0.0
@@ -109,9 +209,10 @@ class SimNode(Node):
         self._episode_over = False
         # A new episode starts a new command stream: a restarted learner counts from 1 again.
         self._last_seq = 0
+        self._latest = None
         response.success = True
         response.observation = self._make_observation(0, 0.0, False, False)
-        self._publish_joint_states(response.observation.header.stamp)
+        self._publish_sensors(response.observation.header.stamp, step=0)
         return response
 
     # -- commands -------------------------------------------------------------------------------
@@ -119,26 +220,72 @@ class SimNode(Node):
     def _on_command(self, msg: ArmCommand) -> None:
         self.commands_received += 1
         problem = self._check_command(msg)
-        if problem is None:
-            action = np.frombuffer(msg.values, dtype=np.float64)
-            try:
-                obs, reward, terminated, truncated, info = self._env.step(action)
-            except InvalidActionError as error:
-                problem = str(error)
         if problem is not None:
-            self.commands_rejected += 1
-            self.get_logger().error(
-                f"rejected command seq={msg.seq}: {problem} "
-                f"({self.commands_rejected} rejected so far)"
-            )
-            reply = self._make_observation(msg.seq, 0.0, False, self._episode_over)
-            reply.status = GoalObservation.STATUS_REJECTED
-            reply.status_message = problem
-            self._obs_pub.publish(reply)
+            self._reject(msg.seq, problem)
             return
+        if self._mode == "lockstep":
+            self._apply(msg)
+        else:
+            self._last_seq = msg.seq
+            self._latest = msg
+            self._latest_time = time.monotonic()
 
+    def _on_tick(self) -> None:
+        """Free-running: one control step with the latest command, or hold position."""
+        if self._episode_over:
+            self._obs_pub.publish(self._make_observation(self._last_seq, 0.0, False, True))
+            return
+        fresh = time.monotonic() - self._latest_time <= self._command_timeout
+        if self._latest is not None and fresh:
+            self._apply(self._latest)
+        else:
+            hold = ArmCommand(seq=self._last_seq, mode=ArmCommand.MODE_ACTION)
+            hold.values = interface.to_float_array(np.zeros(self._backend.spec.action_dim))
+            self._apply(hold)
+
+    def _check_command(self, msg: ArmCommand) -> str | None:
+        """Say what is wrong with a command, or ``None`` when it can be stepped."""
+        n = len(msg.values)
+        if msg.mode == ArmCommand.MODE_ACTION:
+            if n != self._spec_msg.action_dim:
+                return f"expected {self._spec_msg.action_dim} values, got {n}"
+        elif msg.mode == ArmCommand.MODE_JOINT_POSITION:
+            if n not in (N_ARM_JOINTS, N_ARM_JOINTS + 1):
+                return f"joint targets need 7 or 8 values, got {n}"
+        else:
+            return f"unsupported control mode {msg.mode}"
+        if not all(math.isfinite(v) for v in msg.values):
+            return "values must be finite (got NaN or inf)"
+        if msg.seq <= self._last_seq:
+            return f"seq {msg.seq} is not after the last accepted seq {self._last_seq}"
+        if self._episode_over:
+            return "the episode is over; call reset first"
+        return None
+
+    def _reject(self, seq: int, problem: str) -> None:
+        self.commands_rejected += 1
+        self.get_logger().error(
+            f"rejected command seq={seq}: {problem} ({self.commands_rejected} rejected so far)"
+        )
+        reply = self._make_observation(seq, 0.0, False, self._episode_over)
+        reply.status = GoalObservation.STATUS_REJECTED
+        reply.status_message = problem
+        self._obs_pub.publish(reply)
+
+    def _apply(self, msg: ArmCommand) -> None:
+        values = np.frombuffer(msg.values, dtype=np.float64)
+        try:
+            if msg.mode == ArmCommand.MODE_JOINT_POSITION:
+                width = float(values[N_ARM_JOINTS]) if len(values) > N_ARM_JOINTS else None
+                result = self._backend.step_joint_targets(values[:N_ARM_JOINTS], width)
+            else:
+                result = self._backend.step(values)
+        except (InvalidActionError, ResetNeededError) as error:
+            self._reject(msg.seq, str(error))
+            return
+        obs, reward, terminated, truncated, info = result
         self._last_seq = msg.seq
-        self._last_obs = obs
+        self._obs = obs
         self._episode_return += reward
         reply = self._make_observation(msg.seq, reward, terminated, truncated)
         reply.is_success = bool(info["is_success"])
@@ -148,26 +295,47 @@ class SimNode(Node):
             reply.status_message = str(physics_error)
             self.get_logger().error(f"episode {self._episode} ended: {physics_error}")
         self._obs_pub.publish(reply)
-        self._publish_joint_states(reply.header.stamp)
+        self._publish_sensors(reply.header.stamp, self._backend.step_count)
         if terminated or truncated:
             self._episode_over = True
             self._publish_episode_summary(
-                status=str(physics_error or ""), is_success=reply.is_success
+                self._backend.step_count, str(physics_error or ""), reply.is_success
             )
 
-    def _check_command(self, msg: ArmCommand) -> str | None:
-        """Say what is wrong with a command, or ``None`` when it can be stepped."""
-        if msg.mode != ArmCommand.MODE_CARTESIAN_DELTA:
-            return f"unsupported control mode {msg.mode}"
-        if len(msg.values) != self._spec.action_dim:
-            return f"expected {self._spec.action_dim} values, got {len(msg.values)}"
-        if not all(math.isfinite(v) for v in msg.values):
-            return "values must be finite (got NaN or inf)"
-        if msg.seq <= self._last_seq:
-            return f"seq {msg.seq} is not after the last accepted seq {self._last_seq}"
-        if self._episode_over:
-            return "the episode is over; call reset first"
-        return None
+    # -- gripper actions ------------------------------------------------------------------------
+
+    def _on_gripper_move(self, goal_handle):
+        request = goal_handle.request
+        result = Move.Result()
+        try:
+            result.success = self._backend.gripper_move(request.width, request.speed)
+        except InvalidActionError as error:
+            result.error = str(error)
+        return self._finish_gripper(goal_handle, result)
+
+    def _on_gripper_grasp(self, goal_handle):
+        request = goal_handle.request
+        result = Grasp.Result()
+        try:
+            result.success = self._backend.gripper_grasp(
+                request.width,
+                request.speed,
+                request.force,
+                request.epsilon.inner,
+                request.epsilon.outer,
+            )
+        except InvalidActionError as error:
+            result.error = str(error)
+        if not result.success and not result.error:
+            result.error = f"final width {self._backend.finger_width():.4f} m outside tolerance"
+        return self._finish_gripper(goal_handle, result)
+
+    def _finish_gripper(self, goal_handle, result):
+        if result.error and not result.success:
+            self.get_logger().error(f"gripper request failed: {result.error}")
+        goal_handle.succeed() if result.success else goal_handle.abort()
+        self._publish_sensors(self.get_clock().now().to_msg(), step=0)
+        return result
 
     # -- messages -------------------------------------------------------------------------------
 
@@ -178,17 +346,31 @@ class SimNode(Node):
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.header.frame_id = self._frame_id
         msg.episode = self._episode
-        msg.step = self._env.step_count
+        msg.step = self._backend.step_count
         msg.command_seq = seq
-        interface.fill_observation(msg, self._last_obs)
+        interface.fill_observation(msg, self._obs)
         msg.reward = float(reward)
         msg.terminated = terminated
         msg.truncated = truncated
         msg.status = GoalObservation.STATUS_OK
         return msg
 
+    def _publish_sensors(self, stamp, step: int) -> None:
+        """Publish what is due at this control step (every sensor at step 0)."""
+        if self._joint_every(step):
+            self._publish_joint_states(stamp)
+        if self._pose_every(step):
+            poses = self._backend.poses()
+            for name, publisher in (("object", self._object_pub), ("goal", self._goal_pub)):
+                if name in poses:
+                    publisher.publish(self._pose_msg(stamp, *poses[name]))
+        if self._tactile_every(step):
+            self._publish_tactile(stamp)
+        if self._camera is not None and self._camera_every(step):
+            self._publish_camera(stamp)
+
     def _publish_joint_states(self, stamp) -> None:
-        names, positions, velocities, efforts = self._env.joint_state()
+        names, positions, velocities, efforts = self._backend.joint_state()
         msg = JointState()
         msg.header.stamp = stamp
         msg.name = list(names)
@@ -197,11 +379,50 @@ class SimNode(Node):
         msg.effort = interface.to_float_array(efforts)
         self._joint_pub.publish(msg)
 
-    def _publish_episode_summary(self, status: str, is_success: bool = False) -> None:
+    def _pose_msg(self, stamp, position, orientation) -> PoseStamped:
+        msg = PoseStamped()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self._frame_id
+        p, q = msg.pose.position, msg.pose.orientation
+        p.x, p.y, p.z = (float(v) for v in position)
+        q.x, q.y, q.z, q.w = (float(v) for v in orientation)
+        return msg
+
+    def _publish_tactile(self, stamp) -> None:
+        msg = TactileState()
+        msg.header.stamp = stamp
+        msg.header.frame_id = self._frame_id
+        for reading in self._backend.tactile():
+            finger = FingerContact(
+                name=reading.name,
+                contact_count=int(reading.contact_count),
+                normal_force=float(reading.normal_force),
+            )
+            finger.lateral_force.x, finger.lateral_force.y, finger.lateral_force.z = (
+                float(v) for v in reading.lateral_force
+            )
+            finger.centroid.x, finger.centroid.y, finger.centroid.z = (
+                float(v) for v in reading.centroid
+            )
+            msg.fingers.append(finger)
+        self._tactile_pub.publish(msg)
+
+    def _publish_camera(self, stamp) -> None:
+        model, info, rgb_pub, rgb_info_pub, depth_pub, depth_info_pub = self._camera
+        images = self._backend.capture()
+        info.header.stamp = stamp
+        rgb = _image(stamp, info.header.frame_id, images.rgb, "rgb8", 3)
+        depth = _image(stamp, info.header.frame_id, images.depth, "32FC1", 4)
+        rgb_pub.publish(rgb)
+        rgb_info_pub.publish(info)
+        depth_pub.publish(depth)
+        depth_info_pub.publish(info)
+
+    def _publish_episode_summary(self, steps: int, status: str, is_success: bool) -> None:
         msg = EpisodeSummary()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.episode = self._episode
-        msg.steps = self._env.step_count
+        msg.steps = steps
         msg.episode_return = self._episode_return
         msg.is_success = is_success
         msg.seed = self._episode_seed
@@ -210,8 +431,32 @@ class SimNode(Node):
         self._episode_pub.publish(msg)
 
     def destroy_node(self) -> None:
-        self._env.close()
+        self._backend.close()
         super().destroy_node()
+
+
+def _camera_info(model: CameraModel, frame_id: str) -> CameraInfo:
+    info = CameraInfo()
+    info.header.frame_id = frame_id
+    info.width, info.height = model.width, model.height
+    info.distortion_model = "plumb_bob"
+    info.d = [0.0] * 5
+    info.k = list(model.k)
+    info.r = [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    info.p = list(model.p)
+    return info
+
+
+def _image(stamp, frame_id: str, pixels: np.ndarray, encoding: str, pixel_bytes: int) -> Image:
+    msg = Image()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    msg.height, msg.width = pixels.shape[:2]
+    msg.encoding = encoding
+    msg.is_bigendian = sys.byteorder == "big"
+    msg.step = msg.width * pixel_bytes
+    msg.data = np.ascontiguousarray(pixels).tobytes()
+    return msg
 
 
 def _interrupt(signum, frame):
@@ -231,9 +476,7 @@ def main(args: list[str] | None = None) -> int:
         node = SimNode()
         executor = SingleThreadedExecutor()
         executor.add_node(node)
-        # Wake up now and then so that Python sees Ctrl-C (a wait with no timeout would hold it).
-        while rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
+        node.serve(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except ValueError as error:  # bad parameters: say so in one line

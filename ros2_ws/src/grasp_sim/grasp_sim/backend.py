@@ -1,0 +1,142 @@
+"""The seam between the ROS node and the robot it serves.
+
+``sim_node`` talks to a :class:`RobotBackend` only. :class:`PyBulletBackend` is the simulated
+Panda; a driver for the real robot implements the same methods on top of its hardware
+interfaces (franka_ros2's joint states, gripper actions and Cartesian velocity interface) and
+serves the same ROS contract through the same node, or through a node of its own that passes the
+conformance suite in ``tests/conformance``.
+
+Units are SI and positions are in the robot base frame (REP-103), as in the messages.
+"""
+
+from __future__ import annotations
+
+import abc
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from grasp_sim.robot import JointState
+from grasp_sim.spec import TaskSpec
+
+Observation = dict[str, np.ndarray]
+StepResult = tuple[Observation, float, bool, bool, dict[str, Any]]
+Pose = tuple[np.ndarray, np.ndarray]
+
+
+@dataclass(frozen=True)
+class CameraImages:
+    """One RGB-D frame: ``rgb`` uint8 (H, W, 3), ``depth`` float32 (H, W) in metres."""
+
+    rgb: np.ndarray
+    depth: np.ndarray
+
+
+@dataclass(frozen=True)
+class CameraModel:
+    """Pinhole model of the camera (no distortion) and its optical frame's pose in the base frame.
+
+    ``k`` is the row-major 3x3 intrinsic matrix, ``p`` the 3x4 projection matrix, both as
+    ``sensor_msgs/CameraInfo`` expects; ``position`` and ``orientation`` (x, y, z, w) place the
+    optical frame (z forward, x right, y down) in the base frame.
+    """
+
+    width: int
+    height: int
+    k: tuple[float, ...]
+    p: tuple[float, ...]
+    position: tuple[float, float, float]
+    orientation: tuple[float, float, float, float]
+
+
+@dataclass(frozen=True)
+class FingerReading:
+    """Contact on one finger pad: forces in newtons, positions in metres, base frame."""
+
+    name: str
+    contact_count: int
+    normal_force: float
+    lateral_force: np.ndarray
+    centroid: np.ndarray
+
+
+class RobotBackend(abc.ABC):
+    """What a grasp environment node needs from the robot it serves."""
+
+    @property
+    @abc.abstractmethod
+    def spec(self) -> TaskSpec:
+        """The task's interface: dimensions, bounds, reward definition."""
+
+    @abc.abstractmethod
+    def observation_layout(self) -> list[tuple[str, int, int, str]]:
+        """Named slices (name, start, stop, unit) of the observation vector."""
+
+    @property
+    @abc.abstractmethod
+    def step_count(self) -> int:
+        """Control steps taken in the current episode."""
+
+    @abc.abstractmethod
+    def reset(
+        self,
+        seed: int | None,
+        goal: Sequence[float] | None = None,
+        object_position: Sequence[float] | None = None,
+    ) -> Observation:
+        """Start an episode; ``goal``/``object_position`` override the sampled ones."""
+
+    @abc.abstractmethod
+    def step(self, action: np.ndarray) -> StepResult:
+        """Apply one normalised action for one control step."""
+
+    @abc.abstractmethod
+    def step_joint_targets(self, positions: np.ndarray, finger_width: float | None) -> StepResult:
+        """Drive the arm joints toward absolute targets (rad) for one control step."""
+
+    @abc.abstractmethod
+    def gripper_move(self, width: float, speed: float) -> bool:
+        """Move the fingers to ``width`` metres; True when reached."""
+
+    @abc.abstractmethod
+    def gripper_grasp(
+        self, width: float, speed: float, force: float, epsilon_inner: float, epsilon_outer: float
+    ) -> bool:
+        """Close on an object; True when the final width is within the tolerance."""
+
+    @abc.abstractmethod
+    def finger_width(self) -> float:
+        """Current distance between the fingers, metres."""
+
+    @abc.abstractmethod
+    def joint_state(self) -> JointState:
+        """All joints' names, positions, velocities and efforts."""
+
+    @abc.abstractmethod
+    def poses(self) -> dict[str, Pose]:
+        """Poses of named things: ``"goal"``, and ``"object"`` for tasks with one."""
+
+    @abc.abstractmethod
+    def tactile(self) -> Sequence[FingerReading]:
+        """One reading per finger pad."""
+
+    @abc.abstractmethod
+    def configure_camera(
+        self,
+        width: int,
+        height: int,
+        fov_deg: float,
+        eye: Sequence[float],
+        target: Sequence[float],
+    ) -> CameraModel:
+        """Set up the camera; returns its model for ``CameraInfo``."""
+
+    @abc.abstractmethod
+    def capture(self) -> CameraImages:
+        """One RGB-D frame from the configured camera."""
+
+    @abc.abstractmethod
+    def close(self) -> None:
+        """Release the robot or simulator."""

@@ -1,0 +1,63 @@
+"""A lean wait on the lockstep hot path: commands (sim side) and observations (learner side).
+
+An rclpy executor rebuilds its wait set from every entity of the node on each ``spin_once``
+(parameter services, actions, timers...), which costs more than a whole physics step on a small
+CPU. Lockstep stepping waits for one kind of message many thousand times per episode, so it waits
+with a wait set of its own holding just those subscriptions (and, optionally, a few services
+whose requests should interrupt the wait), and takes the messages directly. Everything else is
+still served by the node's executor in between. This is the pattern of
+``rclpy.wait_for_message``, kept alive across calls.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+from rclpy.service import Service
+from rclpy.subscription import Subscription
+
+
+class SubscriptionWaiter:
+    """Waits until any of ``subscriptions`` has a message, or one of ``services`` a request.
+
+    Args:
+        context: The rclpy context of the subscriptions.
+        subscriptions: Subscriptions whose messages are taken through this waiter.
+        services: Services that merely interrupt a wait (the executor then serves them).
+    """
+
+    def __init__(
+        self,
+        context,
+        subscriptions: Sequence[Subscription],
+        services: Sequence[Service] = (),
+    ) -> None:
+        self._subscriptions = list(subscriptions)
+        self._services = list(services)
+        self._context = context
+        self._wait_set = _rclpy.WaitSet(
+            len(self._subscriptions), 0, 0, 0, len(self._services), 0, context.handle
+        )
+
+    def wait(self, timeout_s: float) -> tuple[list[int], bool]:
+        """Block up to ``timeout_s``; return the indices of ready subscriptions and whether a
+        service request is waiting.
+        """
+        wait_set = self._wait_set
+        wait_set.clear_entities()
+        for subscription in self._subscriptions:
+            wait_set.add_subscription(subscription.handle)
+        for service in self._services:
+            wait_set.add_service(service.handle)
+        wait_set.wait(int(timeout_s * 1e9))
+        ready = set(wait_set.get_ready_entities("subscription"))
+        indices = [i for i, s in enumerate(self._subscriptions) if s.handle.pointer in ready]
+        service_ready = bool(self._services and wait_set.get_ready_entities("service"))
+        return indices, service_ready
+
+    def take(self, index: int):
+        """Take one message from subscription ``index``, or ``None`` if there is none."""
+        subscription = self._subscriptions[index]
+        taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+        return None if taken is None else taken[0]
