@@ -1,4 +1,4 @@
-"""The README's main command: set-up is idempotent, training reaches the target, Ctrl-C stops all."""
+"""The README's main command: idempotent set-up, training to the target, Ctrl-C stops all."""
 
 from __future__ import annotations
 

@@ -1,0 +1,279 @@
+"""Conformance suite: what any grasp robot backend must do behind the ROS interface.
+
+It runs against a node in free-running mode, the way a real robot runs. By default that node is
+the PyBullet ``sim_node`` serving PickAndPlace (a task with an object and a free gripper). To
+check another backend, e.g. a real Panda driver, set::
+
+    GRASP_CONFORMANCE_NODE="ros2 run my_driver panda_node"   # command starting the node
+    GRASP_CONFORMANCE_ARGS="--ros-args -p ..."               # its arguments (optional)
+
+The backend must serve a task with an object and a free gripper, at 25 Hz.
+"""
+
+from __future__ import annotations
+
+import os
+import shlex
+import subprocess
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from geometry_msgs.msg import PoseStamped
+from rclpy.action import ActionClient
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+
+from grasp_msgs.action import Grasp, Move
+from grasp_msgs.msg import ArmCommand, GoalObservation, TactileState
+from grasp_msgs.srv import GetTaskSpec, Reset
+from grasp_sim import interface
+from tests.conftest import executable
+
+pytestmark = pytest.mark.ros
+
+CONTROL_RATE = 25.0
+RATE_TOLERANCE = 0.2  # +-20 %
+MAX_STEP = 0.05  # metres of end-effector travel per control step at full command
+TOLERANCE = 0.01  # metres
+PANDA_JOINTS = [f"panda_joint{i}" for i in range(1, 8)] + [
+    "panda_finger_joint1",
+    "panda_finger_joint2",
+]
+# Panda joint limits (rad), from Franka's datasheet (and pybullet_data's URDF).
+LOWER = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
+UPPER = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
+
+
+def _node_command() -> list[str]:
+    custom = os.environ.get("GRASP_CONFORMANCE_NODE")
+    if custom:
+        return shlex.split(custom) + shlex.split(os.environ.get("GRASP_CONFORMANCE_ARGS", ""))
+    return [
+        str(executable("grasp_sim", "sim_node")),
+        "--ros-args",
+        "-p", "mode:=free_running",
+        "-p", "task:=pick_and_place",
+        "-p", "command_timeout:=0.3",
+    ]  # fmt: skip
+
+
+class Robot:
+    """The test's view of the backend: latest messages, and helpers to command it."""
+
+    def __init__(self, node) -> None:
+        self.node = node
+        deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.observations: list[GoalObservation] = []
+        self.joint_states: list[JointState] = []
+        self.tactile: list[TactileState] = []
+        self.object_poses: list[PoseStamped] = []
+        node.create_subscription(
+            GoalObservation, interface.OBSERVATION_TOPIC, self.observations.append, deep
+        )
+        node.create_subscription(
+            JointState, interface.JOINT_STATES_TOPIC, self.joint_states.append, deep
+        )
+        node.create_subscription(TactileState, interface.TACTILE_TOPIC, self.tactile.append, deep)
+        node.create_subscription(
+            PoseStamped, interface.OBJECT_POSE_TOPIC, self.object_poses.append, deep
+        )
+        self.command_pub = node.create_publisher(
+            ArmCommand, interface.COMMAND_TOPIC, interface.CONTROL_QOS
+        )
+        self.reset_client = node.create_client(Reset, interface.RESET_SERVICE)
+        self.spec_client = node.create_client(GetTaskSpec, interface.TASK_SPEC_SERVICE)
+        self.move = ActionClient(node, Move, interface.GRIPPER_MOVE_ACTION)
+        self.grasp = ActionClient(node, Grasp, interface.GRIPPER_GRASP_ACTION)
+        self.seq = 0
+
+    def spin_for(self, seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            rclpy.spin_once(self.node, timeout_sec=0.005)
+
+    def call(self, client, request, timeout: float = 10.0):
+        assert client.wait_for_service(timeout_sec=30.0), client.srv_name
+        future = client.call_async(request)
+        rclpy.spin_until_future_complete(self.node, future, timeout_sec=timeout)
+        assert future.done(), client.srv_name
+        return future.result()
+
+    def reset(self, **fields) -> GoalObservation:
+        response = self.call(self.reset_client, Reset.Request(**fields))
+        assert response.success, response.message
+        self.seq = 0
+        self.spin_for(0.1)
+        return response.observation
+
+    def spec(self):
+        return self.call(self.spec_client, GetTaskSpec.Request()).spec
+
+    def send(self, values, mode=ArmCommand.MODE_ACTION) -> None:
+        self.seq += 1
+        self.command_pub.publish(ArmCommand(seq=self.seq, mode=mode, values=list(values)))
+
+    def stream(self, values, seconds: float, mode=ArmCommand.MODE_ACTION) -> None:
+        """Send the same command at the control rate, like a controller would."""
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            self.send(values, mode)
+            self.spin_for(1.0 / CONTROL_RATE)
+
+    def gripper(self, client: ActionClient, goal):
+        assert client.wait_for_server(timeout_sec=10.0)
+        future = client.send_goal_async(goal)
+        rclpy.spin_until_future_complete(self.node, future, timeout_sec=10.0)
+        handle = future.result()
+        if not handle.accepted:
+            return None
+        result = handle.get_result_async()
+        rclpy.spin_until_future_complete(self.node, result, timeout_sec=30.0)
+        return result.result().result
+
+    def ee(self) -> np.ndarray:
+        return np.asarray(self.observations[-1].observation[:3])
+
+
+@pytest.fixture
+def robot(ros_domain, rclpy_node, tmp_path):
+    log = (tmp_path / "backend.log").open("wb")
+    process = subprocess.Popen(
+        _node_command(), stdout=log, stderr=subprocess.STDOUT, start_new_session=True
+    )
+    robot = Robot(rclpy_node)
+    assert robot.spec_client.wait_for_service(timeout_sec=30.0), "backend did not come up"
+    robot.spin_for(0.5)
+    yield robot
+    process.send_signal(2)
+    try:
+        process.wait(timeout=15)
+    except subprocess.TimeoutExpired:
+        process.kill()
+    log.close()
+
+
+def _rate(stamps: list[float]) -> float:
+    return (len(stamps) - 1) / (stamps[-1] - stamps[0])
+
+
+def test_topics_services_and_actions_have_the_contract_types(robot):
+    robot.spin_for(1.0)
+    topics = dict(robot.node.get_topic_names_and_types())
+    expected = {
+        "/observation": "grasp_msgs/msg/GoalObservation",
+        "/command": "grasp_msgs/msg/ArmCommand",
+        "/joint_states": "sensor_msgs/msg/JointState",
+        "/tactile": "grasp_msgs/msg/TactileState",
+        "/object_pose": "geometry_msgs/msg/PoseStamped",
+        "/goal_pose": "geometry_msgs/msg/PoseStamped",
+        "/episode": "grasp_msgs/msg/EpisodeSummary",
+        "/gripper/move/_action/feedback": "grasp_msgs/action/Move_FeedbackMessage",
+        "/gripper/grasp/_action/status": "action_msgs/msg/GoalStatusArray",
+    }
+    for name, type_name in expected.items():
+        assert type_name in topics.get(name, []), (name, topics.get(name))
+    services = dict(robot.node.get_service_names_and_types())
+    assert "grasp_msgs/srv/Reset" in services["/reset"]
+    assert "grasp_msgs/srv/GetTaskSpec" in services["/get_task_spec"]
+
+
+def test_task_spec_describes_the_observation(robot):
+    spec = robot.spec()
+    assert spec.action_dim == 4 and spec.goal_dim == 3
+    assert spec.observation_stops[-1] == spec.observation_dim
+    assert spec.observation_starts[0] == 0
+    assert list(spec.observation_starts[1:]) == list(spec.observation_stops[:-1])
+    obs = robot.reset(seed=1)
+    assert len(obs.observation) == spec.observation_dim
+    assert len(obs.achieved_goal) == len(obs.desired_goal) == spec.goal_dim
+
+
+def test_joint_states_and_observations_arrive_at_the_control_rate(robot):
+    robot.reset(seed=2)
+    robot.observations.clear()
+    robot.joint_states.clear()
+    robot.spin_for(2.0)
+    for messages in (robot.observations, robot.joint_states):
+        stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for m in messages]
+        assert abs(_rate(stamps) - CONTROL_RATE) < RATE_TOLERANCE * CONTROL_RATE
+    state = robot.joint_states[-1]
+    assert list(state.name) == PANDA_JOINTS
+    assert len(state.position) == len(state.velocity) == len(state.effort) == 9
+    assert np.all(np.isfinite(state.position)) and np.all(np.isfinite(state.effort))
+    assert robot.tactile and len(robot.tactile[-1].fingers) == 2
+    assert robot.object_poses and robot.object_poses[-1].header.frame_id
+
+
+def test_cartesian_commands_are_obeyed_within_tolerance(robot):
+    robot.reset(seed=3)
+    start = robot.ee()
+    robot.stream([0.0, 0.0, 1.0, 0.0], seconds=0.6)  # up, at full speed
+    moved = robot.ee() - start
+    assert moved[2] > 0.1
+    assert abs(moved[0]) < 0.03 and abs(moved[1]) < 0.03
+    steps = [
+        np.asarray(b.observation[:3]) - np.asarray(a.observation[:3])
+        for a, b in zip(robot.observations[-10:-1], robot.observations[-9:], strict=True)
+    ]
+    assert max(np.linalg.norm(s) for s in steps) <= MAX_STEP + TOLERANCE
+
+
+def test_it_holds_position_when_commands_stop(robot):
+    robot.reset(seed=4)
+    robot.stream([1.0, 0.0, 0.0, 0.0], seconds=0.4)
+    robot.spin_for(0.6)  # past the command timeout: holding
+    held = robot.ee()
+    robot.spin_for(0.5)
+    assert np.linalg.norm(robot.ee() - held) < TOLERANCE
+
+
+def test_limits_are_respected(robot):
+    robot.reset(seed=5)
+    robot.stream([0.0, 0.0, -1.0, 0.0], seconds=1.0)  # drive into the table
+    assert robot.ee()[2] > -TOLERANCE
+    robot.stream([1.0, 1.0, 1.0, 0.0], seconds=1.5)  # and out to a corner
+    positions = np.asarray(robot.joint_states[-1].position[:7])
+    assert np.all(positions >= LOWER - 1e-3) and np.all(positions <= UPPER + 1e-3)
+
+
+def test_joint_targets_are_reached(robot):
+    robot.reset(seed=6)
+    target = np.array([0.2, 0.3, -0.1, -1.9, 0.1, 2.2, 0.6])
+    robot.stream(target, seconds=1.5, mode=ArmCommand.MODE_JOINT_POSITION)
+    reached = np.asarray(robot.joint_states[-1].position[:7])
+    assert np.max(np.abs(reached - target)) < 0.05
+
+
+def test_gripper_move_and_grasp(robot):
+    robot.reset(seed=7)
+    result = robot.gripper(robot.move, Move.Goal(width=0.02, speed=0.1))
+    assert result.success, result.error
+    robot.spin_for(0.3)
+    width = sum(robot.joint_states[-1].position[7:9])
+    assert abs(width - 0.02) < 0.005
+    result = robot.gripper(robot.move, Move.Goal(width=0.5, speed=0.1))
+    assert result is None or (not result.success and "width" in result.error)
+    # Closing on nothing: a grasp of a 3 cm object fails, a grasp of "nothing" succeeds.
+    goal = Grasp.Goal(width=0.03, speed=0.1, force=20.0)
+    goal.epsilon.inner = goal.epsilon.outer = 0.005
+    assert not robot.gripper(robot.grasp, goal).success
+    goal.width = 0.0
+    goal.epsilon.inner, goal.epsilon.outer = 0.0, 0.01
+    assert robot.gripper(robot.grasp, goal).success
+
+
+def test_reset_is_seeded_and_takes_options(robot):
+    first = robot.reset(seed=11)
+    robot.stream([0.5, 0.0, 0.0, 0.0], seconds=0.3)
+    again = robot.reset(seed=11)
+    assert list(first.desired_goal) == list(again.desired_goal)
+    assert list(first.achieved_goal) == list(again.achieved_goal)
+    assert list(robot.reset(seed=12).desired_goal) != list(first.desired_goal)
+    goal = [0.05, -0.05, 0.1]
+    obs = robot.reset(seed=13, goal=goal, object_position=[0.0, 0.1, 0.02])
+    np.testing.assert_allclose(obs.desired_goal, goal)
+    np.testing.assert_allclose(obs.achieved_goal[:2], [0.0, 0.1], atol=1e-3)
+    response = robot.call(robot.reset_client, Reset.Request(seed=1, goal=[0.0, 0.0]))
+    assert not response.success and "goal" in response.message

@@ -1,0 +1,103 @@
+"""Thousands of bad commands: each is answered, rejected and counted; the sim keeps serving."""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from grasp_msgs.msg import ArmCommand, GoalObservation
+from grasp_msgs.srv import Reset
+from grasp_sim import interface
+
+pytestmark = pytest.mark.ros
+
+N_MESSAGES = 3000
+ACTION_DIM = 3
+EPISODE_STEPS = 50
+# Commands in flight at once: well within the command topic's queue (interface.CONTROL_QOS).
+BURST = 8
+
+
+def _spin_until(node, condition, timeout: float) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition() and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.01)
+
+
+def _fuzz_command(rng: np.random.Generator, seq: int) -> tuple[ArmCommand, bool]:
+    """A random command and whether the sim must accept it (content only; seqs all increase)."""
+    kind = rng.integers(0, 7)
+    values = rng.uniform(-1.0, 1.0, ACTION_DIM)
+    mode = ArmCommand.MODE_ACTION
+    valid = True
+    if kind == 0:
+        values[rng.integers(0, ACTION_DIM)] = np.nan
+        valid = False
+    elif kind == 1:
+        values[rng.integers(0, ACTION_DIM)] = rng.choice([np.inf, -np.inf])
+        valid = False
+    elif kind == 2:
+        values = rng.uniform(-1, 1, rng.choice([0, 1, 2, 4, 9, 100]))
+        valid = False
+    elif kind == 3:
+        mode = int(rng.choice([2, 3, 17, 255]))
+        valid = False
+    elif kind == 4:
+        values = rng.choice([-1e300, 1e300, -7.0, 42.0], ACTION_DIM)  # out of range: clipped
+    elif kind == 5:
+        mode = ArmCommand.MODE_JOINT_POSITION
+        values = rng.uniform(-1, 1, rng.choice([3, 6, 9]))  # joint targets need 7 or 8
+        valid = False
+    return ArmCommand(seq=seq, mode=mode, values=[float(v) for v in values]), valid
+
+
+def test_fuzzed_commands(start_node, rclpy_node):
+    sim = start_node("grasp_sim", "sim_node")
+    deep = QoSProfile(depth=N_MESSAGES * 2, reliability=ReliabilityPolicy.RELIABLE)
+    answers: list[GoalObservation] = []
+    rclpy_node.create_subscription(
+        GoalObservation, interface.OBSERVATION_TOPIC, answers.append, deep
+    )
+    publisher = rclpy_node.create_publisher(ArmCommand, interface.COMMAND_TOPIC, deep)
+    reset = rclpy_node.create_client(Reset, interface.RESET_SERVICE)
+    assert reset.wait_for_service(timeout_sec=30.0)
+    while publisher.get_subscription_count() == 0:
+        rclpy.spin_once(rclpy_node, timeout_sec=0.05)
+    future = reset.call_async(Reset.Request(seed=0))
+    rclpy.spin_until_future_complete(rclpy_node, future, timeout_sec=10.0)
+
+    rng = np.random.default_rng(1234)
+    accepted = rejected = 0
+    expected_status = {}
+    for seq in range(1, N_MESSAGES + 1):
+        command, valid = _fuzz_command(rng, seq)
+        ok = valid and accepted < EPISODE_STEPS  # after 50 steps the episode is over
+        accepted += ok
+        rejected += not ok
+        expected_status[seq] = GoalObservation.STATUS_OK if ok else GoalObservation.STATUS_REJECTED
+        publisher.publish(command)
+        if seq % BURST == 0:  # the command queue is as deep as the lockstep contract needs
+            _spin_until(rclpy_node, lambda n=seq: len(answers) >= n, timeout=10.0)
+    _spin_until(rclpy_node, lambda: len(answers) >= N_MESSAGES, timeout=10.0)
+    assert len(answers) == N_MESSAGES, f"{len(answers)} answers:\n{sim.output()[-2000:]}"
+    assert {a.command_seq: a.status for a in answers} == expected_status
+    for answer in answers:
+        assert all(math.isfinite(v) for v in answer.observation)
+        if answer.status == GoalObservation.STATUS_REJECTED:
+            assert answer.status_message
+
+    # Still serving: a reset and a good step.
+    future = reset.call_async(Reset.Request(seed=5))
+    rclpy.spin_until_future_complete(rclpy_node, future, timeout_sec=10.0)
+    assert future.result().success
+    publisher.publish(ArmCommand(seq=1, values=[0.0, 0.0, 1.0]))
+    _spin_until(rclpy_node, lambda: len(answers) > N_MESSAGES, timeout=10.0)
+    assert answers[-1].status == GoalObservation.STATUS_OK and answers[-1].step == 1
+
+    sim.stop()
+    assert f"{N_MESSAGES + 1} commands, {rejected} rejected" in sim.output()
