@@ -1,0 +1,110 @@
+"""Every task through the node in both modes; camera images and multi-environment rollouts."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+import rclpy
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import CameraInfo, Image
+
+from grasp_msgs.msg import ArmCommand, GoalObservation
+from grasp_msgs.srv import GetTaskSpec, Reset
+from grasp_sim import interface
+from tests.conftest import ROOT
+
+pytestmark = pytest.mark.ros
+
+TASKS = {"reach": (6, 3), "push": (18, 3), "slide": (18, 3), "pick_and_place": (19, 4)}
+
+
+def _call(node, client, request):
+    assert client.wait_for_service(timeout_sec=30.0)
+    future = client.call_async(request)
+    rclpy.spin_until_future_complete(node, future, timeout_sec=10.0)
+    return future.result()
+
+
+@pytest.mark.parametrize("mode", ["lockstep", "free_running"])
+@pytest.mark.parametrize("task", sorted(TASKS))
+def test_task_runs_through_the_node(start_node, rclpy_node, task, mode):
+    start_node("grasp_sim", "sim_node", "--ros-args", "-p", f"task:={task}", "-p", f"mode:={mode}")
+    spec = _call(
+        rclpy_node, rclpy_node.create_client(GetTaskSpec, "get_task_spec"), GetTaskSpec.Request()
+    ).spec
+    assert (spec.observation_dim, spec.action_dim) == TASKS[task]
+    answers: list[GoalObservation] = []
+    rclpy_node.create_subscription(
+        GoalObservation, interface.OBSERVATION_TOPIC, answers.append, interface.CONTROL_QOS
+    )
+    publisher = rclpy_node.create_publisher(
+        ArmCommand, interface.COMMAND_TOPIC, interface.CONTROL_QOS
+    )
+    reset = _call(rclpy_node, rclpy_node.create_client(Reset, "reset"), Reset.Request(seed=3))
+    assert reset.success and len(reset.observation.observation) == spec.observation_dim
+    while publisher.get_subscription_count() == 0:
+        rclpy.spin_once(rclpy_node, timeout_sec=0.05)
+    for seq in range(1, 6):
+        publisher.publish(ArmCommand(seq=seq, values=[0.3] * spec.action_dim))
+        deadline = time.monotonic() + 10.0
+        while not any(a.command_seq == seq for a in answers) and time.monotonic() < deadline:
+            rclpy.spin_once(rclpy_node, timeout_sec=0.01)
+    mine = [a for a in answers if a.command_seq == 5]
+    assert mine and mine[0].status == GoalObservation.STATUS_OK
+    assert len(mine[0].observation) == spec.observation_dim
+    assert mine[0].episode == reset.observation.episode
+    if mode == "lockstep":
+        assert mine[0].step == 5
+    else:
+        assert mine[0].step >= 5  # the latest command is applied on every tick
+
+
+def test_camera_publishes_rgbd_with_camera_info(start_node, rclpy_node):
+    start_node(
+        "grasp_sim", "sim_node", "--ros-args", "-p", "task:=pick_and_place",
+        "-p", "mode:=free_running", "-p", "camera_rate:=10.0",
+        "-p", "camera_width:=64", "-p", "camera_height:=48",
+    )  # fmt: skip
+    got: dict[str, list] = {"rgb": [], "depth": [], "info": []}
+    rclpy_node.create_subscription(
+        Image, interface.RGB_IMAGE_TOPIC, got["rgb"].append, qos_profile_sensor_data
+    )
+    rclpy_node.create_subscription(
+        Image, interface.DEPTH_IMAGE_TOPIC, got["depth"].append, qos_profile_sensor_data
+    )
+    rclpy_node.create_subscription(
+        CameraInfo, interface.DEPTH_INFO_TOPIC, got["info"].append, qos_profile_sensor_data
+    )
+    deadline = time.monotonic() + 30.0
+    while min(len(v) for v in got.values()) < 3 and time.monotonic() < deadline:
+        rclpy.spin_once(rclpy_node, timeout_sec=0.05)
+    rgb, depth, info = got["rgb"][-1], got["depth"][-1], got["info"][-1]
+    assert (rgb.encoding, rgb.width, rgb.height, rgb.step) == ("rgb8", 64, 48, 64 * 3)
+    assert (depth.encoding, depth.width, depth.height) == ("32FC1", 64, 48)
+    assert (info.width, info.height) == (64, 48) and info.k[0] > 0 and info.k[8] == 1.0
+    assert rgb.header.frame_id == depth.header.frame_id == info.header.frame_id
+    metres = np.frombuffer(bytes(depth.data), dtype=np.float32)
+    assert np.all(np.isfinite(metres)) and 0.05 <= metres.min() and metres.max() <= 3.0
+    assert len(set(bytes(rgb.data))) > 10  # a picture, not a blank frame
+
+
+def test_one_learner_drives_two_sim_nodes(ros_domain, tmp_path):
+    out = tmp_path / "out.log"
+    result = subprocess.run(
+        [
+            sys.executable, str(ROOT / "scripts" / "run_local.py"), "--envs", "2",
+            f"runs_dir:={tmp_path}", "n_epochs:=1", "n_cycles:=2", "n_batches:=2",
+            "n_test_rollouts:=2", "success_target:=1.0",
+        ],
+        stdout=out.open("wb"), stderr=subprocess.STDOUT, timeout=300,
+    )  # fmt: skip
+    log = out.read_text()
+    assert result.returncode == 0, log
+    assert "2 environment(s) ['env0', 'env1']" in log
+    # 1 epoch x 2 cycles x 2 rollouts x 2 environments x 50 steps of training.
+    assert "env steps     400" in log
+    assert log.count("sim]: stopping: ") == 2
