@@ -12,5 +12,8 @@
     connect_timeout: 30.0
     # How long to wait for one step's observation before declaring an environment dead, seconds.
     step_timeout: 10.0
+    # Poll this long (seconds) for each step's observation before sleeping: an answer due
+    # within a millisecond then costs no thread wake-up. 0 never polls (many envs per core).
+    lockstep_poll: 0.002
     # Where each run writes its config, progress log and policy; a new subfolder per run.
     runs_dir: runs

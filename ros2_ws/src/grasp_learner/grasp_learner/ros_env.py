@@ -66,6 +66,7 @@ class RosVecEnv:
         namespaces: One namespace per environment ("" for the node's own namespace).
         connect_timeout: Seconds to wait for every environment's services at start-up.
         step_timeout: Seconds to wait for an answer before declaring an environment dead.
+        poll: Seconds to poll for an answer before sleeping (see ``grasp_sim.lockstep``).
     """
 
     def __init__(
@@ -74,6 +75,7 @@ class RosVecEnv:
         namespaces: list[str],
         connect_timeout: float = 30.0,
         step_timeout: float = 10.0,
+        poll: float = 0.002,
     ) -> None:
         if not namespaces:
             raise ValueError("at least one environment namespace is needed")
@@ -81,6 +83,7 @@ class RosVecEnv:
         self._executor = SingleThreadedExecutor(context=node.context)
         self._executor.add_node(node)
         self._step_timeout = step_timeout
+        self._poll = poll
         self._remotes = [self._connect_endpoints(ns) for ns in namespaces]
         self.num_envs = len(self._remotes)
         self.commands_sent = 0
@@ -217,7 +220,7 @@ class RosVecEnv:
         start = time.monotonic()
         next_liveness = start + _LIVENESS_PERIOD
         while remote.answer is None:
-            ready, _ = self._waiter.wait(timeout_s=0.05)
+            ready, _ = self._waiter.wait(timeout_s=0.05, poll_s=self._poll)
             for index in ready:
                 msg = self._waiter.take(index)
                 if msg is not None:

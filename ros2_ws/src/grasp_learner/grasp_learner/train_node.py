@@ -75,6 +75,7 @@ class TrainNode(Node):
         self.preset = preset
         self.connect_timeout = float(self.get_parameter("connect_timeout").value)
         self.step_timeout = float(self.get_parameter("step_timeout").value)
+        self.lockstep_poll = float(self.get_parameter("lockstep_poll").value)
         self.runs_dir = Path(self.get_parameter("runs_dir").value)
 
 
@@ -136,7 +137,9 @@ def main(args: list[str] | None = None) -> int:
             f"preset '{node.preset}', waiting for {len(node.namespaces)} environment(s) "
             f"{node.namespaces}"
         )
-        env = RosVecEnv(node, node.namespaces, node.connect_timeout, node.step_timeout)
+        env = RosVecEnv(
+            node, node.namespaces, node.connect_timeout, node.step_timeout, node.lockstep_poll
+        )
         spec = env.spec
         logger.info(f"connected: task '{spec.task}' ({spec.reward_type} reward)")
         run_dir = _make_run_dir(node.runs_dir, spec.task)

@@ -11,6 +11,9 @@
     # lockstep: each command is one control step, answered by one observation.
     # free_running: step at the control rate (25 Hz) with the latest command, like a robot.
     mode: lockstep
+    # lockstep only: poll this long (seconds) for the next command before sleeping; the next
+    # command usually follows within a millisecond. 0 never polls (many sim nodes per core).
+    lockstep_poll: 0.002
     # free_running only: hold position when no command arrived for this long, seconds.
     command_timeout: 0.5
     # Seed of the episode the node starts in (later episodes are seeded by reset requests).

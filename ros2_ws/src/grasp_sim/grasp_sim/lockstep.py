@@ -11,6 +11,7 @@ still served by the node's executor in between. This is the pattern of
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -40,17 +41,29 @@ class SubscriptionWaiter:
             len(self._subscriptions), 0, 0, 0, len(self._services), 0, context.handle
         )
 
-    def wait(self, timeout_s: float) -> tuple[list[int], bool]:
+    def wait(self, timeout_s: float, poll_s: float = 0.0) -> tuple[list[int], bool]:
         """Block up to ``timeout_s``; return the indices of ready subscriptions and whether a
         service request is waiting.
+
+        With ``poll_s`` > 0 it first polls without blocking for that long: when the answer is
+        due within a millisecond or so, this saves waking a sleeping thread.
         """
+        if poll_s > 0.0:
+            deadline = time.perf_counter() + poll_s
+            while time.perf_counter() < deadline:
+                ready, service_ready = self._wait(0)
+                if ready or service_ready:
+                    return ready, service_ready
+        return self._wait(int(timeout_s * 1e9))
+
+    def _wait(self, timeout_ns: int) -> tuple[list[int], bool]:
         wait_set = self._wait_set
         wait_set.clear_entities()
         for subscription in self._subscriptions:
             wait_set.add_subscription(subscription.handle)
         for service in self._services:
             wait_set.add_service(service.handle)
-        wait_set.wait(int(timeout_s * 1e9))
+        wait_set.wait(timeout_ns)
         ready = set(wait_set.get_ready_entities("subscription"))
         indices = [i for i, s in enumerate(self._subscriptions) if s.handle.pointer in ready]
         service_ready = bool(self._services and wait_set.get_ready_entities("service"))

@@ -145,10 +145,12 @@ class SimNode(Node):
         waiter = SubscriptionWaiter(
             self.context, [self.command_subscription], self.lockstep_services
         )
+        poll = float(self._param("lockstep_poll"))
+        ready = []
         while rclpy.ok():
-            # The timeout bounds how long actions and parameter requests wait, and lets Python
-            # see Ctrl-C.
-            ready, service_ready = waiter.wait(timeout_s=0.1)
+            # Right after a command, the next one is due soon: poll for it. The timeout bounds
+            # how long actions and parameter requests wait, and lets Python see Ctrl-C.
+            ready, service_ready = waiter.wait(timeout_s=0.1, poll_s=poll if ready else 0.0)
             if ready:
                 command = waiter.take(0)
                 if command is not None:
