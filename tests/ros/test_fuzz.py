@@ -31,7 +31,7 @@ def _spin_until(node, condition, timeout: float) -> None:
 
 def _fuzz_command(rng: np.random.Generator, seq: int) -> tuple[ArmCommand, bool]:
     """A random command and whether the sim must accept it (content only; seqs all increase)."""
-    kind = rng.integers(0, 7)
+    kind = rng.integers(0, 9)
     values = rng.uniform(-1.0, 1.0, ACTION_DIM)
     mode = ArmCommand.MODE_ACTION
     valid = True
@@ -48,10 +48,16 @@ def _fuzz_command(rng: np.random.Generator, seq: int) -> tuple[ArmCommand, bool]
         mode = int(rng.choice([2, 3, 17, 255]))
         valid = False
     elif kind == 4:
-        values = rng.choice([-1e300, 1e300, -7.0, 42.0], ACTION_DIM)  # out of range: clipped
+        values[rng.integers(0, ACTION_DIM)] = rng.choice([-1e300, 1e300, -7.0, 1.0001])
+        valid = False  # out of range
     elif kind == 5:
         mode = ArmCommand.MODE_JOINT_POSITION
         values = rng.uniform(-1, 1, rng.choice([3, 6, 9]))  # joint targets need 7 or 8
+        valid = False
+    elif kind == 6:
+        mode = ArmCommand.MODE_JOINT_POSITION
+        values = np.array([0.0, 0.4, 0.0, -1.8, 0.0, 2.2, 0.8])
+        values[rng.integers(0, 7)] = rng.choice([-10.0, 10.0])  # beyond the joint limits
         valid = False
     return ArmCommand(seq=seq, mode=mode, values=[float(v) for v in values]), valid
 

@@ -5,13 +5,14 @@
 # command is applied at the control rate until a newer one arrives.
 
 # Control modes.
-# The task's normalised action, each value in [-1, 1], TaskSpec.action_dim values. With
+# The task's normalised action, TaskSpec.action_dim values, each in [action_low, action_high]
+# (commands outside are refused, not clipped). With
 # TaskSpec.control_mode "ee": end-effector displacement along x, y, z of the base frame (times
 # the task's maximum displacement per step, 5 cm), plus a gripper value when the task's gripper
 # is not blocked. With "joints": the 7 arm joints' displacements (times 0.05 rad), plus gripper.
 uint8 MODE_ACTION = 0
 # Absolute joint position targets: 7 arm joint angles in radians, optionally followed by the
-# finger opening width in metres (8 values). Clipped to the joint limits.
+# finger opening width in metres (8 values), within the joint limits and [0, 0.08] m.
 uint8 MODE_JOINT_POSITION = 1
 
 std_msgs/Header header

@@ -97,6 +97,12 @@ class RobotBackend(abc.ABC):
         """Drive the arm joints toward absolute targets (rad) for one control step."""
 
     @abc.abstractmethod
+    def command_limits(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """Arm joint limits (lower (7,), upper (7,), radians) and the largest finger width (m):
+        joint targets outside them are refused.
+        """
+
+    @abc.abstractmethod
     def gripper_move(self, width: float, speed: float) -> bool:
         """Move the fingers to ``width`` metres; True when reached."""
 

@@ -304,6 +304,11 @@ class GoalEnvCore:
         """Queries the distance between the fingers in metres."""
         return self._robot.measure_finger_width()
 
+    def command_limits(self) -> tuple[np.ndarray, np.ndarray, float]:
+        """Lower and upper arm joint limits (7,) in radians, and the largest finger width (m)."""
+        robot = self._robot
+        return robot.arm_joint_low.copy(), robot.arm_joint_high.copy(), robot.MAX_FINGER_WIDTH
+
     def ee_pose(self) -> Pose:
         """Queries the end-effector pose: position (3,) in metres and quaternion (x, y, z, w)."""
         return self._robot.ee_pose()

@@ -54,6 +54,9 @@ class PyBulletBackend(RobotBackend):
     def step_joint_targets(self, positions: np.ndarray, finger_width: float | None) -> StepResult:
         return self._env.step_joint_targets(positions, finger_width)
 
+    def command_limits(self) -> tuple[np.ndarray, np.ndarray, float]:
+        return self._env.command_limits()
+
     def gripper_move(self, width: float, speed: float) -> bool:
         return self._env.gripper_move(width, speed)
 

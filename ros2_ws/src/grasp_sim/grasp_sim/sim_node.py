@@ -89,6 +89,7 @@ class SimNode(Node):
         self._tactile_every = _Every(param("tactile_rate"), spec.control_dt)
         self._camera_every = _Every(param("camera_rate"), spec.control_dt)
         self._command_timeout = float(param("command_timeout"))
+        self._joint_low, self._joint_high, self._max_width = self._backend.command_limits()
 
         self._episode = 0
         self._episode_seed = int(param("seed"))
@@ -258,6 +259,22 @@ class SimNode(Node):
             return f"unsupported control mode {msg.mode}"
         if not all(math.isfinite(v) for v in msg.values):
             return "values must be finite (got NaN or inf)"
+        values = np.frombuffer(msg.values, dtype=np.float64)
+        if msg.mode == ArmCommand.MODE_ACTION:
+            low, high = self._spec_msg.action_low, self._spec_msg.action_high
+            if values.min() < low or values.max() > high:
+                return f"action values must lie in [{low}, {high}], got {values.tolist()}"
+        else:
+            arm = values[:N_ARM_JOINTS]
+            outside = np.flatnonzero((arm < self._joint_low) | (arm > self._joint_high))
+            if outside.size:
+                joint = int(outside[0])
+                return (
+                    f"joint {joint + 1} target {arm[joint]:.4f} rad outside its limits "
+                    f"[{self._joint_low[joint]:.4f}, {self._joint_high[joint]:.4f}]"
+                )
+            if n > N_ARM_JOINTS and not 0.0 <= values[N_ARM_JOINTS] <= self._max_width:
+                return f"finger width must lie in [0, {self._max_width}] m"
         if msg.seq <= self._last_seq:
             return f"seq {msg.seq} is not after the last accepted seq {self._last_seq}"
         if self._episode_over:
