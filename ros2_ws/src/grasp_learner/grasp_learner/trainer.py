@@ -2,13 +2,22 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 import torch
 
+from grasp_learner.checkpoint import (
+    CheckpointError,
+    arrays_to_tensors,
+    load_checkpoint,
+    save_checkpoint,
+    tensors_to_arrays,
+)
 from grasp_learner.config import DDPGHERConfig
 from grasp_learner.ddpg import DDPGAgent
 from grasp_learner.her import EpisodeBatch, HerReplayBuffer, RewardFn
@@ -21,6 +30,24 @@ StepResult = tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]
 
 SEED_BOUND = 2**31 - 1
 """Exclusive upper bound of the seeds drawn for environment resets."""
+
+CHECKPOINT_FORMAT = "grasp_learner.trainer_checkpoint"
+"""Value of the ``format`` entry that marks a file as a :class:`Trainer` checkpoint."""
+
+CHECKPOINT_VERSION = 1
+"""Layout version of the trainer checkpoint."""
+
+CHECKPOINT_FILE = "checkpoint.pt"
+"""Name of the full training checkpoint in ``checkpoint_dir``."""
+
+AGENT_FILE = "agent.pt"
+"""Name of the agent-only state (``DDPGAgent.state_dict()``) in ``checkpoint_dir``."""
+
+BUFFER_POLICIES = ("full", "none")
+"""What a checkpoint keeps of the replay buffer: every stored episode, or nothing."""
+
+RESUME_MAY_CHANGE = ("n_epochs", "success_target")
+"""Config fields that may differ from the checkpoint's on resume: they only decide when to stop."""
 
 
 class GoalEnvSpec(Protocol):
@@ -151,14 +178,43 @@ class Trainer:
     and then one soft target update. Each epoch ends with ``n_test_rollouts`` deterministic
     episodes and one log record.
 
+    With a ``checkpoint_dir``, every epoch ends by writing ``checkpoint.pt`` there (atomically,
+    see :mod:`grasp_learner.checkpoint`): the agent (networks, targets, optimisers,
+    normalisers), the replay buffer (unless ``buffer_policy`` is ``"none"``), the states of all
+    random streams, the counters, the config and the epoch records. :meth:`resume` restores it,
+    and :meth:`run` then continues with the next epoch exactly as the uninterrupted run would
+    have, provided the environment is deterministic given its reset seeds. ``agent.pt`` beside
+    it holds ``DDPGAgent.state_dict()`` alone, for evaluation.
+
+    Checkpoint size: the buffer dominates. It keeps every stored episode as float32,
+    ``4 * ((T + 1) * (obs_dim + goal_dim) + T * (goal_dim + action_dim))`` bytes per episode of
+    T steps, up to ``buffer_size // T`` episodes. For reach (6 observation, 3 goal and 3 action
+    values, T = 50) that is about 3 kB per episode and 61 MB for a full 1e6-transition buffer;
+    for pick and place (19, 3, 4) about 118 MB. The rest (each network's parameters, its target
+    and two Adam moments, and the normaliser sums) is about 0.2 MB for the reach preset's
+    networks. ``buffer_policy="none"`` leaves the buffer out; a run resumed from such a
+    checkpoint starts with an empty buffer and is then no longer an exact continuation.
+
     Args:
         env: Environment with ``num_envs == config.n_workers``.
         config: Hyperparameters.
         reward_fn: The task's vectorised reward function, used to relabel rewards.
-        log: Called with each epoch's record.
+        log: Called with each epoch's record, after its checkpoint is written.
+        checkpoint_dir: Directory for ``checkpoint.pt`` and ``agent.pt`` (created if missing);
+            None writes no checkpoints.
+        buffer_policy: ``"full"`` to checkpoint the replay buffer, ``"none"`` to leave it out.
+
+    Attributes:
+        epoch: Epochs completed (the number of the last record).
+        env_steps: Training transitions collected, over all copies.
+        updates: Gradient updates performed.
+        elapsed: Training wall time in seconds up to the end of the last completed epoch,
+            including the time before a resume.
+        history: The records of all completed epochs, including those before a resume.
 
     Raises:
-        ValueError: If the environment's number of copies differs from ``config.n_workers``.
+        ValueError: If the environment's number of copies differs from ``config.n_workers`` or
+            buffer_policy is unknown.
     """
 
     def __init__(
@@ -167,11 +223,20 @@ class Trainer:
         config: DDPGHERConfig,
         reward_fn: RewardFn,
         log: Callable[[dict[str, Any]], None] | None = None,
+        checkpoint_dir: Path | None = None,
+        buffer_policy: str = "full",
     ) -> None:
         if env.num_envs != config.n_workers:
             raise ValueError(
                 f"environment has {env.num_envs} copies but config.n_workers is {config.n_workers}"
             )
+        if buffer_policy not in BUFFER_POLICIES:
+            raise ValueError(
+                f"buffer_policy must be one of {list(BUFFER_POLICIES)}, got {buffer_policy!r}"
+            )
+        self.checkpoint_dir = Path(checkpoint_dir) if checkpoint_dir is not None else None
+        self.buffer_policy = buffer_policy
+        self.reward_fn = reward_fn
         self.env = env
         self.config = config
         self.log = log
@@ -180,18 +245,26 @@ class Trainer:
         self.env_rng, self.action_rng, self.sample_rng = np.random.default_rng(config.seed).spawn(3)
         spec = env.spec
         self.agent = DDPGAgent(spec.observation_dim, spec.goal_dim, spec.action_dim, config)
-        self.buffer = HerReplayBuffer(
+        self.buffer = self._new_buffer()
+        self.epoch = 0
+        self.env_steps = 0
+        self.updates = 0
+        self.elapsed = 0.0
+        self.history: list[dict[str, Any]] = []
+        self._stop_requested = False
+
+    def _new_buffer(self) -> HerReplayBuffer:
+        """An empty replay buffer for this environment and config."""
+        spec = self.env.spec
+        return HerReplayBuffer(
             obs_dim=spec.observation_dim,
             goal_dim=spec.goal_dim,
             action_dim=spec.action_dim,
             episode_length=spec.max_episode_steps,
-            buffer_size=config.buffer_size,
-            reward_fn=reward_fn,
-            future_p=config.future_p,
+            buffer_size=self.config.buffer_size,
+            reward_fn=self.reward_fn,
+            future_p=self.config.future_p,
         )
-        self.env_steps = 0
-        self.updates = 0
-        self._stop_requested = False
 
     def stop(self) -> None:
         """Asks :meth:`run` to return at the next environment step or update."""
@@ -200,18 +273,25 @@ class Trainer:
     def run(self) -> list[dict[str, Any]]:
         """Trains until ``n_epochs`` epochs, the success target, or :meth:`stop`.
 
+        After :meth:`resume` it continues with the epoch after the checkpoint's; a run whose
+        last record already met the success target returns at once.
+
         Returns:
-            One record per completed epoch: ``epoch``, ``test_success_rate``,
+            One record per completed epoch of the whole run (those restored by :meth:`resume`
+            first): ``epoch`` (counting from 1), ``test_success_rate``,
             ``train_success_rate``, ``mean_q``, ``critic_loss``, ``actor_loss`` (means over the
             epoch's updates), ``env_steps`` (training transitions collected so far, over all
-            copies), ``wall_time`` (seconds since the start of the run), ``env_steps_per_s``
-            (env_steps / wall_time) and ``updates`` (gradient updates so far). An epoch
-            interrupted by :meth:`stop` has no record.
+            copies), ``wall_time`` (training seconds so far, including those before a resume),
+            ``env_steps_per_s`` (env_steps / wall_time) and ``updates`` (gradient updates so
+            far). An epoch interrupted by :meth:`stop` has no record.
         """
         config = self.config
         start = time.perf_counter()
-        history: list[dict[str, Any]] = []
-        for epoch in range(config.n_epochs):
+        elapsed_before = self.elapsed
+        history = self.history
+        if self._target_reached():
+            return history
+        while self.epoch < config.n_epochs:
             train_success: list[np.ndarray] = []
             update_stats: list[dict[str, float]] = []
             for _ in range(config.n_cycles):
@@ -236,9 +316,9 @@ class Trainer:
             test_success = self._test()
             if test_success is None:
                 return history
-            wall_time = time.perf_counter() - start
+            wall_time = elapsed_before + time.perf_counter() - start
             record: dict[str, Any] = {
-                "epoch": epoch + 1,  # epochs completed, counting from 1
+                "epoch": self.epoch + 1,  # epochs completed, counting from 1
                 "test_success_rate": test_success,
                 "train_success_rate": float(np.mean(np.concatenate(train_success))),
                 **{
@@ -251,11 +331,144 @@ class Trainer:
                 "updates": self.updates,
             }
             history.append(record)
+            self.epoch += 1
+            self.elapsed = wall_time
+            if self.checkpoint_dir is not None:
+                self.save(self.checkpoint_dir)
             if self.log is not None:
                 self.log(record)
-            if config.success_target is not None and test_success >= config.success_target:
+            if self._target_reached():
                 break
         return history
+
+    def _target_reached(self) -> bool:
+        """Whether the last completed epoch met the success target."""
+        target = self.config.success_target
+        return (
+            bool(self.history)
+            and target is not None
+            and (self.history[-1]["test_success_rate"] >= target)
+        )
+
+    def state_dict(self) -> dict[str, Any]:
+        """Everything needed to continue training exactly, as tensors and plain data.
+
+        Returns:
+            The checkpoint state (loadable with ``weights_only=True``); see the class docstring.
+        """
+        buffer = None
+        if self.buffer_policy == "full":
+            buffer = arrays_to_tensors(self.buffer.state_dict())
+        return {
+            "format": CHECKPOINT_FORMAT,
+            "version": CHECKPOINT_VERSION,
+            "config": _config_to_dict(self.config),
+            "agent": self.agent.state_dict(),
+            "buffer_policy": self.buffer_policy,
+            "buffer": buffer,
+            "rng": {
+                "env": self.env_rng.bit_generator.state,
+                "action": self.action_rng.bit_generator.state,
+                "sample": self.sample_rng.bit_generator.state,
+                "torch": torch.get_rng_state(),
+            },
+            "counters": {
+                "epoch": self.epoch,
+                "env_steps": self.env_steps,
+                "updates": self.updates,
+                "elapsed": self.elapsed,
+            },
+            "history": [dict(record) for record in self.history],
+        }
+
+    def save(self, directory: Path) -> None:
+        """Writes ``checkpoint.pt`` (see :meth:`state_dict`) and ``agent.pt``, each atomically.
+
+        Args:
+            directory: Where to write; created if missing.
+        """
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        save_checkpoint(directory / CHECKPOINT_FILE, self.state_dict())
+        save_checkpoint(directory / AGENT_FILE, self.agent.state_dict())
+
+    def resume(self, path: Path | str) -> None:
+        """Restores a checkpoint written by this class, so that :meth:`run` continues it.
+
+        The trainer must have been built for the same environment and, apart from
+        ``n_epochs`` and ``success_target``, the same config. A checkpoint saved with
+        ``buffer_policy="none"`` leaves the replay buffer empty.
+
+        Args:
+            path: A ``checkpoint.pt`` file.
+
+        Raises:
+            CheckpointError: If the file is missing or damaged, is not a trainer checkpoint,
+                was made with another config, or does not fit this environment. The trainer
+                should then be discarded, as it may have been partly restored.
+        """
+        state = load_checkpoint(path)
+        if state.get("format") != CHECKPOINT_FORMAT:
+            raise CheckpointError(path, "not a trainer checkpoint (no format marker)")
+        if state.get("version") != CHECKPOINT_VERSION:
+            raise CheckpointError(path, f"unsupported version {state.get('version')!r}")
+        current = _config_to_dict(self.config)
+        differing = sorted(
+            name
+            for name in current
+            if name not in RESUME_MAY_CHANGE and state["config"].get(name) != current[name]
+        )
+        if differing:
+            details = ", ".join(
+                f"{name}: saved {state['config'].get(name)!r}, now {current[name]!r}"
+                for name in differing
+            )
+            raise CheckpointError(path, f"made with another config ({details})")
+        try:
+            self.agent.load_state_dict(state["agent"])
+            self.buffer = self._new_buffer()
+            if state["buffer"] is not None:
+                self._restore_buffer(tensors_to_arrays(state["buffer"]), state["counters"])
+            rng = state["rng"]
+            self.env_rng.bit_generator.state = rng["env"]
+            self.action_rng.bit_generator.state = rng["action"]
+            self.sample_rng.bit_generator.state = rng["sample"]
+            torch.set_rng_state(rng["torch"])
+            counters = state["counters"]
+            self.epoch = int(counters["epoch"])
+            self.env_steps = int(counters["env_steps"])
+            self.updates = int(counters["updates"])
+            self.elapsed = float(counters["elapsed"])
+            self.history = [dict(record) for record in state["history"]]
+        except (KeyError, TypeError, ValueError, RuntimeError) as error:
+            raise CheckpointError(path, f"does not fit this trainer ({error!r})") from error
+
+    def _restore_buffer(self, saved: dict[str, np.ndarray], counters: dict[str, Any]) -> None:
+        """Refills the buffer with saved episodes, in the ring slots they were in.
+
+        The saved episodes are oldest first. Sampling picks slots, so an exact continuation
+        needs each episode back in its slot: a buffer that has wrapped around writes its next
+        episode to slot ``episodes_stored % capacity``, where that oldest one is. Loading the
+        episodes in slot order and then storing the first ``next_slot`` again (unchanged)
+        leaves both the slots and the write position as they were.
+
+        Args:
+            saved: ``HerReplayBuffer.state_dict()`` as numpy arrays.
+            counters: The checkpoint's counters (``env_steps`` gives the episodes stored).
+        """
+        buffer = self.buffer
+        if int(saved["n_episodes"]) < buffer.capacity:
+            buffer.load_state_dict(saved)
+            return
+        episodes_stored = int(counters["env_steps"]) // buffer.T
+        next_slot = episodes_stored % buffer.capacity
+        fields = ("obs", "ag", "g", "actions")
+        by_slot = {name: np.roll(saved[name], next_slot, axis=0) for name in fields}
+        buffer.load_state_dict({**by_slot, "n_episodes": saved["n_episodes"]})
+        if next_slot:
+            buffer.store_episodes(
+                EpisodeBatch(**{name: by_slot[name][:next_slot] for name in fields})
+            )
 
     def _test(self) -> float | None:
         """Success rate of ``n_test_rollouts`` deterministic episodes, spread over the copies.
@@ -304,3 +517,11 @@ class Trainer:
             obs[:, t + 1] = obs_dict["observation"]
             ag[:, t + 1] = obs_dict["achieved_goal"]
         return EpisodeBatch(obs=obs, ag=ag, g=goals, actions=actions), np.asarray(success, bool)
+
+
+def _config_to_dict(config: DDPGHERConfig) -> dict[str, Any]:
+    """The config as plain data (tuples as lists), for a checkpoint."""
+    return {
+        name: list(value) if isinstance(value, tuple) else value
+        for name, value in dataclasses.asdict(config).items()
+    }
