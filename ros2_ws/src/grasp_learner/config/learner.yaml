@@ -15,5 +15,7 @@
     # Poll this long (seconds) for each step's observation before sleeping: an answer due
     # within a millisecond then costs no thread wake-up. 0 never polls (many envs per core).
     lockstep_poll: 0.002
+    # Run directory to continue from its checkpoint ("" starts a new run); same as --resume.
+    resume: ""
     # Where each run writes its config, progress log and policy; a new subfolder per run.
     runs_dir: runs

@@ -8,6 +8,7 @@ whose default comes from the chosen preset.
 
 from __future__ import annotations
 
+import argparse
 import csv
 import dataclasses
 import json
@@ -22,7 +23,9 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
 
+from grasp_learner.checkpoint import CheckpointError
 from grasp_learner.config import DDPGHERConfig, make_config
 from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecEnv
 from grasp_learner.trainer import Trainer
@@ -30,6 +33,8 @@ from grasp_sim.params import load_defaults
 from grasp_sim.rewards import make_reward_fn
 
 PACKAGE = "grasp_learner"
+# What a resumed run may change; everything else comes from the run's config.json.
+RESUMABLE_CHANGES = ("n_epochs", "success_target")
 _PROGRESS_FIELDS = (
     "epoch",
     "test_success_rate",
@@ -52,13 +57,23 @@ def _ros_value(value):
 class TrainNode(Node):
     """Holds the learner's parameters; the training loop runs in :func:`main`."""
 
-    def __init__(self) -> None:
+    def __init__(self, resume: str | None = None) -> None:
         super().__init__("learner")
         defaults = load_defaults(PACKAGE, "learner.yaml")
         for name, value in defaults.items():
             self.declare_parameter(name, value)
+        resume = resume or self.get_parameter("resume").value
+        self.resume_dir = Path(resume) if resume else None
         preset = self.get_parameter("preset").value
-        preset_config = make_config(preset, {})
+        saved: dict = {}
+        if self.resume_dir is not None:
+            # A resumed run keeps its own hyperparameters; only its length and target can change.
+            try:
+                run = json.loads((self.resume_dir / "config.json").read_text())
+            except (OSError, ValueError) as error:
+                raise ValueError(f"cannot resume {self.resume_dir}: {error}") from None
+            preset, saved = run["preset"], run["hyperparameters"]
+        preset_config = make_config(preset, saved)
         # Hyperparameters accept ints for floats and the like; make_config checks and coerces.
         dynamic = ParameterDescriptor(dynamic_typing=True)
         self.namespaces = list(self.get_parameter("env_namespaces").value)
@@ -69,9 +84,9 @@ class TrainNode(Node):
                 continue
             default = _ros_value(getattr(preset_config, f.name))
             value = self.declare_parameter(f.name, default, dynamic).value
-            if value != default:
+            if value != default and (not saved or f.name in RESUMABLE_CHANGES):
                 overrides[f.name] = value
-        self.config = make_config(preset, overrides)
+        self.config = make_config(preset, {**saved, **overrides})
         self.preset = preset
         self.connect_timeout = float(self.get_parameter("connect_timeout").value)
         self.step_timeout = float(self.get_parameter("step_timeout").value)
@@ -92,13 +107,18 @@ def _make_run_dir(runs_dir: Path, task: str) -> Path:
 
 
 class _RunLog:
-    """Prints one line per epoch and appends it to the run's progress.csv."""
+    """Prints one line per epoch and appends it to the run's progress.csv.
 
-    def __init__(self, node: Node, run_dir: Path) -> None:
+    ``history`` (the records of a resumed run) is written first, so the file always matches the
+    checkpoint it continues from.
+    """
+
+    def __init__(self, node: Node, run_dir: Path, history: list[dict] = ()) -> None:
         self._logger = node.get_logger()
         self._file = (run_dir / "progress.csv").open("w", newline="")
         self._csv = csv.DictWriter(self._file, fieldnames=_PROGRESS_FIELDS, extrasaction="ignore")
         self._csv.writeheader()
+        self._csv.writerows(history)
 
     def __call__(self, row: dict) -> None:
         self._csv.writerow(row)
@@ -112,6 +132,14 @@ class _RunLog:
 
     def close(self) -> None:
         self._file.close()
+
+
+def _parse_args(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="train", description="DDPG + HER learner node.")
+    parser.add_argument(
+        "--resume", metavar="RUN_DIR", help="continue the run saved in RUN_DIR (its checkpoint)"
+    )
+    return parser.parse_args(argv)
 
 
 def _interrupt(signum, frame):
@@ -130,7 +158,8 @@ def main(args: list[str] | None = None) -> int:
     env = None
     trainer = None
     try:
-        node = TrainNode()
+        options = _parse_args(remove_ros_args(sys.argv if args is None else args)[1:])
+        node = TrainNode(resume=options.resume)
         logger = node.get_logger()
         torch.set_num_threads(node.config.torch_threads)
         logger.info(
@@ -142,24 +171,30 @@ def main(args: list[str] | None = None) -> int:
         )
         spec = env.spec
         logger.info(f"connected: task '{spec.task}' ({spec.reward_type} reward)")
-        run_dir = _make_run_dir(node.runs_dir, spec.task)
-        (run_dir / "config.json").write_text(
-            json.dumps(
-                {
-                    "preset": node.preset,
-                    "hyperparameters": dataclasses.asdict(node.config),
-                    "task": spec.to_dict(),
-                    "env_namespaces": node.namespaces,
-                },
-                indent=2,
-            )
-        )
-        run_log = _RunLog(node, run_dir)
         reward_fn = make_reward_fn(spec.reward_type, spec.distance_threshold)
-        trainer = Trainer(env, node.config, reward_fn, log=run_log)
+        if node.resume_dir is None:
+            run_dir = _make_run_dir(node.runs_dir, spec.task)
+            (run_dir / "config.json").write_text(
+                json.dumps(
+                    {
+                        "preset": node.preset,
+                        "hyperparameters": dataclasses.asdict(node.config),
+                        "task": spec.to_dict(),
+                        "env_namespaces": node.namespaces,
+                    },
+                    indent=2,
+                )
+            )
+        else:
+            run_dir = node.resume_dir
+        trainer = Trainer(env, node.config, reward_fn, checkpoint_dir=run_dir)
+        if node.resume_dir is not None:
+            trainer.resume(run_dir / "checkpoint.pt")
+            logger.info(f"resuming {run_dir} after epoch {trainer.epoch}")
+        run_log = _RunLog(node, run_dir, trainer.history)
+        trainer.log = run_log
         history = trainer.run()
         run_log.close()
-        torch.save(trainer.agent.state_dict(), run_dir / "agent.pt")
         final = history[-1]["test_success_rate"] if history else 0.0
         target = node.config.success_target
         verdict = "reached" if final >= target else "not reached"
@@ -174,7 +209,7 @@ def main(args: list[str] | None = None) -> int:
         else:
             print(f"train: {error}", file=sys.stderr)
         return 1
-    except ValueError as error:  # bad parameters or preset
+    except (ValueError, CheckpointError) as error:  # bad parameters, preset or checkpoint
         print(f"train: {error}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -1,0 +1,46 @@
+"""`train --resume RUN_DIR` continues a run through the sim node exactly where it stopped."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+SHORT = ["-p", "n_cycles:=2", "-p", "n_batches:=4", "-p", "n_test_rollouts:=2",
+         "-p", "success_target:=1.0"]  # fmt: skip
+# Wall-clock columns differ between any two runs; everything else must match.
+COMPARED = ("epoch", "test_success_rate", "train_success_rate", "mean_q", "critic_loss",
+            "actor_loss", "env_steps", "updates")  # fmt: skip
+
+
+def _train(start_node, *args: str) -> str:
+    learner = start_node("grasp_learner", "train", *args)
+    assert learner.popen.wait(timeout=300) == 0, learner.output()
+    return learner.output()
+
+
+def _rows(run_dir) -> list[dict]:
+    with (run_dir / "progress.csv").open() as stream:
+        return [{k: row[k] for k in COMPARED} for row in csv.DictReader(stream)]
+
+
+def test_resume_reproduces_the_continuation(start_node, tmp_path):
+    start_node("grasp_sim", "sim_node")
+    straight, split = tmp_path / "straight", tmp_path / "split"
+    _train(start_node, "--ros-args", *SHORT, "-p", "n_epochs:=3", "-p", f"runs_dir:={straight}")
+    _train(start_node, "--ros-args", *SHORT, "-p", "n_epochs:=1", "-p", f"runs_dir:={split}")
+    (run_dir,) = split.iterdir()
+    assert len(_rows(run_dir)) == 1
+    out = _train(start_node, "--resume", str(run_dir), "--ros-args", "-p", "n_epochs:=3")
+    assert "after epoch 1" in out
+    (straight_dir,) = straight.iterdir()
+    assert _rows(run_dir) == _rows(straight_dir)
+
+
+def test_resume_refuses_a_missing_checkpoint(start_node, tmp_path):
+    start_node("grasp_sim", "sim_node")
+    learner = start_node("grasp_learner", "train", "--resume", str(tmp_path / "nowhere"))
+    assert learner.popen.wait(timeout=60) == 2
+    assert "cannot resume" in learner.output() and "Traceback" not in learner.output()
