@@ -22,6 +22,8 @@ setup(
     entry_points={
         "console_scripts": [
             "train = grasp_learner.train_node:main",
+            "evaluate = grasp_learner.evaluate_node:main",
+            "plot = grasp_learner.plot:main",
         ],
     },
 )

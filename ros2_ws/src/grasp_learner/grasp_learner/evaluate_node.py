@@ -1,0 +1,340 @@
+"""``evaluate``: success rate of a trained policy, optionally with a strip of camera frames.
+
+Loads a run directory written by ``train`` (its ``config.json`` and ``agent.pt``), drives one or
+more grasp environments through :class:`grasp_learner.ros_env.RosVecEnv` for ``episodes``
+deterministic episodes whose reset seeds come from ``seed``, and prints the success rate::
+
+    ros2 run grasp_learner evaluate RUN_DIR --ros-args -p episodes:=20 -p seed:=123
+
+With ``-p frames_png:=strip.png`` it also records the first episode from the first
+environment's RGB camera (the sim node must publish it: ``-p camera_rate:=25.0``) and saves every
+``frame_every``-th frame side by side as one PNG.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import rclpy
+import torch
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile
+from rclpy.signals import SignalHandlerOptions
+from rclpy.utilities import remove_ros_args
+from sensor_msgs.msg import Image
+
+from grasp_learner.checkpoint import CheckpointError
+from grasp_learner.config import make_config
+from grasp_learner.ddpg import DDPGAgent
+from grasp_learner.png import hstack_frames, write_png
+from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecEnv
+from grasp_learner.trainer import AGENT_FILE, SEED_BOUND
+from grasp_sim import interface
+from grasp_sim.params import load_defaults
+
+PACKAGE = "grasp_learner"
+# learner.yaml parameters that mean the same here as for `train`.
+_SHARED = ("env_namespaces", "connect_timeout", "step_timeout", "lockstep_poll")
+_OWN = {
+    "episodes": 20,
+    "seed": 0,
+    # PNG file for a strip of the first episode's camera frames ("" records none).
+    "frames_png": "",
+    "frame_every": 4,
+    # Seconds to wait for the camera before giving up (at start, and for the first frame).
+    "camera_timeout": 5.0,
+}
+_CAMERA_HINT = "start sim_node with -p camera_rate:=25.0"
+# Seconds without a new frame after the recorded episode before the recording is closed.
+_FRAMES_SETTLE = 0.3
+
+
+class EvaluateNode(Node):
+    """Holds the evaluation's parameters; the episodes run in :func:`main`."""
+
+    def __init__(self) -> None:
+        super().__init__("evaluator")
+        defaults = load_defaults(PACKAGE, "learner.yaml")
+        for name in _SHARED:
+            self.declare_parameter(name, defaults[name])
+        # Numbers accept ints for floats and the like; they are checked and converted below.
+        dynamic = ParameterDescriptor(dynamic_typing=True)
+        for name, value in _OWN.items():
+            self.declare_parameter(name, value, dynamic)
+        self.namespaces = list(self.get_parameter("env_namespaces").value)
+        self.connect_timeout = float(self.get_parameter("connect_timeout").value)
+        self.step_timeout = float(self.get_parameter("step_timeout").value)
+        self.lockstep_poll = float(self.get_parameter("lockstep_poll").value)
+        self.episodes = self._number("episodes", int)
+        self.seed = self._number("seed", int)
+        frames_png = self.get_parameter("frames_png").value
+        self.frames_png = Path(str(frames_png)) if frames_png else None
+        self.frame_every = self._number("frame_every", int)
+        self.camera_timeout = self._number("camera_timeout", float)
+        if self.episodes < 1:
+            raise ValueError(f"episodes must be >= 1, got {self.episodes}")
+        if self.frame_every < 1:
+            raise ValueError(f"frame_every must be >= 1, got {self.frame_every}")
+        if self.seed < 0:
+            raise ValueError(f"seed must be >= 0, got {self.seed}")
+
+    def _number(self, name: str, kind: type) -> int | float:
+        value = self.get_parameter(name).value
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"parameter '{name}' must be a number, got {value!r}")
+        if kind is int and value != int(value):
+            raise ValueError(f"parameter '{name}' must be a whole number, got {value!r}")
+        return kind(value)
+
+
+def _load_run(run_dir: Path) -> tuple[dict, dict]:
+    """The run's config.json and its agent weights.
+
+    Raises:
+        ValueError: If either is missing or unreadable.
+    """
+    try:
+        run = json.loads((run_dir / "config.json").read_text())
+        preset, hyperparameters = run["preset"], run["hyperparameters"]
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"cannot evaluate {run_dir}: config.json: {error}") from None
+    try:
+        state = torch.load(run_dir / AGENT_FILE, weights_only=True)
+    except Exception as error:  # torch raises many kinds for a missing or corrupt file
+        raise ValueError(f"cannot evaluate {run_dir}: {AGENT_FILE}: {error}") from None
+    return {**run, "preset": preset, "hyperparameters": hyperparameters}, state
+
+
+def _rgb(msg: Image) -> np.ndarray:
+    """An ``rgb8`` or ``bgr8`` image message as an (H, W, 3) uint8 array."""
+    if msg.encoding not in ("rgb8", "bgr8"):
+        raise EnvProtocolError(f"camera sends '{msg.encoding}' images; expected rgb8 or bgr8")
+    rows = np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(msg.height, msg.step)
+    pixels = rows[:, : 3 * msg.width].reshape(msg.height, msg.width, 3)
+    return pixels[..., ::-1].copy() if msg.encoding == "bgr8" else pixels.copy()
+
+
+class _FrameRecorder:
+    """Collects the camera frames of one environment while :attr:`recording` is set.
+
+    The camera subscription belongs to a node of its own, spun by an executor of its own, so it
+    never interferes with the environment's lockstep waits. Its queue holds a whole episode, so
+    draining it between steps loses no frame.
+    """
+
+    def __init__(self, node: Node, namespace: str, depth: int, timeout: float) -> None:
+        self.timeout = timeout
+        self.topic = (
+            f"{namespace.rstrip('/')}/{interface.RGB_IMAGE_TOPIC}"
+            if namespace
+            else interface.RGB_IMAGE_TOPIC
+        )
+        self._node = rclpy.create_node(
+            "evaluator_camera", namespace=node.get_namespace(), context=node.context
+        )
+        qos = QoSProfile(
+            reliability=interface.SENSOR_QOS.reliability,
+            durability=interface.SENSOR_QOS.durability,
+            history=HistoryPolicy.KEEP_LAST,
+            depth=depth,
+        )
+        self._subscription = self._node.create_subscription(Image, self.topic, self._on_image, qos)
+        self._executor = SingleThreadedExecutor(context=node.context)
+        self._executor.add_node(self._node)
+        self.frames: list[np.ndarray] = []
+        self.recording = False
+
+    def _on_image(self, msg: Image) -> None:
+        if self.recording:
+            self.frames.append(_rgb(msg))
+
+    def wait_for_camera(self) -> None:
+        """Waits until the camera topic has a publisher, then lets discovery settle.
+
+        Raises:
+            EnvUnavailableError: If none appears within the camera timeout.
+        """
+        deadline = time.monotonic() + self.timeout
+        while self._subscription.get_publisher_count() == 0:
+            if time.monotonic() > deadline:
+                raise EnvUnavailableError(
+                    f"no camera publishing on '{self._resolved()}' after {self.timeout:.0f} s; "
+                    f"{_CAMERA_HINT}"
+                )
+            self._executor.spin_once(timeout_sec=0.05)
+        # The publisher side matches this subscription at about the same time; a short pause
+        # makes sure the first frame of the episode is not sent before it has.
+        settle_until = time.monotonic() + 0.2
+        while time.monotonic() < settle_until:
+            self._executor.spin_once(timeout_sec=0.02)
+
+    def _resolved(self) -> str:
+        return self._subscription.topic_name
+
+    def drain(self) -> None:
+        """Handles every frame already received, without waiting."""
+        while True:
+            count = len(self.frames)
+            self._executor.spin_once(timeout_sec=0.0)
+            if len(self.frames) == count:
+                return
+
+    def settle(self) -> None:
+        """Receives frames still in flight; stops after ``_FRAMES_SETTLE`` s without one.
+
+        Raises:
+            EnvUnavailableError: If no frame at all arrived within the camera timeout.
+        """
+        timeout = self.timeout
+        start = last = time.monotonic()
+        count = len(self.frames)
+        while True:
+            self._executor.spin_once(timeout_sec=0.02)
+            now = time.monotonic()
+            if len(self.frames) != count:
+                count, last = len(self.frames), now
+            if self.frames and now - last > _FRAMES_SETTLE:
+                return
+            if not self.frames and now - start > timeout:
+                raise EnvUnavailableError(
+                    f"no camera frame arrived on '{self._resolved()}' within {timeout:.0f} s; "
+                    f"{_CAMERA_HINT}"
+                )
+
+    def close(self) -> None:
+        self._executor.remove_node(self._node)
+        self._executor.shutdown()
+        self._node.destroy_node()
+
+
+def _episodes(
+    env: RosVecEnv,
+    agent: DDPGAgent,
+    episodes: int,
+    seed: int,
+    recorder: _FrameRecorder | None,
+) -> np.ndarray:
+    """Runs ``episodes`` deterministic episodes, spread over the environments.
+
+    Returns:
+        Each episode's success at its last step, (episodes,) bool.
+    """
+    spec = env.spec
+    seed_rng, action_rng = np.random.default_rng(seed).spawn(2)
+    successes: list[np.ndarray] = []
+    for batch in range(-(-episodes // env.num_envs)):
+        record = recorder is not None and batch == 0
+        if record:
+            recorder.recording = True
+        seeds = seed_rng.integers(0, SEED_BOUND, size=env.num_envs).tolist()
+        obs = env.reset(seeds=seeds)
+        success = np.zeros(env.num_envs, dtype=bool)
+        for _ in range(spec.max_episode_steps):
+            actions = agent.act(
+                obs["observation"], obs["desired_goal"], deterministic=True, rng=action_rng
+            )
+            obs, _, success = env.step(actions)
+            if record:
+                recorder.drain()
+        if record:
+            recorder.settle()
+            recorder.recording = False
+        successes.append(np.asarray(success, dtype=bool))
+    return np.concatenate(successes)[:episodes]
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
+
+
+def _parse_args(argv: list[str]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(
+        prog="evaluate", description="Success rate of a trained policy (a `train` run)."
+    )
+    parser.add_argument("run_dir", metavar="RUN_DIR", help="run directory written by train")
+    return parser.parse_args(argv)
+
+
+def main(args: list[str] | None = None) -> int:
+    # Same signal handling as `train`: Ctrl-C and `docker stop` stop cleanly.
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, _interrupt)
+    node = None
+    env = None
+    recorder = None
+    try:
+        options = _parse_args(remove_ros_args(sys.argv if args is None else args)[1:])
+        run_dir = Path(options.run_dir)
+        node = EvaluateNode()
+        logger = node.get_logger()
+        run, state = _load_run(run_dir)
+        config = make_config(run["preset"], run["hyperparameters"])
+        torch.set_num_threads(config.torch_threads)
+        logger.info(f"evaluating {run_dir}, waiting for environment(s) {node.namespaces}")
+        env = RosVecEnv(
+            node, node.namespaces, node.connect_timeout, node.step_timeout, node.lockstep_poll
+        )
+        spec = env.spec
+        trained = run.get("task", {}).get("task")
+        if trained is not None and trained != spec.task:
+            raise ValueError(
+                f"{run_dir} was trained on task '{trained}', the env serves '{spec.task}'"
+            )
+        agent = DDPGAgent(spec.observation_dim, spec.goal_dim, spec.action_dim, config)
+        try:
+            agent.load_state_dict(state)
+        except (KeyError, RuntimeError) as error:
+            first = str(error).strip().splitlines()[0]
+            raise ValueError(f"{run_dir}/{AGENT_FILE} does not fit this task: {first}") from None
+        if node.frames_png is not None:
+            recorder = _FrameRecorder(
+                node, node.namespaces[0], spec.max_episode_steps + 16, node.camera_timeout
+            )
+            recorder.wait_for_camera()
+        successes = _episodes(env, agent, node.episodes, node.seed, recorder)
+        if recorder is not None:
+            frames = recorder.frames[:: node.frame_every]
+            write_png(node.frames_png, hstack_frames(frames))
+            logger.info(
+                f"saved {len(frames)} of {len(recorder.frames)} frames of episode 1 "
+                f"to {node.frames_png}"
+            )
+        print(f"success rate {successes.mean():.2f} over {len(successes)} episodes", flush=True)
+        return 0
+    except (EnvUnavailableError, EnvProtocolError) as error:
+        if node is not None:
+            node.get_logger().error(f"{error}; stopping")
+        else:
+            print(f"evaluate: {error}", file=sys.stderr)
+        return 1
+    except (ValueError, CheckpointError) as error:  # bad parameters, run directory or weights
+        print(f"evaluate: {error}", file=sys.stderr)
+        return 2
+    except OSError as error:  # the PNG could not be written
+        print(f"evaluate: {error}", file=sys.stderr)
+        return 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        if node is not None:
+            node.get_logger().info("interrupted; stopping")
+        return 130
+    finally:
+        if recorder is not None:
+            recorder.close()
+        if env is not None:
+            env.close()
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,70 @@
+"""`evaluate RUN_DIR` measures a trained policy through the sim node and can save camera frames."""
+
+from __future__ import annotations
+
+import struct
+
+import pytest
+
+pytestmark = pytest.mark.ros
+
+TINY = ["-p", "n_epochs:=1", "-p", "n_cycles:=1", "-p", "n_batches:=2", "-p", "n_test_rollouts:=1",
+        "-p", "success_target:=1.0"]  # fmt: skip
+CAMERA = ["--ros-args", "-p", "camera_rate:=25.0", "-p", "camera_width:=32",
+          "-p", "camera_height:=24"]  # fmt: skip
+GAP = 2
+
+
+def _trained_run(start_node, runs_dir):
+    learner = start_node(
+        "grasp_learner", "train", "--ros-args", *TINY, "-p", f"runs_dir:={runs_dir}"
+    )
+    assert learner.popen.wait(timeout=300) == 0, learner.output()
+    (run_dir,) = runs_dir.iterdir()
+    return run_dir
+
+
+def _evaluate(start_node, *args: str, timeout: float = 120):
+    evaluator = start_node("grasp_learner", "evaluate", *args)
+    return evaluator.popen.wait(timeout=timeout), evaluator.output()
+
+
+def test_evaluate_prints_the_success_rate(start_node, tmp_path):
+    start_node("grasp_sim", "sim_node")
+    run_dir = _trained_run(start_node, tmp_path / "runs")
+    rc, out = _evaluate(
+        start_node, str(run_dir), "--ros-args", "-p", "episodes:=4", "-p", "seed:=123"
+    )
+    assert rc == 0, out
+    assert "success rate" in out and "over 4 episodes" in out
+    # Without a camera, asking for frames fails in one line that says how to start the sim.
+    rc, out = _evaluate(
+        start_node, str(run_dir), "--ros-args", "-p", "episodes:=1", "-p",
+        f"frames_png:={tmp_path / 'none.png'}", "-p", "camera_timeout:=1.0",
+    )  # fmt: skip
+    assert rc == 1, out
+    assert "camera_rate:=25.0" in out and "Traceback" not in out
+
+
+def test_evaluate_saves_a_strip_of_camera_frames(start_node, tmp_path):
+    start_node("grasp_sim", "sim_node", *CAMERA)
+    run_dir = _trained_run(start_node, tmp_path / "runs")
+    strip = tmp_path / "strip.png"
+    rc, out = _evaluate(
+        start_node, str(run_dir), "--ros-args", "-p", "episodes:=2", "-p",
+        f"frames_png:={strip}", "-p", "frame_every:=4",
+    )  # fmt: skip
+    assert rc == 0, out
+    assert "over 2 episodes" in out
+    data = strip.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and data[12:16] == b"IHDR"
+    width, height = struct.unpack(">II", data[16:24])
+    assert height == 24
+    frames, rest = divmod(width + GAP, 32 + GAP)
+    assert rest == 0 and frames >= 2, (width, out)
+
+
+def test_evaluate_refuses_a_missing_run(start_node, tmp_path):
+    rc, out = _evaluate(start_node, str(tmp_path / "nowhere"), timeout=60)
+    assert rc == 2
+    assert "cannot evaluate" in out and "Traceback" not in out

@@ -1,0 +1,118 @@
+"""PNG writing and the `plot` executable's learning-curve figure."""
+
+from __future__ import annotations
+
+import struct
+import zlib
+
+import numpy as np
+import pytest
+
+from grasp_learner import plot
+from grasp_learner.png import PNG_SIGNATURE, encode_png, hstack_frames, write_png
+
+
+def _decode_png(data: bytes) -> np.ndarray:
+    """Decode an 8-bit RGB, non-interlaced PNG whose scanlines all use filter 0."""
+    assert data[:8] == PNG_SIGNATURE
+    offset, chunks = 8, []
+    while offset < len(data):
+        (length,) = struct.unpack(">I", data[offset : offset + 4])
+        kind = data[offset + 4 : offset + 8]
+        body = data[offset + 8 : offset + 8 + length]
+        (crc,) = struct.unpack(">I", data[offset + 8 + length : offset + 12 + length])
+        assert crc == zlib.crc32(kind + body) & 0xFFFFFFFF
+        chunks.append((kind, body))
+        offset += 12 + length
+    assert chunks[0][0] == b"IHDR" and chunks[-1] == (b"IEND", b"")
+    width, height, depth, color, _, _, interlace = struct.unpack(">IIBBBBB", chunks[0][1])
+    assert (depth, color, interlace) == (8, 2, 0)
+    raw = zlib.decompress(b"".join(body for kind, body in chunks if kind == b"IDAT"))
+    rows = np.frombuffer(raw, dtype=np.uint8).reshape(height, 1 + 3 * width)
+    assert not rows[:, 0].any()
+    return rows[:, 1:].reshape(height, width, 3)
+
+
+def _png_size(path) -> tuple[int, int]:
+    data = path.read_bytes()
+    assert data[:8] == PNG_SIGNATURE and data[12:16] == b"IHDR"
+    return struct.unpack(">II", data[16:24])
+
+
+def test_png_round_trip(tmp_path):
+    rgb = np.random.default_rng(0).integers(0, 256, (7, 5, 3), dtype=np.uint8)
+    write_png(tmp_path / "image.png", rgb)
+    np.testing.assert_array_equal(_decode_png((tmp_path / "image.png").read_bytes()), rgb)
+
+
+def test_png_refuses_non_rgb_arrays():
+    with pytest.raises(ValueError, match="uint8"):
+        encode_png(np.zeros((4, 4, 3), dtype=np.float32))
+    with pytest.raises(ValueError, match="H, W, 3"):
+        encode_png(np.zeros((4, 4), dtype=np.uint8))
+
+
+def test_hstack_frames_places_frames_between_gaps():
+    frames = [np.full((3, 4, 3), value, dtype=np.uint8) for value in (10, 20, 30)]
+    strip = hstack_frames(frames, gap=2)
+    assert strip.shape == (3, 3 * 4 + 2 * 2, 3)
+    np.testing.assert_array_equal(strip[:, 0:4], frames[0])
+    np.testing.assert_array_equal(strip[:, 6:10], frames[1])
+    np.testing.assert_array_equal(strip[:, 12:16], frames[2])
+    assert (strip[:, 4:6] == 255).all() and (strip[:, 10:12] == 255).all()
+    assert hstack_frames(frames, gap=0).shape == (3, 12, 3)
+    with pytest.raises(ValueError, match="no frames"):
+        hstack_frames([])
+
+
+def _write_progress(run_dir, rates) -> None:
+    run_dir.mkdir()
+    lines = ["epoch,test_success_rate,train_success_rate,mean_q"]
+    lines += [f"{epoch},{rate},{rate / 2},-1.5" for epoch, rate in enumerate(rates, start=1)]
+    (run_dir / "progress.csv").write_text("\n".join(lines) + "\n")
+
+
+def test_aggregate_takes_quartiles_per_epoch(tmp_path):
+    runs = [tmp_path / name for name in "abc"]
+    for run, rates in zip(runs, ([0.0, 0.5, 1.0], [0.2, 0.6], [0.4, 0.7, 0.9]), strict=True):
+        _write_progress(run, rates)
+    epochs, (low, median, high) = plot.aggregate([plot.read_curve(run) for run in runs])
+    np.testing.assert_array_equal(epochs, [1, 2, 3])
+    np.testing.assert_allclose(median, [0.2, 0.6, 0.95])
+    np.testing.assert_allclose(low, [0.1, 0.55, 0.925])
+    np.testing.assert_allclose(high, [0.3, 0.65, 0.975])
+
+
+def test_plot_writes_a_png_from_three_runs(tmp_path, capsys):
+    runs = [tmp_path / f"run{i}" for i in range(3)]
+    rng = np.random.default_rng(1)
+    for run in runs:
+        _write_progress(run, np.clip(np.linspace(0, 1, 10) + rng.normal(0, 0.1, 10), 0, 1))
+    output = tmp_path / "success.png"
+    assert plot.main([*map(str, runs), "-o", str(output)]) == 0
+    width, height = _png_size(output)
+    assert width > 100 and height > 100
+    assert "success.png" in capsys.readouterr().out
+    other = tmp_path / "q.png"
+    assert plot.main([str(runs[0] / "progress.csv"), "-o", str(other), "--metric", "mean_q"]) == 0
+    assert _png_size(other) == (width, height)
+
+
+def test_plot_reports_a_missing_file(tmp_path, capsys):
+    output = tmp_path / "success.png"
+    assert plot.main([str(tmp_path / "nowhere"), "-o", str(output)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("plot: cannot read") and "progress.csv" in err
+    assert len(err.strip().splitlines()) == 1 and not output.exists()
+
+
+def test_plot_reports_an_empty_file_and_an_unknown_metric(tmp_path, capsys):
+    (tmp_path / "empty").mkdir()
+    (tmp_path / "empty" / "progress.csv").write_text("")
+    assert plot.main([str(tmp_path / "empty"), "-o", str(tmp_path / "x.png")]) == 2
+    assert "no epochs logged" in capsys.readouterr().err
+    _write_progress(tmp_path / "run", [0.5])
+    assert (
+        plot.main([str(tmp_path / "run"), "-o", str(tmp_path / "x.png"), "--metric", "nope"]) == 2
+    )
+    assert "no 'nope' column" in capsys.readouterr().err
