@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ipaddress
+import json
 import signal
 import time
 
@@ -101,6 +102,9 @@ def test_training_traffic_flows_both_ways(start_node, rclpy_node, tmp_path):
     progress = next(tmp_path.glob("*/progress.csv")).read_text().splitlines()
     assert progress[0].startswith("epoch,test_success_rate") and len(progress) == 3
     assert next(tmp_path.glob("*/agent.pt")).stat().st_size > 0
+    manifest = json.loads(next(tmp_path.glob("*/manifest.json")).read_text())
+    assert manifest["seed"] == 0 and manifest["task"] == "reach"
+    assert manifest["packages"]["torch"] and manifest["git_revision"]
     assert sim.popen.poll() is None  # the sim outlives its learner
 
 

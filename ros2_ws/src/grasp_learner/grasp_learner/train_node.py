@@ -11,8 +11,12 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
+import importlib.metadata
 import json
+import os
+import platform
 import signal
+import subprocess
 import sys
 import time
 from pathlib import Path
@@ -92,6 +96,45 @@ class TrainNode(Node):
         self.step_timeout = float(self.get_parameter("step_timeout").value)
         self.lockstep_poll = float(self.get_parameter("lockstep_poll").value)
         self.runs_dir = Path(self.get_parameter("runs_dir").value)
+
+
+MANIFEST_PACKAGES = ("torch", "numpy", "pybullet", "ros-jazzy-rclpy", "gymnasium", "mcap")
+
+
+def _manifest(node: TrainNode, spec) -> dict:
+    """What reproduces this run: seed, task, preset, package versions, source revision."""
+    versions = {}
+    for package in MANIFEST_PACKAGES:
+        try:
+            versions[package] = importlib.metadata.version(package)
+        except importlib.metadata.PackageNotFoundError:
+            versions[package] = None
+    # An installed copy lives outside the checkout; the set-up scripts say where that is.
+    revision = None
+    for where in (os.environ.get("GRASP_ROOT"), str(Path(__file__).resolve().parent)):
+        if where and revision is None:
+            revision = _git_revision(where)
+    return {
+        "seed": node.config.seed,
+        "task": spec.task,
+        "preset": node.preset,
+        "env_namespaces": node.namespaces,
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "python": platform.python_version(),
+        "packages": versions,
+        "git_revision": revision,
+        "ros_domain_id": os.environ.get("ROS_DOMAIN_ID"),
+    }
+
+
+def _git_revision(where: str) -> str | None:
+    try:
+        result = subprocess.run(
+            ["git", "-C", where, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return result.stdout.strip() or None
 
 
 def _make_run_dir(runs_dir: Path, task: str) -> Path:
@@ -185,6 +228,7 @@ def main(args: list[str] | None = None) -> int:
                     indent=2,
                 )
             )
+            (run_dir / "manifest.json").write_text(json.dumps(_manifest(node, spec), indent=2))
         else:
             run_dir = node.resume_dir
         trainer = Trainer(env, node.config, reward_fn, checkpoint_dir=run_dir)
