@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import signal
 import sys
 import time
 from pathlib import Path
@@ -27,7 +26,6 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
-from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Image
 
@@ -39,6 +37,7 @@ from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecE
 from grasp_learner.trainer import AGENT_FILE, SEED_BOUND
 from grasp_sim import interface
 from grasp_sim.params import load_defaults
+from grasp_sim.process import init_ros
 
 PACKAGE = "grasp_learner"
 # learner.yaml parameters that mean the same here as for `train`.
@@ -251,10 +250,6 @@ def _episodes(
     return np.concatenate(successes)[:episodes]
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def _parse_args(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(
         prog="evaluate", description="Success rate of a trained policy (a `train` run)."
@@ -264,10 +259,7 @@ def _parse_args(argv: list[str]) -> argparse.Namespace:
 
 
 def main(args: list[str] | None = None) -> int:
-    # Same signal handling as `train`: Ctrl-C and `docker stop` stop cleanly.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, _interrupt)
+    init_ros(args)
     node = None
     env = None
     recorder = None

@@ -15,7 +15,6 @@ import importlib.metadata
 import json
 import os
 import platform
-import signal
 import subprocess
 import sys
 import time
@@ -26,7 +25,6 @@ import torch
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from rclpy.utilities import remove_ros_args
 
 from grasp_learner.checkpoint import CheckpointError
@@ -34,6 +32,7 @@ from grasp_learner.config import DDPGHERConfig, make_config
 from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecEnv
 from grasp_learner.trainer import Trainer
 from grasp_sim.params import load_defaults
+from grasp_sim.process import init_ros
 from grasp_sim.rewards import make_reward_fn
 
 PACKAGE = "grasp_learner"
@@ -185,18 +184,8 @@ def _parse_args(argv: list[str]) -> argparse.Namespace:
     return parser.parse_args(argv)
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def main(args: list[str] | None = None) -> int:
-    # Ctrl-C raises KeyboardInterrupt instead of shutting the context down under our feet, so the
-    # node can still log how it stopped.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    # Ctrl-C and `docker stop` both stop cleanly, even when started from a shell that ignores
-    # SIGINT for background jobs.
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, _interrupt)
+    init_ros(args)
     node = None
     env = None
     trainer = None

@@ -16,7 +16,6 @@ Bad commands are answered with ``STATUS_REJECTED`` and counted; the node keeps s
 from __future__ import annotations
 
 import math
-import signal
 import sys
 import time
 
@@ -27,7 +26,6 @@ from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.action import ActionServer
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.signals import SignalHandlerOptions
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from grasp_msgs.action import Grasp, Move
@@ -44,6 +42,7 @@ from grasp_sim.backend import CameraModel, RobotBackend
 from grasp_sim.env import InvalidActionError, ResetNeededError
 from grasp_sim.lockstep import SubscriptionWaiter
 from grasp_sim.params import load_defaults
+from grasp_sim.process import init_ros
 
 PACKAGE = "grasp_sim"
 MODES = ("lockstep", "free_running")
@@ -478,18 +477,8 @@ def _image(stamp, frame_id: str, pixels: np.ndarray, encoding: str, pixel_bytes:
     return msg
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
-
-
 def main(args: list[str] | None = None) -> int:
-    # Ctrl-C raises KeyboardInterrupt instead of shutting the context down under our feet, so the
-    # node can still log how it stopped.
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    # Ctrl-C and `docker stop` both stop cleanly, even when started from a shell that ignores
-    # SIGINT for background jobs.
-    signal.signal(signal.SIGINT, signal.default_int_handler)
-    signal.signal(signal.SIGTERM, _interrupt)
+    init_ros(args)
     node = None
     try:
         node = SimNode()
