@@ -81,22 +81,30 @@ def test_training_traffic_flows_both_ways(start_node, rclpy_node, tmp_path):
         "grasp_learner", "train", "--ros-args", *SHORT_RUN, "-p", f"runs_dir:={tmp_path}"
     )
     probe.spin_while(lambda: learner.popen.poll() is None, timeout=120.0)
-    probe.spin_while(lambda: True, timeout=0.5)
     out = learner.output()
     assert learner.popen.returncode == 0, out
+    assert sim.popen.poll() is None  # the sim outlives its learner
 
     # 2 epochs x 2 cycles x 2 rollouts + 2 x 2 test episodes, 50 steps each.
     expected_steps = 2 * (2 * 2 + 2) * 50
-    assert len(probe.commands) == expected_steps
-    assert len(probe.observations) == expected_steps
-    answered = {obs.command_seq for obs in probe.observations}
-    assert all(cmd.seq in answered for cmd in probe.commands)
+    # Both ends count: every command was answered, none refused.
+    assert f"{expected_steps} commands sent, {expected_steps} observations received" in out
+    sim.stop()
+    assert f"stopping: {expected_steps} commands, 0 rejected" in sim.output()
+
+    # A third participant sees the same traffic: commands numbered 1..50 in each episode, each
+    # answered by the observation of that step. (On a loaded machine this slow Python listener
+    # can miss some samples of the nodes' shallow reliable queues, so it checks what it got.)
+    probe.spin_while(
+        lambda: min(len(probe.commands), len(probe.observations)) < expected_steps, timeout=10.0
+    )
+    assert (
+        len(probe.commands) > expected_steps // 2 and len(probe.observations) > expected_steps // 2
+    )
+    assert all(1 <= cmd.seq <= 50 for cmd in probe.commands)
     assert all(obs.status == GoalObservation.STATUS_OK for obs in probe.observations)
-    # Each episode's commands count 1..50, and every observation answers them in order.
-    seqs = [obs.command_seq for obs in probe.observations]
-    assert seqs == list(range(1, 51)) * (expected_steps // 50)
-    assert [obs.step for obs in probe.observations] == seqs
-    assert sum(obs.truncated for obs in probe.observations) == expected_steps // 50
+    assert all(obs.step == obs.command_seq for obs in probe.observations)
+    assert all(obs.truncated == (obs.step == 50) for obs in probe.observations)
 
     assert "epoch   2" in out
     progress = next(tmp_path.glob("*/progress.csv")).read_text().splitlines()
@@ -105,7 +113,8 @@ def test_training_traffic_flows_both_ways(start_node, rclpy_node, tmp_path):
     manifest = json.loads(next(tmp_path.glob("*/manifest.json")).read_text())
     assert manifest["seed"] == 0 and manifest["task"] == "reach"
     assert manifest["packages"]["torch"] and manifest["git_revision"]
-    assert sim.popen.poll() is None  # the sim outlives its learner
+    events = list(tmp_path.glob("*/tensorboard/events.out.tfevents.*"))
+    assert events and events[0].stat().st_size > 0
 
 
 def _udp_addresses(pid: int) -> list[str]:

@@ -148,23 +148,51 @@ def _make_run_dir(runs_dir: Path, task: str) -> Path:
     raise FileExistsError(f"could not create a new run directory under {runs_dir}")
 
 
-class _RunLog:
-    """Prints one line per epoch and appends it to the run's progress.csv.
+# TensorBoard tags, grouped the usual way: charts/ for outcomes, losses/ for the optimisation.
+_TENSORBOARD_TAGS = {
+    "test_success_rate": "charts/test_success_rate",
+    "train_success_rate": "charts/train_success_rate",
+    "env_steps_per_s": "charts/env_steps_per_s",
+    "mean_q": "losses/mean_q",
+    "critic_loss": "losses/critic_loss",
+    "actor_loss": "losses/actor_loss",
+}
 
-    ``history`` (the records of a resumed run) is written first, so the file always matches the
-    checkpoint it continues from.
+
+class _RunLog:
+    """Prints one line per epoch, appends it to the run's progress.csv and TensorBoard events.
+
+    ``history`` (the records of a resumed run) is written first, so the CSV always matches the
+    checkpoint it continues from. A progress bar per epoch goes to a terminal, if there is one.
     """
 
     def __init__(self, node: Node, run_dir: Path, history: list[dict] = ()) -> None:
+        from torch.utils.tensorboard import SummaryWriter
+
         self._logger = node.get_logger()
         self._file = (run_dir / "progress.csv").open("w", newline="")
         self._csv = csv.DictWriter(self._file, fieldnames=_PROGRESS_FIELDS, extrasaction="ignore")
         self._csv.writeheader()
         self._csv.writerows(history)
+        self._tensorboard = SummaryWriter(str(run_dir / "tensorboard"))
+        self._bar = sys.stderr.isatty()
+
+    def progress(self, epoch: int, cycle: int, cycles: int) -> None:
+        if self._bar:
+            done = round(30 * cycle / cycles)
+            sys.stderr.write(
+                f"\repoch {epoch:3d} [{'#' * done}{'.' * (30 - done)}] {cycle}/{cycles}"
+            )
+            sys.stderr.flush()
 
     def __call__(self, row: dict) -> None:
+        if self._bar:
+            sys.stderr.write("\r\033[K")
         self._csv.writerow(row)
         self._file.flush()
+        for key, tag in _TENSORBOARD_TAGS.items():
+            self._tensorboard.add_scalar(tag, row[key], global_step=row["env_steps"])
+        self._tensorboard.flush()
         self._logger.info(
             f"epoch {row['epoch']:3d} | test success {row['test_success_rate']:.2f} | "
             f"train success {row['train_success_rate']:.2f} | mean Q {row['mean_q']:7.3f} | "
@@ -174,6 +202,7 @@ class _RunLog:
 
     def close(self) -> None:
         self._file.close()
+        self._tensorboard.close()
 
 
 def _parse_args(argv: list[str]) -> argparse.Namespace:
@@ -226,6 +255,7 @@ def main(args: list[str] | None = None) -> int:
             logger.info(f"resuming {run_dir} after epoch {trainer.epoch}")
         run_log = _RunLog(node, run_dir, trainer.history)
         trainer.log = run_log
+        trainer.progress = run_log.progress
         history = trainer.run()
         run_log.close()
         final = history[-1]["test_success_rate"] if history else 0.0
@@ -234,6 +264,9 @@ def main(args: list[str] | None = None) -> int:
         logger.info(
             f"done: test success {final:.2f} after {len(history)} epoch(s), target {target:.2f} "
             f"{verdict}; run saved in {run_dir}"
+        )
+        logger.info(
+            f"{env.commands_sent} commands sent, {env.observations_received} observations received"
         )
         return 0
     except (EnvUnavailableError, EnvProtocolError) as error:

@@ -200,6 +200,7 @@ class Trainer:
         config: Hyperparameters.
         reward_fn: The task's vectorised reward function, used to relabel rewards.
         log: Called with each epoch's record, after its checkpoint is written.
+        progress: Called after every cycle with (epoch, cycles done, cycles per epoch).
         checkpoint_dir: Directory for ``checkpoint.pt`` and ``agent.pt`` (created if missing);
             None writes no checkpoints.
         buffer_policy: ``"full"`` to checkpoint the replay buffer, ``"none"`` to leave it out.
@@ -225,6 +226,7 @@ class Trainer:
         log: Callable[[dict[str, Any]], None] | None = None,
         checkpoint_dir: Path | None = None,
         buffer_policy: str = "full",
+        progress: Callable[[int, int, int], None] | None = None,
     ) -> None:
         if env.num_envs != config.n_workers:
             raise ValueError(
@@ -240,6 +242,7 @@ class Trainer:
         self.env = env
         self.config = config
         self.log = log
+        self.progress = progress
         torch.set_num_threads(config.torch_threads)
         torch.manual_seed(config.seed)
         self.env_rng, self.action_rng, self.sample_rng = np.random.default_rng(config.seed).spawn(3)
@@ -294,7 +297,7 @@ class Trainer:
         while self.epoch < config.n_epochs:
             train_success: list[np.ndarray] = []
             update_stats: list[dict[str, float]] = []
-            for _ in range(config.n_cycles):
+            for cycle in range(config.n_cycles):
                 for _ in range(config.n_rollouts_per_cycle):
                     rollout = self._rollout(deterministic=False)
                     if rollout is None:
@@ -313,6 +316,8 @@ class Trainer:
                     update_stats.append(self.agent.update(batch))
                     self.updates += 1
                 self.agent.soft_update_targets()
+                if self.progress is not None:
+                    self.progress(self.epoch + 1, cycle + 1, config.n_cycles)
             test_success = self._test()
             if test_success is None:
                 return history
