@@ -17,6 +17,8 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-torch</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <!-- tensorboard has no rosdep key: pip (docker/requirements.txt). -->
 
   <test_depend>python3-pytest</test_depend>
 
