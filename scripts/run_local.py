@@ -2,13 +2,15 @@
 
 Usage (through ``./grasp train``)::
 
-    run_local.py [--task reach] [--envs N] [--reward-type sparse] [name:=value ...]
+    run_local.py [--task reach] [--envs N] [--learners L] [--reward-type sparse] [name:=value ...]
 
 ``name:=value`` pairs are learner parameters (``preset:=reach``, ``batch_size:=128``...). With
 ``--envs N`` there are N sim nodes under the namespaces ``env0`` ... ``env{N-1}``, driven in
-lockstep by the one learner. Executables are resolved through the ament index exactly like
-``ros2 run PKG EXE`` (``<prefix of PKG>/lib/PKG/EXE``). Ctrl-C stops every process cleanly; when
-the learner finishes, the sim nodes are stopped and the learner's exit status is returned.
+lockstep by the one learner. With ``--learners L`` there are L data-parallel learner processes
+(torch.distributed over loopback), each driving N / L of the sim nodes. Executables are resolved
+through the ament index exactly like ``ros2 run PKG EXE`` (``<prefix of PKG>/lib/PKG/EXE``).
+Ctrl-C stops every process cleanly; when the learners finish, the sim nodes are stopped and the
+first failing learner's exit status (else 0) is returned.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from __future__ import annotations
 import argparse
 import os
 import signal
+import socket
 import subprocess
 import sys
 import time
@@ -48,15 +51,27 @@ def stop(processes: list[subprocess.Popen]) -> None:
             process.wait()
 
 
+def free_loopback_port() -> int:
+    """A TCP port free on 127.0.0.1 now, for the learners' rendezvous."""
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        return sock.getsockname()[1]
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", default=None, help="task the sim nodes serve (default: theirs)")
     parser.add_argument("--reward-type", default=None, help="sparse or dense")
     parser.add_argument("--envs", type=int, default=1, help="number of sim nodes (default 1)")
+    parser.add_argument(
+        "--learners", type=int, default=1, help="data-parallel learner processes (default 1)"
+    )
     parser.add_argument("params", nargs="*", help="learner parameters as name:=value")
     options = parser.parse_args(argv)
     if options.envs < 1:
         parser.error("--envs must be at least 1")
+    if options.learners < 1 or options.envs % options.learners:
+        parser.error("--learners must be at least 1 and divide --envs")
     for param in options.params:
         if ":=" not in param:
             parser.error(f"learner parameters are name:=value, got '{param}'")
@@ -71,8 +86,20 @@ def main(argv: list[str] | None = None) -> int:
     if options.reward_type:
         sim_params += ["-p", f"reward_type:={options.reward_type}"]
     learner_params = [arg for p in options.params for arg in ("-p", p)]
-    if options.envs > 1:
-        learner_params += ["-p", f"env_namespaces:=[{','.join(namespaces)}]"]
+    per_learner = options.envs // options.learners
+    learner_commands = []
+    port = free_loopback_port() if options.learners > 1 else None
+    for rank in range(options.learners):
+        own = namespaces[rank * per_learner : (rank + 1) * per_learner]
+        params = list(learner_params)
+        if options.envs > 1:
+            params += ["-p", f"env_namespaces:=[{','.join(own)}]"]
+        if options.learners > 1:
+            params += ["-p", f"world_size:={options.learners}", "-p", f"rank:={rank}"]
+            params += ["-p", "master_addr:=127.0.0.1", "-p", f"master_port:={port}"]
+            if rank:
+                params += ["-r", f"__node:=learner{rank}"]
+        learner_commands.append([str(train), "--ros-args", *params])
 
     # Each child gets its own process group, so a terminal's Ctrl-C reaches it once, from here.
     processes: list[subprocess.Popen] = []
@@ -81,8 +108,8 @@ def main(argv: list[str] | None = None) -> int:
         if namespace:
             ros_args += ["-r", f"__ns:=/{namespace}"]
         processes.append(subprocess.Popen([str(sim), *ros_args], start_new_session=True))
-    learner = subprocess.Popen([str(train), "--ros-args", *learner_params], start_new_session=True)
-    processes.append(learner)
+    learners = [subprocess.Popen(command, start_new_session=True) for command in learner_commands]
+    sims = list(processes)
 
     def on_signal(signum, frame):
         raise KeyboardInterrupt
@@ -90,13 +117,15 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
     try:
-        status = learner.wait()
+        statuses = [learner.wait() for learner in learners]
     except KeyboardInterrupt:
-        print("[grasp] stopping the learner and the sim nodes", file=sys.stderr)
-        stop([learner, *processes[:-1]])
+        print("[grasp] stopping the learner(s) and the sim nodes", file=sys.stderr)
+        stop(learners)
+        stop(sims)
         return 130
-    stop(processes[:-1])
-    for namespace, process in zip(namespaces, processes[:-1], strict=False):
+    stop(sims)
+    status = next((code for code in statuses if code), 0)
+    for namespace, process in zip(namespaces, sims, strict=True):
         if process.returncode not in (0, -signal.SIGINT):
             print(
                 f"[grasp] sim node {namespace or '/'} exited with status {process.returncode}",

@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ArmCommand.msg"
   "msg/GoalObservation.msg"
   "msg/EpisodeSummary.msg"
+  "msg/EpisodeEvent.msg"
   "msg/TaskSpec.msg"
   "msg/FingerContact.msg"
   "msg/TactileState.msg"

@@ -19,3 +19,11 @@
     resume: ""
     # Where each run writes its config, progress log and policy; a new subfolder per run.
     runs_dir: runs
+    # Data-parallel learners (torch.distributed, gloo): how many learner processes average
+    # their gradients, this one's rank (0 writes the run's logs), and where rank 0 listens.
+    # Each learner drives its own env_namespaces. Keep master_addr on 127.0.0.1 unless the
+    # learners run on several hosts.
+    world_size: 1
+    rank: 0
+    master_addr: "127.0.0.1"
+    master_port: 29500

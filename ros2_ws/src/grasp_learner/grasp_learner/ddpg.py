@@ -10,6 +10,7 @@ import torch
 from torch import nn
 
 from grasp_learner.config import DDPGHERConfig
+from grasp_learner.distributed import DataParallel
 from grasp_learner.her import TransitionBatch
 from grasp_learner.normalizer import RunningNormalizer
 
@@ -89,10 +90,21 @@ class DDPGAgent:
         goal_dim: Goal length.
         action_dim: Action length.
         config: Hyperparameters.
+        parallel: When this is one of several data-parallel learners: their process group.
+            The networks then start from rank 0's weights, and every update averages the
+            gradients and normaliser statistics over the learners, which keeps them identical.
     """
 
-    def __init__(self, obs_dim: int, goal_dim: int, action_dim: int, config: DDPGHERConfig) -> None:
+    def __init__(
+        self,
+        obs_dim: int,
+        goal_dim: int,
+        action_dim: int,
+        config: DDPGHERConfig,
+        parallel: DataParallel | None = None,
+    ) -> None:
         self.config = config
+        self.parallel = parallel
         self.action_dim = action_dim
         in_dim = obs_dim + goal_dim
         self.obs_normalizer = RunningNormalizer(obs_dim, config.norm_eps, config.norm_clip)
@@ -106,12 +118,17 @@ class DDPGAgent:
         self.critic_optim = torch.optim.Adam(
             self.critic.parameters(), lr=config.critic_lr, fused=True
         )
+        if parallel is not None:
+            parallel.broadcast_parameters(
+                (self.actor, self.critic, self.actor_target, self.critic_target)
+            )
 
     def update_normalizers(self, obs: np.ndarray, goals: np.ndarray) -> None:
         """Adds observations (N, obs_dim) and goals (N, goal_dim) to the normaliser statistics."""
         clip = self.config.clip_obs
-        self.obs_normalizer.update(np.clip(obs, -clip, clip))
-        self.goal_normalizer.update(np.clip(goals, -clip, clip))
+        all_sum = self.parallel.sum_arrays if self.parallel is not None else None
+        self.obs_normalizer.update(np.clip(obs, -clip, clip), all_sum)
+        self.goal_normalizer.update(np.clip(goals, -clip, clip), all_sum)
 
     def inputs(self, obs: np.ndarray, goals: np.ndarray) -> torch.Tensor:
         """Network input ``concat(norm(clip(obs)), norm(clip(goal)))`` of shape (N, in_dim)."""
@@ -179,7 +196,8 @@ class DDPGAgent:
     def update(self, batch: TransitionBatch) -> dict[str, float]:
         """Performs one critic and one actor gradient step on a batch of transitions.
 
-        The actor step differentiates through the critic as updated by the critic step.
+        The actor step differentiates through the critic as updated by the critic step. With
+        data-parallel learners, each step uses the mean of the learners' gradients.
 
         Args:
             batch: Transitions with (relabelled) goals and their rewards.
@@ -196,6 +214,8 @@ class DDPGAgent:
         critic_loss = torch.mean((self.critic(inputs, actions) - target) ** 2)
         self.critic_optim.zero_grad()
         critic_loss.backward()
+        if self.parallel is not None:
+            self.parallel.average_gradients(self.critic.parameters())
         self.critic_optim.step()
 
         policy_actions = self.actor(inputs)
@@ -204,6 +224,8 @@ class DDPGAgent:
         actor_loss = -q_policy.mean() + self.config.action_l2 * action_penalty
         self.actor_optim.zero_grad()
         actor_loss.backward()
+        if self.parallel is not None:
+            self.parallel.average_gradients(self.actor.parameters())
         self.actor_optim.step()
 
         return {

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TypeVar
 
 import numpy as np
@@ -45,16 +46,24 @@ class RunningNormalizer:
         """Number of vectors seen."""
         return self._count
 
-    def update(self, x: np.ndarray) -> None:
+    def update(
+        self, x: np.ndarray, all_sum: Callable[[np.ndarray], np.ndarray] | None = None
+    ) -> None:
         """Adds a batch of vectors to the statistics.
 
         Args:
             x: Array of shape (N, size).
+            all_sum: For data-parallel learners: sums a float64 array over all of them (see
+                :meth:`grasp_learner.distributed.DataParallel.sum_arrays`), so that every
+                learner adds every learner's batch and all keep identical statistics.
         """
         x = np.asarray(x, dtype=np.float64).reshape(-1, self.size)
-        self._sum += x.sum(axis=0)
-        self._sumsq += np.square(x).sum(axis=0)
-        self._count += x.shape[0]
+        increment = np.concatenate([x.sum(axis=0), np.square(x).sum(axis=0), [x.shape[0]]])
+        if all_sum is not None:
+            increment = all_sum(increment)
+        self._sum += increment[: self.size]
+        self._sumsq += increment[self.size : 2 * self.size]
+        self._count += int(round(increment[-1]))
         self._recompute()
 
     def normalize(self, x: ArrayOrTensor) -> ArrayOrTensor:

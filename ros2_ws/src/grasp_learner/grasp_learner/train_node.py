@@ -27,10 +27,12 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
+from grasp_learner import distributed
 from grasp_learner.checkpoint import CheckpointError
 from grasp_learner.config import DDPGHERConfig, make_config
+from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecEnv
-from grasp_learner.trainer import Trainer
+from grasp_learner.trainer import Trainer, checkpoint_file
 from grasp_sim.params import load_defaults
 from grasp_sim.process import init_ros
 from grasp_sim.rewards import make_reward_fn
@@ -59,6 +61,10 @@ def _ros_value(value):
 
 class TrainNode(Node):
     """Holds the learner's parameters; the training loop runs in :func:`main`."""
+
+    def config_dict(self) -> dict:
+        """The hyperparameters as plain data."""
+        return dataclasses.asdict(self.config)
 
     def __init__(self, resume: str | None = None) -> None:
         super().__init__("learner")
@@ -95,6 +101,10 @@ class TrainNode(Node):
         self.step_timeout = float(self.get_parameter("step_timeout").value)
         self.lockstep_poll = float(self.get_parameter("lockstep_poll").value)
         self.runs_dir = Path(self.get_parameter("runs_dir").value)
+        self.world_size = int(self.get_parameter("world_size").value)
+        self.rank = int(self.get_parameter("rank").value)
+        self.master_addr = str(self.get_parameter("master_addr").value)
+        self.master_port = int(self.get_parameter("master_port").value)
 
 
 MANIFEST_PACKAGES = ("torch", "numpy", "pybullet", "ros-jazzy-rclpy", "gymnasium", "mcap")
@@ -118,6 +128,7 @@ def _manifest(node: TrainNode, spec) -> dict:
         "task": spec.task,
         "preset": node.preset,
         "env_namespaces": node.namespaces,
+        "world_size": node.world_size,
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "python": platform.python_version(),
         "packages": versions,
@@ -218,11 +229,21 @@ def main(args: list[str] | None = None) -> int:
     node = None
     env = None
     trainer = None
+    parallel = None
     try:
         options = _parse_args(remove_ros_args(sys.argv if args is None else args)[1:])
         node = TrainNode(resume=options.resume)
         logger = node.get_logger()
         torch.set_num_threads(node.config.torch_threads)
+        if node.world_size > 1:
+            logger.info(
+                f"learner {node.rank} of {node.world_size}: joining the others at "
+                f"{node.master_addr}:{node.master_port}"
+            )
+            parallel = distributed.init(
+                node.rank, node.world_size, node.master_addr, node.master_port
+            )
+        main_rank = parallel is None or parallel.is_main
         logger.info(
             f"preset '{node.preset}', waiting for {len(node.namespaces)} environment(s) "
             f"{node.namespaces}"
@@ -233,7 +254,10 @@ def main(args: list[str] | None = None) -> int:
         spec = env.spec
         logger.info(f"connected: task '{spec.task}' ({spec.reward_type} reward)")
         reward_fn = make_reward_fn(spec.reward_type, spec.distance_threshold)
-        if node.resume_dir is None:
+        manifest = None
+        if node.resume_dir is not None:
+            run_dir = node.resume_dir
+        elif main_rank:
             run_dir = _make_run_dir(node.runs_dir, spec.task)
             (run_dir / "config.json").write_text(
                 json.dumps(
@@ -242,22 +266,41 @@ def main(args: list[str] | None = None) -> int:
                         "hyperparameters": dataclasses.asdict(node.config),
                         "task": spec.to_dict(),
                         "env_namespaces": node.namespaces,
+                        "world_size": node.world_size,
                     },
                     indent=2,
                 )
             )
-            (run_dir / "manifest.json").write_text(json.dumps(_manifest(node, spec), indent=2))
-        else:
-            run_dir = node.resume_dir
-        trainer = Trainer(env, node.config, reward_fn, checkpoint_dir=run_dir)
+            manifest = _manifest(node, spec)
+            (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2))
+        if parallel is not None and node.resume_dir is None:
+            run_dir = Path(parallel.broadcast_object(str(run_dir) if main_rank else None))
+        if main_rank:
+            if manifest is None:
+                manifest = json.loads((run_dir / "manifest.json").read_text())
+            publish_manifest(
+                node,
+                {**manifest, "run_dir": str(run_dir.resolve()), "config": node.config_dict()},
+            )
+        trainer = Trainer(
+            env,
+            node.config,
+            reward_fn,
+            checkpoint_dir=run_dir,
+            parallel=parallel,
+            episodes=EpisodeEvents(node, node.namespaces, spec.task),
+        )
         if node.resume_dir is not None:
-            trainer.resume(run_dir / "checkpoint.pt")
+            trainer.resume(run_dir / checkpoint_file(node.rank))
             logger.info(f"resuming {run_dir} after epoch {trainer.epoch}")
-        run_log = _RunLog(node, run_dir, trainer.history)
-        trainer.log = run_log
-        trainer.progress = run_log.progress
+        run_log = None
+        if main_rank:
+            run_log = _RunLog(node, run_dir, trainer.history)
+            trainer.log = run_log
+            trainer.progress = run_log.progress
         history = trainer.run()
-        run_log.close()
+        if run_log is not None:
+            run_log.close()
         final = history[-1]["test_success_rate"] if history else 0.0
         target = node.config.success_target
         verdict = "reached" if final >= target else "not reached"
@@ -275,6 +318,9 @@ def main(args: list[str] | None = None) -> int:
         else:
             print(f"train: {error}", file=sys.stderr)
         return 1
+    except distributed.DistributedError as error:
+        print(f"train: {error}", file=sys.stderr)
+        return 1
     except (ValueError, CheckpointError) as error:  # bad parameters, preset or checkpoint
         print(f"train: {error}", file=sys.stderr)
         return 2
@@ -285,6 +331,8 @@ def main(args: list[str] | None = None) -> int:
     finally:
         if env is not None:
             env.close()
+        if parallel is not None:
+            parallel.close()
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -20,6 +20,7 @@ from grasp_learner.checkpoint import (
 )
 from grasp_learner.config import DDPGHERConfig
 from grasp_learner.ddpg import DDPGAgent
+from grasp_learner.distributed import DataParallel
 from grasp_learner.her import EpisodeBatch, HerReplayBuffer, RewardFn
 
 ObsDict = dict[str, np.ndarray]
@@ -48,6 +49,25 @@ BUFFER_POLICIES = ("full", "none")
 
 RESUME_MAY_CHANGE = ("n_epochs", "success_target")
 """Config fields that may differ from the checkpoint's on resume: they only decide when to stop."""
+
+
+def checkpoint_file(rank: int = 0) -> str:
+    """Name of a data-parallel learner's checkpoint: each rank keeps its own buffer and RNGs."""
+    return CHECKPOINT_FILE if rank == 0 else f"checkpoint.rank{rank}.pt"
+
+
+class EpisodeListener(Protocol):
+    """Told when the trainer starts and ends a rollout (one episode in every copy)."""
+
+    def episode_started(self, deterministic: bool, seeds: list[int]) -> None:
+        """A rollout starts; ``deterministic`` marks test (evaluation) episodes."""
+        ...
+
+    def episode_ended(
+        self, deterministic: bool, steps: int, returns: np.ndarray, success: np.ndarray
+    ) -> None:
+        """The rollout ended after ``steps`` steps, with each copy's return and final success."""
+        ...
 
 
 class GoalEnvSpec(Protocol):
@@ -195,6 +215,13 @@ class Trainer:
     networks. ``buffer_policy="none"`` leaves the buffer out; a run resumed from such a
     checkpoint starts with an empty buffer and is then no longer an exact continuation.
 
+    Data-parallel learners (``parallel``): each rank runs this loop on its own environment
+    copies and buffer, with its own random streams; the agent averages gradients and normaliser
+    statistics over the ranks, so the networks stay identical. Records are the same on every
+    rank: success rates are means over the ranks and ``env_steps`` counts all ranks' steps.
+    Each rank checkpoints to its own file (:func:`checkpoint_file`); only rank 0 writes
+    ``agent.pt``. A stop request is honoured by all ranks together at the next cycle boundary.
+
     Args:
         env: Environment with ``num_envs == config.n_workers``.
         config: Hyperparameters.
@@ -204,6 +231,8 @@ class Trainer:
         checkpoint_dir: Directory for ``checkpoint.pt`` and ``agent.pt`` (created if missing);
             None writes no checkpoints.
         buffer_policy: ``"full"`` to checkpoint the replay buffer, ``"none"`` to leave it out.
+        parallel: The process group of data-parallel learners, if this is one of them.
+        episodes: Told about each rollout's start and end (e.g. to publish episode events).
 
     Attributes:
         epoch: Epochs completed (the number of the last record).
@@ -227,6 +256,8 @@ class Trainer:
         checkpoint_dir: Path | None = None,
         buffer_policy: str = "full",
         progress: Callable[[int, int, int], None] | None = None,
+        parallel: DataParallel | None = None,
+        episodes: EpisodeListener | None = None,
     ) -> None:
         if env.num_envs != config.n_workers:
             raise ValueError(
@@ -243,11 +274,21 @@ class Trainer:
         self.config = config
         self.log = log
         self.progress = progress
+        self.parallel = parallel
+        self.episodes = episodes
+        self.rank = parallel.rank if parallel is not None else 0
         torch.set_num_threads(config.torch_threads)
         torch.manual_seed(config.seed)
-        self.env_rng, self.action_rng, self.sample_rng = np.random.default_rng(config.seed).spawn(3)
+        # Rank 0 draws exactly what a single learner would; the others draw streams of their own
+        # (a spawn key far from the three children below), so their episodes differ.
+        seeds = np.random.SeedSequence(config.seed)
+        if self.rank:
+            seeds = np.random.SeedSequence(config.seed, spawn_key=(2**32 + self.rank,))
+        self.env_rng, self.action_rng, self.sample_rng = np.random.default_rng(seeds).spawn(3)
         spec = env.spec
-        self.agent = DDPGAgent(spec.observation_dim, spec.goal_dim, spec.action_dim, config)
+        self.agent = DDPGAgent(
+            spec.observation_dim, spec.goal_dim, spec.action_dim, config, parallel
+        )
         self.buffer = self._new_buffer()
         self.epoch = 0
         self.env_steps = 0
@@ -270,8 +311,21 @@ class Trainer:
         )
 
     def stop(self) -> None:
-        """Asks :meth:`run` to return at the next environment step or update."""
+        """Asks :meth:`run` to return at the next environment step or update.
+
+        Data-parallel learners return at the next cycle boundary instead.
+        """
         self._stop_requested = True
+
+    def _stopping(self, boundary: bool) -> bool:
+        """Whether to return now.
+
+        Data-parallel ranks only stop together, at cycle boundaries, so that none is left
+        waiting in a collective.
+        """
+        if self.parallel is None:
+            return self._stop_requested
+        return boundary and self.parallel.any(self._stop_requested)
 
     def run(self) -> list[dict[str, Any]]:
         """Trains until ``n_epochs`` epochs, the success target, or :meth:`stop`.
@@ -298,6 +352,8 @@ class Trainer:
             train_success: list[np.ndarray] = []
             update_stats: list[dict[str, float]] = []
             for cycle in range(config.n_cycles):
+                if self._stopping(boundary=True):
+                    return history
                 for _ in range(config.n_rollouts_per_cycle):
                     rollout = self._rollout(deterministic=False)
                     if rollout is None:
@@ -310,7 +366,7 @@ class Trainer:
                     self.env_steps += episodes.actions.shape[0] * episodes.actions.shape[1]
                     train_success.append(success)
                 for _ in range(config.n_batches):
-                    if self._stop_requested:
+                    if self._stopping(boundary=False):
                         return history
                     batch = self.buffer.sample(config.batch_size, self.sample_rng)
                     update_stats.append(self.agent.update(batch))
@@ -322,17 +378,28 @@ class Trainer:
             if test_success is None:
                 return history
             wall_time = elapsed_before + time.perf_counter() - start
-            record: dict[str, Any] = {
-                "epoch": self.epoch + 1,  # epochs completed, counting from 1
+            means = {
                 "test_success_rate": test_success,
                 "train_success_rate": float(np.mean(np.concatenate(train_success))),
                 **{
                     key: float(np.mean([stats[key] for stats in update_stats]))
                     for key in ("mean_q", "critic_loss", "actor_loss")
                 },
-                "env_steps": self.env_steps,
+            }
+            world_size = 1
+            if self.parallel is not None:
+                # Every rank logs the same record: means over the ranks (wall time included).
+                world_size = self.parallel.world_size
+                values = self.parallel.sum_arrays(np.array([*means.values(), wall_time]))
+                values /= world_size
+                means = dict(zip(means, values[:-1].tolist(), strict=True))
+                wall_time = float(values[-1])
+            record: dict[str, Any] = {
+                "epoch": self.epoch + 1,  # epochs completed, counting from 1
+                **means,
+                "env_steps": self.env_steps * world_size,
                 "wall_time": wall_time,
-                "env_steps_per_s": self.env_steps / wall_time,
+                "env_steps_per_s": self.env_steps * world_size / wall_time,
                 "updates": self.updates,
             }
             history.append(record)
@@ -389,13 +456,17 @@ class Trainer:
     def save(self, directory: Path) -> None:
         """Writes ``checkpoint.pt`` (see :meth:`state_dict`) and ``agent.pt``, each atomically.
 
+        Data-parallel ranks other than 0 write their own checkpoint (:func:`checkpoint_file`)
+        and no ``agent.pt``.
+
         Args:
             directory: Where to write; created if missing.
         """
         directory = Path(directory)
         directory.mkdir(parents=True, exist_ok=True)
-        save_checkpoint(directory / CHECKPOINT_FILE, self.state_dict())
-        save_checkpoint(directory / AGENT_FILE, self.agent.state_dict())
+        save_checkpoint(directory / checkpoint_file(self.rank), self.state_dict())
+        if self.rank == 0:
+            save_checkpoint(directory / AGENT_FILE, self.agent.state_dict())
 
     def resume(self, path: Path | str) -> None:
         """Restores a checkpoint written by this class, so that :meth:`run` continues it.
@@ -511,16 +582,22 @@ class Trainer:
         obs[:, 0] = obs_dict["observation"]
         ag[:, 0] = obs_dict["achieved_goal"]
         success = np.zeros(n, dtype=bool)
+        if self.episodes is not None:
+            self.episodes.episode_started(deterministic, seeds)
+        returns = np.zeros(n, dtype=np.float64)
         for t in range(horizon):
-            if self._stop_requested:
+            if self._stopping(boundary=False):
                 return None
             goals[:, t] = obs_dict["desired_goal"]
             actions[:, t] = self.agent.act(
                 obs[:, t], goals[:, t], deterministic=deterministic, rng=self.action_rng
             )
-            obs_dict, _, success = self.env.step(actions[:, t])
+            obs_dict, rewards, success = self.env.step(actions[:, t])
+            returns += rewards
             obs[:, t + 1] = obs_dict["observation"]
             ag[:, t + 1] = obs_dict["achieved_goal"]
+        if self.episodes is not None:
+            self.episodes.episode_ended(deterministic, horizon, returns, np.asarray(success, bool))
         return EpisodeBatch(obs=obs, ag=ag, g=goals, actions=actions), np.asarray(success, bool)
 
 

@@ -39,6 +39,10 @@ RESET_SERVICE = "reset"
 TASK_SPEC_SERVICE = "get_task_spec"
 GRIPPER_MOVE_ACTION = "gripper/move"
 GRIPPER_GRASP_ACTION = "gripper/grasp"
+# Published by the learner, in its own namespace: episode starts and ends (grasp_msgs/EpisodeEvent)
+# and the run's manifest as JSON (std_msgs/String), for recorders.
+EPISODE_EVENT_TOPIC = "episode_events"
+RUN_MANIFEST_TOPIC = "run_manifest"
 
 # Lockstep control: every command must arrive and be answered, in order. KEEP_LAST with a depth
 # well above the number of commands in flight (one per environment) never drops one.
@@ -60,6 +64,21 @@ STATE_QOS = QoSProfile(
 # Camera images: sensor-data QoS (best effort, shallow), like camera drivers: a late frame is
 # worth less than the next one.
 SENSOR_QOS = qos_profile_sensor_data
+
+# Episode events: few, and a recorder must see every one of them to cut episodes correctly.
+EVENT_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=100,
+)
+# The run manifest: latched, so a recorder started after the learner still receives it.
+MANIFEST_QOS = QoSProfile(
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+    history=HistoryPolicy.KEEP_LAST,
+    depth=1,
+)
 
 
 def to_float_array(values: np.ndarray) -> array.array:

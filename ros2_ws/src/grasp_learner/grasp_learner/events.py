@@ -1,0 +1,84 @@
+"""What the learner announces for recorders: episode starts and ends, and the run's manifest.
+
+The environments know their own episodes (each publishes an ``EpisodeSummary`` when one ends),
+but only the learner knows which are training and which are evaluation episodes, and which run
+they belong to. :class:`EpisodeEvents` publishes a ``grasp_msgs/EpisodeEvent`` per environment at
+the start and at the end of every rollout; :func:`publish_manifest` latches the run's manifest.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+from rclpy.node import Node
+from std_msgs.msg import String
+
+from grasp_msgs.msg import EpisodeEvent
+from grasp_sim import interface
+
+
+class EpisodeEvents:
+    """Publishes episode events for a set of environments (a trainer's ``EpisodeListener``).
+
+    Args:
+        node: The learner's node; events go to its ``episode_events`` topic.
+        namespaces: The environments' namespaces, in the order of the vectorised env's copies.
+        task: The task they serve.
+    """
+
+    def __init__(self, node: Node, namespaces: list[str], task: str) -> None:
+        self._node = node
+        self._namespaces = [namespace.strip("/") for namespace in namespaces]
+        self._task = task
+        self._publisher = node.create_publisher(
+            EpisodeEvent, interface.EPISODE_EVENT_TOPIC, interface.EVENT_QOS
+        )
+        self._episodes = [0] * len(namespaces)
+        self._seeds: list[int] = [-1] * len(namespaces)
+
+    def episode_started(self, deterministic: bool, seeds: list[int] | None) -> None:
+        """Announces a new episode in every environment, reset with ``seeds`` (None: unseeded)."""
+        self._seeds = [-1 if seed is None else int(seed) for seed in (seeds or self._seeds)]
+        for index in range(len(self._namespaces)):
+            self._publish(index, EpisodeEvent.EVENT_START, deterministic)
+
+    def episode_ended(
+        self, deterministic: bool, steps: int, returns: np.ndarray, success: np.ndarray
+    ) -> None:
+        """Announces the end of the current episode in every environment."""
+        for index in range(len(self._namespaces)):
+            self._publish(
+                index,
+                EpisodeEvent.EVENT_END,
+                deterministic,
+                steps=steps,
+                episode_return=float(returns[index]),
+                is_success=bool(success[index]),
+            )
+            self._episodes[index] += 1
+
+    def _publish(self, index: int, event: int, deterministic: bool, **end: Any) -> None:
+        msg = EpisodeEvent()
+        msg.header.stamp = self._node.get_clock().now().to_msg()
+        msg.event = event
+        msg.phase = EpisodeEvent.PHASE_EVAL if deterministic else EpisodeEvent.PHASE_TRAIN
+        msg.episode = self._episodes[index]
+        msg.env_namespace = self._namespaces[index]
+        msg.task = self._task
+        msg.seed = self._seeds[index]
+        for name, value in end.items():
+            setattr(msg, name, value)
+        self._publisher.publish(msg)
+
+
+def publish_manifest(node: Node, manifest: dict[str, Any]) -> Any:
+    """Latches ``manifest`` (JSON in a ``std_msgs/String``) on the node's ``run_manifest`` topic.
+
+    The publisher is transient-local, so a recorder that starts later still receives it. Keep
+    the returned publisher alive for as long as the manifest should be offered.
+    """
+    publisher = node.create_publisher(String, interface.RUN_MANIFEST_TOPIC, interface.MANIFEST_QOS)
+    publisher.publish(String(data=json.dumps(manifest, sort_keys=True)))
+    return publisher
