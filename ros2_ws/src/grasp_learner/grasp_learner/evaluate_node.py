@@ -32,6 +32,7 @@ from sensor_msgs.msg import Image
 from grasp_learner.checkpoint import CheckpointError
 from grasp_learner.config import make_config
 from grasp_learner.ddpg import DDPGAgent
+from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.png import hstack_frames, write_png
 from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecEnv
 from grasp_learner.trainer import AGENT_FILE, SEED_BOUND
@@ -220,8 +221,11 @@ def _episodes(
     episodes: int,
     seed: int,
     recorder: _FrameRecorder | None,
+    events: EpisodeEvents | None = None,
 ) -> np.ndarray:
     """Runs ``episodes`` deterministic episodes, spread over the environments.
+
+    ``events`` (if given) announces each batch of episodes, as evaluation episodes.
 
     Returns:
         Each episode's success at its last step, (episodes,) bool.
@@ -234,15 +238,21 @@ def _episodes(
         if record:
             recorder.recording = True
         seeds = seed_rng.integers(0, SEED_BOUND, size=env.num_envs).tolist()
+        if events is not None:
+            events.episode_started(True, seeds)
         obs = env.reset(seeds=seeds)
         success = np.zeros(env.num_envs, dtype=bool)
+        returns = np.zeros(env.num_envs)
         for _ in range(spec.max_episode_steps):
             actions = agent.act(
                 obs["observation"], obs["desired_goal"], deterministic=True, rng=action_rng
             )
-            obs, _, success = env.step(actions)
+            obs, rewards, success = env.step(actions)
+            returns += rewards
             if record:
                 recorder.drain()
+        if events is not None:
+            events.episode_ended(True, spec.max_episode_steps, returns, success)
         if record:
             recorder.settle()
             recorder.recording = False
@@ -292,7 +302,19 @@ def main(args: list[str] | None = None) -> int:
                 node, node.namespaces[0], spec.max_episode_steps + 16, node.camera_timeout
             )
             recorder.wait_for_camera()
-        successes = _episodes(env, agent, node.episodes, node.seed, recorder)
+        manifest_file = run_dir / "manifest.json"
+        manifest = json.loads(manifest_file.read_text()) if manifest_file.is_file() else {}
+        publish_manifest(
+            node,
+            {
+                **manifest,
+                "run_dir": str(run_dir.resolve()),
+                "config": run["hyperparameters"],
+                "evaluation": {"episodes": node.episodes, "seed": node.seed},
+            },
+        )
+        events = EpisodeEvents(node, node.namespaces, spec.task)
+        successes = _episodes(env, agent, node.episodes, node.seed, recorder, events)
         if recorder is not None:
             frames = recorder.frames[:: node.frame_every]
             write_png(node.frames_png, hstack_frames(frames))
