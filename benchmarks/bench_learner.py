@@ -1,0 +1,230 @@
+"""Where a DDPG + HER epoch spends its time: updates, HER sampling, normalisation, env, DDS.
+
+Run with ``./grasp bench learner [--task push] [--preset push] [--workers 2]``. Each part of the
+training loop is timed on its own, in this process, on the task's real dimensions with a
+replay buffer filled with random episodes; a sim node in its own process gives the cost of a
+lockstep step through DDS. The parts are then weighted by how often one epoch of the preset
+runs them, which gives the share of each in an epoch. A second table compares variants of the
+gradient update (the dominant part) against the shipped one, measured alternately in the same
+process: torch threads, bfloat16 autocast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import signal
+import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+import rclpy
+import torch
+from ament_index_python.packages import get_package_prefix
+
+from grasp_learner.config import make_config
+from grasp_learner.ddpg import DDPGAgent
+from grasp_learner.her import EpisodeBatch, HerReplayBuffer
+from grasp_learner.ros_env import RosVecEnv
+from grasp_sim.env import GoalEnvCore
+from grasp_sim.rewards import make_reward_fn
+
+
+def per_call(fn: Callable[[], object], seconds: float = 2.0) -> float:
+    """Median seconds per call of ``fn`` over repeated timed blocks lasting about ``seconds``."""
+    fn()  # warm-up: first allocations, lazy initialisation
+    start = time.perf_counter()
+    calls = 0
+    while time.perf_counter() - start < seconds / 10:
+        fn()
+        calls += 1
+    block = max(1, calls)
+    samples = []
+    deadline = time.perf_counter() + seconds
+    while time.perf_counter() < deadline or len(samples) < 3:
+        begin = time.perf_counter()
+        for _ in range(block):
+            fn()
+        samples.append((time.perf_counter() - begin) / block)
+    return float(np.median(samples))
+
+
+def ros_step_time(task: str, steps: int) -> float:
+    """Seconds per lockstep step through a sim node in its own process (reset included)."""
+    sim_exe = Path(get_package_prefix("grasp_sim")) / "lib" / "grasp_sim" / "sim_node"
+    sim = subprocess.Popen(
+        [str(sim_exe), "--ros-args", "-p", f"task:={task}"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    node = rclpy.create_node("bench_learner")
+    try:
+        env = RosVecEnv(node, [""], connect_timeout=30.0)
+        rng = np.random.default_rng(0)
+        actions = rng.uniform(-1, 1, (steps, 1, env.spec.action_dim))
+        env.reset([0])
+        start = time.perf_counter()
+        for i, action in enumerate(actions):
+            if i % env.spec.max_episode_steps == 0:
+                env.reset([i])
+            env.step(action)
+        elapsed = (time.perf_counter() - start) / steps
+        env.close()
+        return elapsed
+    finally:
+        node.destroy_node()
+        sim.send_signal(signal.SIGINT)
+        sim.wait(timeout=15)
+
+
+def local_step_time(task: str, steps: int) -> float:
+    """Seconds per step of the same task in this process (reset included)."""
+    env = GoalEnvCore(task=task)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (steps, env.spec.action_dim))
+    env.reset(seed=0)
+    start = time.perf_counter()
+    for i, action in enumerate(actions):
+        if i % env.spec.max_episode_steps == 0:
+            env.reset(seed=i)
+        env.step(action)
+    elapsed = (time.perf_counter() - start) / steps
+    env.close()
+    return elapsed
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--task", default="push")
+    parser.add_argument("--preset", default=None, help="hyperparameter preset (default: task's)")
+    parser.add_argument("--workers", type=int, default=2, help="environments per learner")
+    parser.add_argument("--seconds", type=float, default=2.0, help="timing per measurement")
+    parser.add_argument("--steps", type=int, default=1000, help="env steps per env measurement")
+    options = parser.parse_args()
+    os.environ.setdefault("ROS_DOMAIN_ID", "43")
+    config = make_config(options.preset or options.task, {})
+    config = dataclasses.replace(config, n_workers=options.workers)
+    torch.set_num_threads(config.torch_threads)
+
+    spec = GoalEnvCore(task=options.task).spec
+    horizon = spec.max_episode_steps
+    reward_fn = make_reward_fn(spec.reward_type, spec.distance_threshold)
+    rng = np.random.default_rng(0)
+    n = options.workers
+
+    def random_episodes(count: int) -> EpisodeBatch:
+        return EpisodeBatch(
+            obs=rng.normal(size=(count, horizon + 1, spec.observation_dim)).astype(np.float32),
+            ag=rng.normal(size=(count, horizon + 1, spec.goal_dim)).astype(np.float32),
+            g=rng.normal(size=(count, horizon, spec.goal_dim)).astype(np.float32),
+            actions=rng.uniform(-1, 1, (count, horizon, spec.action_dim)).astype(np.float32),
+        )
+
+    buffer = HerReplayBuffer(
+        spec.observation_dim,
+        spec.goal_dim,
+        spec.action_dim,
+        horizon,
+        config.buffer_size,
+        reward_fn,
+        config.future_p,
+    )
+    buffer.store_episodes(random_episodes(min(buffer.capacity, 2000)))
+    agent = DDPGAgent(spec.observation_dim, spec.goal_dim, spec.action_dim, config)
+    batch = buffer.sample(config.batch_size, rng)
+    new = random_episodes(n)
+    obs_now = rng.normal(size=(n, spec.observation_dim))
+    goal_now = rng.normal(size=(n, spec.goal_dim))
+
+    seconds = options.seconds
+    rclpy.init()
+    try:
+        ros_step = ros_step_time(options.task, options.steps)
+    finally:
+        rclpy.shutdown()
+    parts = {
+        # name: (seconds per call, calls per epoch)
+        "gradient update": (
+            per_call(lambda: agent.update(batch), seconds),
+            config.n_cycles * config.n_batches,
+        ),
+        "HER sampling": (
+            per_call(lambda: buffer.sample(config.batch_size, rng), seconds),
+            config.n_cycles * config.n_batches,
+        ),
+        "normaliser update": (
+            per_call(
+                lambda: agent.update_normalizers(*buffer.sample_for_normalizer(new, rng)), seconds
+            ),
+            config.n_cycles * config.n_rollouts_per_cycle,
+        ),
+        "target update": (per_call(agent.soft_update_targets, seconds), config.n_cycles),
+        "policy (batched act)": (
+            per_call(lambda: agent.act(obs_now, goal_now, False, rng), seconds),
+            (config.n_cycles * config.n_rollouts_per_cycle + -(-config.n_test_rollouts // n))
+            * horizon,
+        ),
+        "storing episodes": (
+            per_call(lambda: buffer.store_episodes(new), seconds),
+            config.n_cycles * config.n_rollouts_per_cycle,
+        ),
+    }
+    # The learner waits for all its environments' steps; sim nodes run in parallel, so with
+    # fewer cores than nodes the wait grows up to n times one step. Report the one-env cost.
+    local = local_step_time(options.task, options.steps)
+    env_calls = (
+        config.n_cycles * config.n_rollouts_per_cycle + -(-config.n_test_rollouts // n)
+    ) * horizon
+    parts["env physics (1 env)"] = (local, env_calls)
+    parts["DDS lockstep overhead"] = (max(0.0, ros_step - local), env_calls)
+
+    total = sum(t * c for t, c in parts.values())
+    print(
+        f"\nOne epoch of preset '{options.preset or options.task}' on {options.task}, "
+        f"{n} env(s), {config.torch_threads} torch thread(s), batch {config.batch_size}, "
+        f"nets {list(config.hidden_sizes)}"
+    )
+    print(f"{'part':24s} {'per call':>10s} {'calls/epoch':>12s} {'s/epoch':>9s} {'share':>7s}")
+    for name, (t, calls) in sorted(parts.items(), key=lambda item: -item[1][0] * item[1][1]):
+        print(f"{name:24s} {t * 1e3:8.3f}ms {calls:12d} {t * calls:9.2f} {t * calls / total:7.1%}")
+    print(f"{'total':24s} {'':10s} {'':12s} {total:9.2f}")
+    steps = config.n_cycles * config.n_rollouts_per_cycle * horizon * n
+    print(f"=> about {steps / total:.0f} env steps/s of training for this preset")
+
+    # Variants of the update, alternating with the shipped one (the baseline) in each round.
+    variants: dict[str, Callable[[], object]] = {"baseline (fp32)": lambda: agent.update(batch)}
+
+    def bf16_update() -> object:
+        with torch.autocast("cpu", dtype=torch.bfloat16):
+            return agent.update(batch)
+
+    variants["bf16 autocast"] = bf16_update
+    threads = config.torch_threads
+    other_threads = 2 if threads == 1 else 1
+
+    def other_thread_count() -> object:
+        torch.set_num_threads(other_threads)
+        try:
+            return agent.update(batch)
+        finally:
+            torch.set_num_threads(threads)
+
+    variants[f"{other_threads} torch thread(s)"] = other_thread_count
+    times: dict[str, list[float]] = {name: [] for name in variants}
+    for _ in range(3):
+        for name, fn in variants.items():
+            times[name].append(per_call(fn, seconds / 2))
+    base = float(np.median(times["baseline (fp32)"]))
+    print(f"\n{'update variant':24s} {'updates/s':>10s} {'vs baseline':>12s}")
+    for name, samples in times.items():
+        t = float(np.median(samples))
+        print(f"{name:24s} {1 / t:10.1f} {base / t:11.2f}x")
+    print("(median of 3 alternating rounds)")
+
+
+if __name__ == "__main__":
+    main()
