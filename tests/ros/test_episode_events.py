@@ -15,7 +15,8 @@ from grasp_sim import interface
 pytestmark = pytest.mark.ros
 
 SHORT = ["-p", "n_epochs:=1", "-p", "n_cycles:=2", "-p", "n_batches:=2",
-         "-p", "n_test_rollouts:=3", "-p", "seed:=5"]  # fmt: skip
+         "-p", "n_test_rollouts:=3", "-p", "seed:=5",
+         "-p", "success_target:=none"]  # fmt: skip
 
 
 def test_train_publishes_episode_events_and_manifest(start_node, rclpy_node, tmp_path):
@@ -39,6 +40,7 @@ def test_train_publishes_episode_events_and_manifest(start_node, rclpy_node, tmp
             )
             manifests.append(None)
     assert learner.popen.returncode == 0, learner.output()
+    assert "no target; run saved in" in learner.output()
     deadline = time.monotonic() + 2.0
     while time.monotonic() < deadline:  # the last events may still be in flight
         executor.spin_once(timeout_sec=0.05)

@@ -76,6 +76,10 @@ def test_fuzzed_commands(start_node, rclpy_node):
         rclpy.spin_once(rclpy_node, timeout_sec=0.05)
     future = reset.call_async(Reset.Request(seed=0))
     rclpy.spin_until_future_complete(rclpy_node, future, timeout_sec=10.0)
+    # the reset's first observation goes over the topic too; it answers no command
+    _spin_until(rclpy_node, lambda: len(answers) >= 1, timeout=10.0)
+    assert [(a.command_seq, a.step) for a in answers] == [(0, 0)]
+    answers.clear()
 
     rng = np.random.default_rng(1234)
     accepted = rejected = 0
@@ -102,8 +106,10 @@ def test_fuzzed_commands(start_node, rclpy_node):
     rclpy.spin_until_future_complete(rclpy_node, future, timeout_sec=10.0)
     assert future.result().success
     publisher.publish(ArmCommand(seq=1, values=[0.0, 0.0, 1.0]))
-    _spin_until(rclpy_node, lambda: len(answers) > N_MESSAGES, timeout=10.0)
-    assert answers[-1].status == GoalObservation.STATUS_OK and answers[-1].step == 1
+    _spin_until(rclpy_node, lambda: len(answers) > N_MESSAGES + 1, timeout=10.0)
+    first, step = answers[N_MESSAGES:]  # the reset's observation, then the step's answer
+    assert (first.command_seq, first.step) == (0, 0)
+    assert step.status == GoalObservation.STATUS_OK and step.step == 1
 
     sim.stop()
     assert f"{N_MESSAGES + 1} commands, {rejected} rejected" in sim.output()

@@ -145,6 +145,9 @@ def test_bad_commands_are_rejected_and_the_sim_keeps_serving(start_node, rclpy_n
     )
     probe.spin_while(lambda: publisher.get_subscription_count() == 0, timeout=10.0)
     assert _call(rclpy_node, reset, Reset.Request(seed=3)).success
+    probe.spin_while(lambda: not probe.observations, timeout=10.0)
+    first = probe.observations.pop(0)  # the reset's observation, published for recorders
+    assert (first.command_seq, first.step, first.status) == (0, 0, GoalObservation.STATUS_OK)
 
     bad = [
         ArmCommand(seq=1, values=[float("nan"), 0.0, 0.0]),

@@ -303,10 +303,13 @@ def main(args: list[str] | None = None) -> int:
             run_log.close()
         final = history[-1]["test_success_rate"] if history else 0.0
         target = node.config.success_target
-        verdict = "reached" if final >= target else "not reached"
+        if target is None:
+            verdict = "no target"
+        else:
+            verdict = f"target {target:.2f} " + ("reached" if final >= target else "not reached")
         logger.info(
-            f"done: test success {final:.2f} after {len(history)} epoch(s), target {target:.2f} "
-            f"{verdict}; run saved in {run_dir}"
+            f"done: test success {final:.2f} after {len(history)} epoch(s), {verdict}; "
+            f"run saved in {run_dir}"
         )
         logger.info(
             f"{env.commands_sent} commands sent, {env.observations_received} observations received"

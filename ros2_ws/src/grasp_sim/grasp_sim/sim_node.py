@@ -214,6 +214,9 @@ class SimNode(Node):
         self._latest = None
         response.success = True
         response.observation = self._make_observation(0, 0.0, False, False)
+        # Also on the topic (command_seq 0, answering no command), so that a recorder or viewer
+        # sees every episode's first observation, not only the caller of reset.
+        self._obs_pub.publish(response.observation)
         self._publish_sensors(response.observation.header.stamp, step=0)
         return response
 
