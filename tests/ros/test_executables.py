@@ -13,7 +13,15 @@ from tests.conftest import executable
 pytestmark = pytest.mark.ros
 
 
-@pytest.mark.parametrize("package,name", [("grasp_sim", "sim_node"), ("grasp_learner", "train")])
+@pytest.mark.parametrize(
+    "package,name",
+    [
+        ("grasp_sim", "sim_node"),
+        ("grasp_learner", "train"),
+        ("grasp_learner", "record"),
+        ("grasp_learner", "bag"),
+    ],
+)
 def test_resolves_like_ros2_run(package, name):
     # `ros2 run` finds the package through the ament index, then looks in <prefix>/lib/<package>.
     content, prefix = get_resource("packages", package)
@@ -65,6 +73,8 @@ def test_parameters_come_from_ros_args(start_node, rclpy_node):
         ("grasp_sim", "sim_node", "task:=juggle", "juggle"),
         ("grasp_learner", "train", "preset:=nonsense", "nonsense"),
         ("grasp_learner", "train", "gamma:=1.5", "gamma"),
+        ("grasp_learner", "record", "episodes:=sometimes", "sometimes"),
+        ("grasp_learner", "record", "topics:=[odometry]", "odometry"),
     ],
 )
 def test_bad_parameters_give_one_clear_line(start_node, package, name, param, message):

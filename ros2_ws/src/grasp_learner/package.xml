@@ -13,12 +13,18 @@
   <exec_depend>grasp_sim</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
+  <!-- The recorder's message types. -->
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <!-- bag play's simulated time (/clock). -->
+  <exec_depend>rosgraph_msgs</exec_depend>
   <!-- From pip in this repository's setup; rosdep keys on a native install. -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-torch</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- tensorboard has no rosdep key: pip (docker/requirements.txt). -->
+  <!-- tensorboard, mcap and zstandard have no rosdep key: pip (docker/requirements.txt). -->
 
   <test_depend>python3-pytest</test_depend>
 
