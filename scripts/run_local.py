@@ -2,14 +2,17 @@
 
 Usage (through ``./grasp train``)::
 
-    run_local.py [--task reach] [--envs N] [--learners L] [--reward-type sparse] [name:=value ...]
+    run_local.py [--task reach] [--envs N] [--learners L] [--reward-type sparse]
+                 [--record all|eval|N] [--sim-param name:=value ...] [name:=value ...]
 
 ``name:=value`` pairs are learner parameters (``preset:=reach``, ``batch_size:=128``...). With
 ``--envs N`` there are N sim nodes under the namespaces ``env0`` ... ``env{N-1}``, driven in
 lockstep by the one learner. With ``--learners L`` there are L data-parallel learner processes
 (torch.distributed over loopback), each driving N / L of the sim nodes. Executables are resolved
 through the ament index exactly like ``ros2 run PKG EXE`` (``<prefix of PKG>/lib/PKG/EXE``).
-Ctrl-C stops every process cleanly; when the learners finish, the sim nodes are stopped and the
+With ``--record`` a ``record`` node writes the
+episodes (all, evaluation only, or every N-th) to ``<run dir>/bags``. Ctrl-C stops every process
+cleanly; when the learners finish, the sim nodes are stopped and the
 first failing learner's exit status (else 0) is returned.
 """
 
@@ -66,15 +69,35 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--learners", type=int, default=1, help="data-parallel learner processes (default 1)"
     )
+    parser.add_argument(
+        "--record",
+        metavar="WHICH",
+        help="record episodes to <run dir>/bags: all, eval, or N (every N-th of each env)",
+    )
+    parser.add_argument(
+        "--sim-param",
+        action="append",
+        default=[],
+        metavar="NAME:=VALUE",
+        help="a sim node parameter, e.g. camera_rate:=25.0 (repeatable)",
+    )
     parser.add_argument("params", nargs="*", help="learner parameters as name:=value")
     options = parser.parse_args(argv)
+    record_params = []
+    if options.record is not None:
+        if options.record in ("all", "eval"):
+            record_params = ["-p", f"episodes:={options.record}"]
+        elif options.record.isdigit() and int(options.record) > 0:
+            record_params = ["-p", "episodes:=every_n", "-p", f"every_n:={options.record}"]
+        else:
+            parser.error(f"--record takes all, eval or a positive N, got '{options.record}'")
     if options.envs < 1:
         parser.error("--envs must be at least 1")
     if options.learners < 1 or options.envs % options.learners:
         parser.error("--learners must be at least 1 and divide --envs")
-    for param in options.params:
+    for param in [*options.params, *options.sim_param]:
         if ":=" not in param:
-            parser.error(f"learner parameters are name:=value, got '{param}'")
+            parser.error(f"parameters are name:=value, got '{param}'")
 
     sim = resolve_executable("grasp_sim", "sim_node")
     train = resolve_executable("grasp_learner", "train")
@@ -85,6 +108,8 @@ def main(argv: list[str] | None = None) -> int:
         sim_params += ["-p", f"task:={options.task}"]
     if options.reward_type:
         sim_params += ["-p", f"reward_type:={options.reward_type}"]
+    for param in options.sim_param:
+        sim_params += ["-p", param]
     learner_params = [arg for p in options.params for arg in ("-p", p)]
     per_learner = options.envs // options.learners
     learner_commands = []
@@ -108,6 +133,16 @@ def main(argv: list[str] | None = None) -> int:
         if namespace:
             ros_args += ["-r", f"__ns:=/{namespace}"]
         processes.append(subprocess.Popen([str(sim), *ros_args], start_new_session=True))
+    recorders = []
+    if options.record is not None:
+        record = resolve_executable("grasp_learner", "record")
+        ns_list = f"env_namespaces:=[{','.join(namespaces)}]" if options.envs > 1 else None
+        extra = ["-p", ns_list] if ns_list else []
+        recorders.append(
+            subprocess.Popen(
+                [str(record), "--ros-args", *record_params, *extra], start_new_session=True
+            )
+        )
     learners = [subprocess.Popen(command, start_new_session=True) for command in learner_commands]
     sims = list(processes)
 
@@ -121,8 +156,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("[grasp] stopping the learner(s) and the sim nodes", file=sys.stderr)
         stop(learners)
+        stop(recorders)
         stop(sims)
         return 130
+    # The recorder closes its bags after the learners' last episode, before the sims go.
+    stop(recorders)
     stop(sims)
     status = next((code for code in statuses if code), 0)
     for namespace, process in zip(namespaces, sims, strict=True):

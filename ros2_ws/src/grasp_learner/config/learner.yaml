@@ -19,6 +19,11 @@
     resume: ""
     # Where each run writes its config, progress log and policy; a new subfolder per run.
     runs_dir: runs
+    # Recorded bags (directories or .mcap files) whose complete episodes of the task fill the
+    # replay buffer before training ([""] = none; same as `train --bags PATH ...`), and how
+    # many gradient updates to run on them before the first rollout (only with bags).
+    bags: [""]
+    pretrain_updates: 1000
     # Data-parallel learners (torch.distributed, gloo): how many learner processes average
     # their gradients, this one's rank (0 writes the run's logs), and where rank 0 listens.
     # Each learner drives its own env_namespaces. Keep master_addr on 127.0.0.1 unless the

@@ -43,7 +43,8 @@ class DDPGHERConfig:
         clip_return: Clip the critic's target to ``[-1 / (1 - gamma), 0]`` (rewards in {-1, 0}).
         batch_size: Transitions per gradient update.
         n_rollouts_per_cycle: Rollouts per cycle; each rollout runs every worker once, so each
-            worker contributes this many episodes per cycle.
+            worker contributes this many episodes per cycle. 0 trains offline, from a buffer
+            prefilled from bags (:meth:`Trainer.prefill`).
         n_cycles: Cycles per epoch; a cycle is the rollouts, ``n_batches`` updates and one
             target update.
         n_batches: Gradient updates per cycle.
@@ -216,10 +217,14 @@ def validate(config: DDPGHERConfig) -> None:
     for name in ("max_u", "actor_lr", "critic_lr", "clip_obs", "norm_clip", "norm_eps"):
         value = getattr(config, name)
         require(math.isfinite(value) and value > 0, f"{name} must be > 0, got {value}")
+    # 0 rollouts per cycle trains offline, from a replay buffer prefilled from bags.
+    require(
+        config.n_rollouts_per_cycle >= 0,
+        f"n_rollouts_per_cycle must be >= 0, got {config.n_rollouts_per_cycle}",
+    )
     for name in (
         "buffer_size",
         "batch_size",
-        "n_rollouts_per_cycle",
         "n_cycles",
         "n_batches",
         "n_test_rollouts",

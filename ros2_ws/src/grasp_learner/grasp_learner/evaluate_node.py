@@ -238,9 +238,9 @@ def _episodes(
         if record:
             recorder.recording = True
         seeds = seed_rng.integers(0, SEED_BOUND, size=env.num_envs).tolist()
-        if events is not None:
-            events.episode_started(True, seeds)
         obs = env.reset(seeds=seeds)
+        if events is not None:  # after the reset, as train does
+            events.episode_started(True, seeds)
         success = np.zeros(env.num_envs, dtype=bool)
         returns = np.zeros(env.num_envs)
         for _ in range(spec.max_episode_steps):

@@ -28,6 +28,8 @@ from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from grasp_learner import distributed
+from grasp_learner.bag import BagError
+from grasp_learner.bag.episodes import load_episodes
 from grasp_learner.checkpoint import CheckpointError
 from grasp_learner.config import DDPGHERConfig, make_config
 from grasp_learner.events import EpisodeEvents, publish_manifest
@@ -105,6 +107,8 @@ class TrainNode(Node):
         self.rank = int(self.get_parameter("rank").value)
         self.master_addr = str(self.get_parameter("master_addr").value)
         self.master_port = int(self.get_parameter("master_port").value)
+        self.bags = [path for path in self.get_parameter("bags").value if path]
+        self.pretrain_updates = int(self.get_parameter("pretrain_updates").value)
 
 
 MANIFEST_PACKAGES = ("torch", "numpy", "pybullet", "ros-jazzy-rclpy", "gymnasium", "mcap")
@@ -221,6 +225,12 @@ def _parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument(
         "--resume", metavar="RUN_DIR", help="continue the run saved in RUN_DIR (its checkpoint)"
     )
+    parser.add_argument(
+        "--bags",
+        nargs="+",
+        metavar="BAG",
+        help="recorded bags whose episodes fill the replay buffer first (same as -p bags:=[...])",
+    )
     return parser.parse_args(argv)
 
 
@@ -233,6 +243,8 @@ def main(args: list[str] | None = None) -> int:
     try:
         options = _parse_args(remove_ros_args(sys.argv if args is None else args)[1:])
         node = TrainNode(resume=options.resume)
+        if options.bags:
+            node.bags = options.bags
         logger = node.get_logger()
         torch.set_num_threads(node.config.torch_threads)
         if node.world_size > 1:
@@ -293,6 +305,15 @@ def main(args: list[str] | None = None) -> int:
         if node.resume_dir is not None:
             trainer.resume(run_dir / checkpoint_file(node.rank))
             logger.info(f"resuming {run_dir} after epoch {trainer.epoch}")
+        elif node.bags:
+            episodes, report = load_episodes(node.bags, spec, on_warning=logger.warning)
+            trainer.prefill(episodes, node.pretrain_updates)
+            logger.info(
+                f"replay buffer prefilled with {report.loaded} recorded episode(s) from "
+                f"{len(node.bags)} bag(s) in {report.seconds:.1f} s "
+                f"({report.loaded / max(report.seconds, 1e-9):.0f} episodes/s; "
+                f"{len(report.skipped)} skipped), then {node.pretrain_updates} update(s)"
+            )
         run_log = None
         if main_rank:
             run_log = _RunLog(node, run_dir, trainer.history)
@@ -324,7 +345,7 @@ def main(args: list[str] | None = None) -> int:
     except distributed.DistributedError as error:
         print(f"train: {error}", file=sys.stderr)
         return 1
-    except (ValueError, CheckpointError) as error:  # bad parameters, preset or checkpoint
+    except (ValueError, CheckpointError, BagError) as error:  # bad parameters or files
         print(f"train: {error}", file=sys.stderr)
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -60,7 +61,7 @@ class EpisodeListener(Protocol):
     """Told when the trainer starts and ends a rollout (one episode in every copy)."""
 
     def episode_started(self, deterministic: bool, seeds: list[int]) -> None:
-        """A rollout starts; ``deterministic`` marks test (evaluation) episodes."""
+        """A rollout starts, the copies just reset with ``seeds``; deterministic: a test one."""
         ...
 
     def episode_ended(
@@ -310,6 +311,34 @@ class Trainer:
             future_p=self.config.future_p,
         )
 
+    def prefill(self, episodes: EpisodeBatch, updates: int = 0) -> None:
+        """Adds recorded episodes to the replay buffer before training (a warm start).
+
+        The episodes also enter the normaliser statistics, as live ones do. With ``updates``,
+        that many gradient updates on the buffer follow (with a target update after every
+        ``n_batches``), so that even the first rollouts use a policy trained on the data;
+        with only recorded episodes and a rollout-free config this is offline training.
+
+        Args:
+            episodes: Complete episodes of this environment's task.
+            updates: Gradient updates to run on the prefilled buffer.
+        """
+        spec = self.env.spec
+        expected = (spec.max_episode_steps + 1, spec.observation_dim)
+        if episodes.obs.shape[1:] != expected:
+            raise ValueError(
+                f"episodes of shape {episodes.obs.shape[1:]} do not fit this task {expected}"
+            )
+        for start in range(0, len(episodes.obs), 100):  # in slices, as rollouts would come
+            part = EpisodeBatch(*(array[start : start + 100] for array in episodes))
+            self.buffer.store_episodes(part)
+            self.agent.update_normalizers(*self.buffer.sample_for_normalizer(part, self.sample_rng))
+        for update in range(updates):
+            self.agent.update(self.buffer.sample(self.config.batch_size, self.sample_rng))
+            self.updates += 1
+            if (update + 1) % self.config.n_batches == 0:
+                self.agent.soft_update_targets()
+
     def stop(self) -> None:
         """Asks :meth:`run` to return at the next environment step or update.
 
@@ -348,6 +377,11 @@ class Trainer:
         history = self.history
         if self._target_reached():
             return history
+        if config.n_rollouts_per_cycle == 0 and self.buffer.n_episodes == 0:
+            raise ValueError(
+                "n_rollouts_per_cycle is 0 (offline training) but the replay buffer is empty: "
+                "prefill it from bags first"
+            )
         while self.epoch < config.n_epochs:
             train_success: list[np.ndarray] = []
             update_stats: list[dict[str, float]] = []
@@ -380,7 +414,10 @@ class Trainer:
             wall_time = elapsed_before + time.perf_counter() - start
             means = {
                 "test_success_rate": test_success,
-                "train_success_rate": float(np.mean(np.concatenate(train_success))),
+                # no training rollouts when training offline
+                "train_success_rate": (
+                    float(np.mean(np.concatenate(train_success))) if train_success else math.nan
+                ),
                 **{
                     key: float(np.mean([stats[key] for stats in update_stats]))
                     for key in ("mean_q", "critic_loss", "actor_loss")
