@@ -9,16 +9,23 @@ stopped after it) and not, so that load from elsewhere on the machine hits both 
 round steps the same number of episodes. This is done with the camera off and with a 128x128
 RGB-D frame at every control step. Prints the median steps/s of both, their ratio, the
 recorder's CPU time per episode, and the bag size per episode.
+
+``--training`` measures what the issue cares about, the cost to training itself: real short
+training runs (``scripts/run_local.py``, sim node + learner over DDS, ``--train-epochs`` epochs
+of the task's preset) alternately with and without ``--record all``, comparing the env steps/s
+each run's progress.csv reports (updates included; start-up excluded).
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import os
 import shutil
 import signal
 import statistics
 import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -136,6 +143,48 @@ def _bench(task: str, camera: bool, options, out: Path) -> dict:
     }
 
 
+def _training_run(options, record: bool, camera: bool, runs: Path) -> float:
+    """Env steps/s of one short training run, with or without the recorder."""
+    root = Path(__file__).resolve().parents[1]
+    command = [
+        sys.executable, str(root / "scripts" / "run_local.py"), "--task", options.task,
+        f"preset:={options.task}", f"n_epochs:={options.train_epochs}",
+        "success_target:=none", f"runs_dir:={runs}",
+    ]  # fmt: skip
+    if record:
+        command[3:3] = ["--record", "all"]
+    if camera:
+        command[3:3] = ["--sim-param", "camera_rate:=25.0"]
+    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    (progress,) = runs.glob("*/progress.csv")
+    rows = list(csv.DictReader(progress.open()))
+    return float(rows[-1]["env_steps_per_s"])
+
+
+def _training_bench(options, out: Path) -> None:
+    settings = (False,) if options.no_camera else (True,) if options.camera_only else (0, 1)
+    print(
+        f"\n{'camera':14s} {'steps/s off':>12s} {'steps/s rec':>12s} {'ratio':>6s} "
+        f"{'(per round)':>26s}"
+    )
+    for camera in settings:
+        plain, recorded = [], []
+        for index in range(options.rounds):
+            plain.append(_training_run(options, False, camera, out / f"p{camera}{index}"))
+            recorded.append(_training_run(options, True, camera, out / f"r{camera}{index}"))
+        ratios = [r / p for r, p in zip(recorded, plain, strict=True)]
+        label = "128x128 RGB-D" if camera else "off"
+        print(
+            f"{label:14s} {statistics.median(plain):12.0f} {statistics.median(recorded):12.0f} "
+            f"{statistics.median(recorded) / statistics.median(plain):6.3f} "
+            f"{' '.join(f'{r:.2f}' for r in ratios):>26s}"
+        )
+    print(
+        f"(medians of {options.rounds} alternating pairs of {options.train_epochs}-epoch "
+        f"'{options.task}' trainings, env steps/s from progress.csv)"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--task", default="reach")
@@ -144,9 +193,19 @@ def main() -> None:
     parser.add_argument("--no-camera", action="store_true", help="skip the camera runs")
     parser.add_argument("--camera-only", action="store_true", help="skip the camera-off runs")
     parser.add_argument("--record-args", default="", help="extra record parameters, name:=value")
+    parser.add_argument(
+        "--training", action="store_true", help="compare real training runs instead"
+    )
+    parser.add_argument("--train-epochs", type=int, default=2, help="epochs per training run")
     options = parser.parse_args()
     os.environ.setdefault("ROS_DOMAIN_ID", "43")
     out = Path(tempfile.mkdtemp(prefix="bench_record-"))
+    if options.training:
+        try:
+            _training_bench(options, out)
+        finally:
+            shutil.rmtree(out, ignore_errors=True)
+        return
     rclpy.init()
     rows = []
     try:

@@ -7,8 +7,9 @@ import sys
 
 import pytest
 
-from grasp_learner.bag import read_episodes, read_manifest
+from grasp_learner.bag import bag_info, read_episodes, read_manifest
 from tests.conftest import ROOT
+from tests.unit.test_bag import _rosbags_read
 
 pytestmark = pytest.mark.ros
 
@@ -29,6 +30,9 @@ def test_recorded_training_warm_starts_another_learner(ros_domain, start_node, t
     assert [e.phase for e in episodes] == ["train"] * 6 + ["eval"] * 4
     assert all(e.complete and e.steps == 50 and e.task == "reach" for e in episodes)
     assert read_manifest(bag)["seed"] == 3
+    # an independent reader (rosbags, no ROS) deserialises every message of the real run
+    by_rosbags = _rosbags_read(bag)
+    assert len(by_rosbags) == bag_info(bag).message_count > 10 * 4 * 51
 
     start_node("grasp_sim", "sim_node")
     learner = start_node(
