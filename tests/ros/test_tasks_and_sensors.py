@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 import rclpy
 from rclpy.qos import qos_profile_sensor_data
-from sensor_msgs.msg import CameraInfo, Image
+from sensor_msgs.msg import CameraInfo, Image, JointState
 
-from grasp_msgs.msg import ArmCommand, GoalObservation
+from grasp_msgs.msg import ArmCommand, EpisodeSummary, GoalObservation
 from grasp_msgs.srv import GetTaskSpec, Reset
 from grasp_sim import interface
 from tests.conftest import ROOT
@@ -108,3 +108,35 @@ def test_one_learner_drives_two_sim_nodes(ros_domain, tmp_path):
     # 1 epoch x 2 cycles x 2 rollouts x 2 environments x 50 steps of training.
     assert "env steps     400" in log
     assert log.count("sim]: stopping: ") == 2
+
+
+def test_free_running_sensors_keep_streaming_after_the_episode_ends(start_node, rclpy_node):
+    start_node(
+        "grasp_sim", "sim_node", "--ros-args", "-p", "mode:=free_running",
+        "-p", "camera_rate:=5.0", "-p", "camera_width:=32", "-p", "camera_height:=24",
+    )  # fmt: skip
+    ended: list[EpisodeSummary] = []
+    joints: list[JointState] = []
+    frames: list[Image] = []
+    rclpy_node.create_subscription(
+        EpisodeSummary, interface.EPISODE_TOPIC, ended.append, interface.STATE_QOS
+    )
+    rclpy_node.create_subscription(
+        JointState, interface.JOINT_STATES_TOPIC, joints.append, interface.STATE_QOS
+    )
+    rclpy_node.create_subscription(
+        Image, interface.RGB_IMAGE_TOPIC, frames.append, qos_profile_sensor_data
+    )
+    deadline = time.monotonic() + 30.0
+    while not ended and time.monotonic() < deadline:  # 50 held steps at 25 Hz
+        rclpy.spin_once(rclpy_node, timeout_sec=0.05)
+    assert ended, "the first episode never ended"
+    joints.clear()
+    frames.clear()
+    deadline = time.monotonic() + 2.0
+    while time.monotonic() < deadline:
+        rclpy.spin_once(rclpy_node, timeout_sec=0.02)
+    # like a robot between episodes: nothing moves, the sensors keep their rates
+    assert len(joints) >= 25, len(joints)  # 25 Hz for 2 s, with slack for a loaded machine
+    assert len(frames) >= 3, len(frames)  # 5 Hz
+    assert len({tuple(j.position) for j in joints}) == 1  # held still

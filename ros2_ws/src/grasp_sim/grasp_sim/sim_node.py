@@ -96,6 +96,7 @@ class SimNode(Node):
         self._episode_return = 0.0
         self._episode_start = time.monotonic()
         self._episode_over = False
+        self._idle_ticks = 0  # free-running control ticks since the episode ended
         self._last_seq = 0
         self._latest: ArmCommand | None = None
         self._latest_time = 0.0
@@ -209,6 +210,7 @@ class SimNode(Node):
         self._episode_return = 0.0
         self._episode_start = time.monotonic()
         self._episode_over = False
+        self._idle_ticks = 0
         # A new episode starts a new command stream: a restarted learner counts from 1 again.
         self._last_seq = 0
         self._latest = None
@@ -238,7 +240,12 @@ class SimNode(Node):
     def _on_tick(self) -> None:
         """Free-running: one control step with the latest command, or hold position."""
         if self._episode_over:
-            self._obs_pub.publish(self._make_observation(self._last_seq, 0.0, False, True))
+            # Like a robot between episodes: nothing moves, but the sensors keep streaming at
+            # their rates (a viewer or recorder started now still sees camera and joints).
+            reply = self._make_observation(self._last_seq, 0.0, False, True)
+            self._obs_pub.publish(reply)
+            self._idle_ticks += 1
+            self._publish_sensors(reply.header.stamp, self._backend.step_count + self._idle_ticks)
             return
         fresh = time.monotonic() - self._latest_time <= self._command_timeout
         if self._latest is not None and fresh:
