@@ -152,9 +152,9 @@ def _training_run(options, record: bool, camera: bool, runs: Path) -> float:
         "success_target:=none", f"runs_dir:={runs}",
     ]  # fmt: skip
     if record:
-        command[3:3] = ["--record", "all"]
+        command[2:2] = ["--record", "all"]
     if camera:
-        command[3:3] = ["--sim-param", "camera_rate:=25.0"]
+        command[2:2] = ["--sim-param", "camera_rate:=25.0"]
     subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     (progress,) = runs.glob("*/progress.csv")
     rows = list(csv.DictReader(progress.open()))
