@@ -146,7 +146,9 @@ def read_metadata_file(directory: Path) -> dict[str, Any] | None:
     if not path.exists():
         return None
     try:
-        document = yaml.safe_load(path.read_text())
+        # libyaml's loader when PyYAML has it: the pure-Python one takes a noticeable fraction
+        # of a second for a bag with many topics and episodes.
+        document = yaml.load(path.read_text(), Loader=getattr(yaml, "CSafeLoader", yaml.SafeLoader))
         info = document["rosbag2_bagfile_information"]
     except (OSError, UnicodeDecodeError, yaml.YAMLError, TypeError, KeyError) as error:
         raise BagError(path, f"not rosbag2 metadata ({type(error).__name__}: {error})") from None
