@@ -346,14 +346,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def add_parser(subparsers: Any) -> argparse.ArgumentParser:
-    """Add the ``inspect`` subcommand to an ``add_subparsers()`` object; it runs :func:`run`."""
-    parser = subparsers.add_parser("inspect", help=HELP, description=HELP)
-    add_arguments(parser)
-    parser.set_defaults(run=run)
-    return parser
-
-
 def _stderr_warning(message: str) -> None:
     print(f"bag: warning: {message}", file=sys.stderr)
 
