@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from grasp_learner.bag import BagError, BagInfo, bag_info, recover
 from grasp_learner.bag import inspect as bag_inspect
 from grasp_learner.bag import play as bag_play
-from grasp_learner.bag.common import Warn
+from grasp_learner.bag.common import Warn, print_warning
 
 
 def _size(n: float) -> str:
@@ -148,11 +148,8 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     arguments = build_parser().parse_args(sys.argv[1:] if argv is None else argv)
 
-    def warn(message: str) -> None:
-        print(f"bag: warning: {message}", file=sys.stderr)
-
     try:
-        return arguments.run(arguments, warn)
+        return arguments.run(arguments, print_warning)
     except BagError as error:
         print(f"bag: {error}", file=sys.stderr)
         return 2

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import sys
 import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -41,6 +42,11 @@ class BagError(Exception):
 
 class BagWarning(UserWarning):
     """Part of a bag could not be read; what could be read is still returned."""
+
+
+def print_warning(message: str) -> None:
+    """How the command-line tools report a warning: one line on stderr."""
+    print(f"bag: warning: {message}", file=sys.stderr)
 
 
 def warn_with(on_warning: Warn | None) -> Warn:

@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from grasp_learner.bag.common import BagError, EpisodeInfo, Warn, warn_with
+from grasp_learner.bag.common import BagError, EpisodeInfo, Warn, print_warning, warn_with
 from grasp_learner.bag.reader import bag_files, open_file, read_episodes, read_messages
 from grasp_learner.png import hstack_frames, write_png
 
@@ -346,17 +346,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _stderr_warning(message: str) -> None:
-    print(f"bag: warning: {message}", file=sys.stderr)
-
-
 def run(arguments: argparse.Namespace, warn: Warn | None = None) -> int:
     """``bag inspect``: print the table; with ``--png``, render the strip.
 
     Returns:
         0 on success; 2 when the bag cannot be read or has nothing to render (said in one line).
     """
-    warn = warn or _stderr_warning
+    warn = warn or print_warning
     try:
         episodes = list_episodes(
             arguments.path,

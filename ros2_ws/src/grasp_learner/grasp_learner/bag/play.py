@@ -36,7 +36,7 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
-from grasp_learner.bag.common import BagError, EpisodeInfo, Warn, warn_with
+from grasp_learner.bag.common import BagError, EpisodeInfo, Warn, print_warning, warn_with
 from grasp_learner.bag.definitions import message_class
 from grasp_learner.bag.reader import BagMessage, TopicInfo, bag_info, read_messages
 
@@ -638,10 +638,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def _stderr_warning(message: str) -> None:
-    print(f"bag: warning: {message}", file=sys.stderr)
-
-
 def run(arguments: argparse.Namespace, warn: Warn | None = None) -> int:
     """``bag play``: play until the messages end (or, looping, until Ctrl-C or SIGTERM).
 
@@ -652,7 +648,7 @@ def run(arguments: argparse.Namespace, warn: Warn | None = None) -> int:
 
     from grasp_sim.process import init_ros
 
-    warn = warn or _stderr_warning
+    warn = warn or print_warning
     try:
         plan = plan_playback(
             arguments.path,
