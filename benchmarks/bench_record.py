@@ -19,13 +19,11 @@ each run's progress.csv reports (updates included; start-up excluded).
 from __future__ import annotations
 
 import argparse
-import csv
 import os
 import shutil
 import signal
 import statistics
 import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -34,6 +32,7 @@ import numpy as np
 import psutil
 import rclpy
 from ament_index_python.packages import get_package_prefix
+from short_training import short_training
 
 from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.ros_env import RosVecEnv
@@ -145,20 +144,11 @@ def _bench(task: str, camera: bool, options, out: Path) -> dict:
 
 def _training_run(options, record: bool, camera: bool, runs: Path) -> float:
     """Env steps/s of one short training run, with or without the recorder."""
-    root = Path(__file__).resolve().parents[1]
-    command = [
-        sys.executable, str(root / "scripts" / "run_local.py"), "--task", options.task,
-        f"preset:={options.task}", f"n_epochs:={options.train_epochs}",
-        "success_target:=none", f"runs_dir:={runs}",
-    ]  # fmt: skip
-    if record:
-        command[2:2] = ["--record", "all"]
-    if camera:
-        command[2:2] = ["--sim-param", "camera_rate:=25.0"]
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    (progress,) = runs.glob("*/progress.csv")
-    rows = list(csv.DictReader(progress.open()))
-    return float(rows[-1]["env_steps_per_s"])
+    launcher = (["--record", "all"] if record else []) + (
+        ["--sim-param", "camera_rate:=25.0"] if camera else []
+    )
+    row = short_training(options.task, [f"n_epochs:={options.train_epochs}"], runs, launcher)
+    return row["env_steps_per_s"]
 
 
 def _training_bench(options, out: Path) -> None:

@@ -172,20 +172,22 @@ def make_trainer(config: Any, **kwargs: Any) -> Trainer:
 
 
 @pytest.mark.parametrize(
-    ("n_workers", "buffer_size"),
+    ("n_workers", "buffer_size", "overlap_updates"),
     [
-        (1, 10_000),  # the buffer never fills
-        (2, 6 * PointSpec.max_episode_steps),  # 6 slots, 16 episodes: wrapped at the checkpoint
+        (1, 10_000, False),  # the buffer never fills
+        (2, 6 * PointSpec.max_episode_steps, False),  # 6 slots, 16 episodes: wrapped at the save
+        (2, 10_000, True),  # updates in a second thread, during the rollouts
     ],
 )
 def test_resume_reproduces_the_uninterrupted_run(
-    tmp_path: Path, n_workers: int, buffer_size: int
+    tmp_path: Path, n_workers: int, buffer_size: int, overlap_updates: bool
 ) -> None:
-    config = resume_config(n_workers=n_workers, buffer_size=buffer_size)
+    sizes = {"n_workers": n_workers, "buffer_size": buffer_size, "overlap_updates": overlap_updates}
+    config = resume_config(**sizes)
     straight = make_trainer(config).run()
     assert [r["epoch"] for r in straight] == [1, 2, 3, 4]
 
-    first = make_trainer(resume_config(n_workers=n_workers, buffer_size=buffer_size, n_epochs=2))
+    first = make_trainer(resume_config(**sizes, n_epochs=2))
     first.checkpoint_dir = tmp_path
     first_history = first.run()
     assert comparable(first_history) == comparable(straight[:2])

@@ -64,11 +64,17 @@ def _agent_update(rank: int, port: int) -> dict[str, Any]:
         parallel.close()
 
 
-def _train(rank: int, port: int, run_dir: str) -> dict[str, Any]:
+def _train(rank: int, port: int, run_dir: str, overlap_updates: bool) -> dict[str, Any]:
     """A short data-parallel training run of the point task."""
     parallel = distributed.init(rank, WORLD_SIZE, "127.0.0.1", port)
     try:
-        config = small_config(n_epochs=2, n_cycles=2, n_batches=3, n_test_rollouts=2)
+        config = small_config(
+            n_epochs=2,
+            n_cycles=2,
+            n_batches=3,
+            n_test_rollouts=2,
+            overlap_updates=overlap_updates,
+        )
         trainer = Trainer(
             InProcessVecEnv(PointGoalEnv, 1),
             config,
@@ -149,8 +155,12 @@ def test_averaged_step_equals_one_learner_on_both_halves() -> None:
             assert is_loopback(address), result["addresses"]
 
 
-def test_data_parallel_training_keeps_ranks_identical(tmp_path: Path) -> None:
-    ranks = run_ranks(_train, free_port(), str(tmp_path))
+@pytest.mark.parametrize("overlap_updates", [False, True])
+def test_data_parallel_training_keeps_ranks_identical(
+    tmp_path: Path, overlap_updates: bool
+) -> None:
+    # overlapped, the gradient averaging runs in the update thread, during the rollouts
+    ranks = run_ranks(_train, free_port(), str(tmp_path), overlap_updates)
 
     first, second = ranks
     assert len(first["history"]) == 2

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import threading
 from pathlib import Path
 from typing import Any
 
@@ -102,8 +103,8 @@ def test_her_paper_preset_is_exactly_the_defaults() -> None:
 def test_presets_present_and_reach_is_small() -> None:
     presets = load_presets()
     assert {"her_paper", "reach", "push", "slide", "pick_and_place"} <= set(presets)
-    for name in ("push", "slide", "pick_and_place"):
-        assert make_config(name, {}) == DDPGHERConfig()
+    for name in ("push", "slide", "pick_and_place"):  # the paper's values, overlapped
+        assert make_config(name, {}) == dataclasses.replace(DDPGHERConfig(), overlap_updates=True)
     reach = make_config("reach", {})
     assert max(reach.hidden_sizes) <= 64
     assert reach.n_cycles < DDPGHERConfig().n_cycles
@@ -473,7 +474,8 @@ def success_rate_of_random_policy(n_episodes: int = 200) -> float:
     return float(np.mean(successes))
 
 
-def test_trainer_learns_point_reaching() -> None:
+@pytest.mark.parametrize("overlap_updates", [False, True])
+def test_trainer_learns_point_reaching(overlap_updates: bool) -> None:
     assert success_rate_of_random_policy() < 0.1
     config = make_config(
         "reach",
@@ -483,6 +485,7 @@ def test_trainer_learns_point_reaching() -> None:
             "success_target": 0.9,
             "buffer_size": 100_000,
             "seed": 1,
+            "overlap_updates": overlap_updates,
         },
     )
     records: list[dict[str, Any]] = []
@@ -504,7 +507,9 @@ def test_trainer_learns_point_reaching() -> None:
     }
     assert set(history[-1]) == expected_keys
     epochs = len(history)
-    assert history[-1]["updates"] == epochs * config.n_cycles * config.n_batches
+    # overlapped: the first cycle has no episodes to update on yet
+    updating_cycles = epochs * config.n_cycles - overlap_updates
+    assert history[-1]["updates"] == updating_cycles * config.n_batches
     steps_per_epoch = config.n_cycles * config.n_rollouts_per_cycle * PointSpec.max_episode_steps
     assert history[-1]["env_steps"] == epochs * steps_per_epoch
     assert -1.0 / (1.0 - config.gamma) <= history[-1]["mean_q"] <= 0.0
@@ -582,8 +587,16 @@ def test_trainer_requires_matching_worker_count() -> None:
         Trainer(InProcessVecEnv(PointGoalEnv, 2), small_config(), sparse_reward)
 
 
-def test_trainer_is_reproducible_from_seed() -> None:
-    config = small_config(n_epochs=2, n_cycles=2, n_batches=3, n_test_rollouts=3, seed=5)
+@pytest.mark.parametrize("overlap_updates", [False, True])
+def test_trainer_is_reproducible_from_seed(overlap_updates: bool) -> None:
+    config = small_config(
+        n_epochs=2,
+        n_cycles=2,
+        n_batches=3,
+        n_test_rollouts=3,
+        seed=5,
+        overlap_updates=overlap_updates,
+    )
 
     def run() -> list[dict[str, Any]]:
         history = Trainer(InProcessVecEnv(PointGoalEnv, 1), config, sparse_reward).run()
@@ -625,3 +638,100 @@ def test_trainer_stop_during_a_rollout_returns_without_the_partial_epoch() -> No
     env.step = stopping_step  # type: ignore[method-assign]
     assert trainer.run() == []
     assert len(steps) == 5 and trainer.buffer.n_episodes == 0 and trainer.updates == 0
+
+
+def test_overlapped_updates_use_the_episodes_of_earlier_cycles_only() -> None:
+    config = small_config(
+        n_workers=2, n_epochs=2, n_cycles=3, n_batches=4, n_test_rollouts=2, overlap_updates=True
+    )
+    trainer = Trainer(InProcessVecEnv(PointGoalEnv, 2), config, sparse_reward)
+    events: list[tuple[str, int]] = []
+    sample, store = trainer.buffer.sample, trainer.buffer.store_episodes
+
+    def recording_sample(batch_size: int, rng: np.random.Generator) -> TransitionBatch:
+        events.append(("sample", trainer.buffer.n_episodes))
+        return sample(batch_size, rng)
+
+    def recording_store(batch: EpisodeBatch) -> None:
+        store(batch)
+        events.append(("store", trainer.buffer.n_episodes))
+
+    trainer.buffer.sample = recording_sample  # type: ignore[method-assign]
+    trainer.buffer.store_episodes = recording_store  # type: ignore[method-assign]
+    policies: list[Any] = []
+    act = trainer.agent.act
+
+    def recording_act(obs: np.ndarray, goals: np.ndarray, **kwargs: Any) -> np.ndarray:
+        policies.append(kwargs["actor"])
+        return act(obs, goals, **kwargs)
+
+    trainer.agent.act = recording_act  # type: ignore[method-assign]
+    history = trainer.run()
+    per_cycle = config.n_rollouts_per_cycle * config.n_workers
+    expected: list[tuple[str, int]] = []
+    for cycle in range(config.n_epochs * config.n_cycles):
+        before = cycle * per_cycle
+        if cycle > 0:  # the first cycle has nothing to learn from
+            expected += [("sample", before)] * config.n_batches
+        expected += [("store", before + 2), ("store", before + 4)]
+    assert events == expected
+    assert history[-1]["updates"] == (config.n_epochs * config.n_cycles - 1) * config.n_batches
+    # training rollouts act with the cycle's snapshot, test rollouts with the actor itself
+    horizon = PointSpec.max_episode_steps
+    train_steps = config.n_cycles * config.n_rollouts_per_cycle * horizon
+    first_epoch = policies[:train_steps]
+    assert all(policy is not None and policy is not trainer.agent.actor for policy in first_epoch)
+    assert policies[train_steps : train_steps + horizon] == [None] * horizon
+
+
+def test_snapshot_policy_is_a_frozen_copy_of_the_actor() -> None:
+    agent = make_agent()
+    rng = np.random.default_rng(0)
+    obs, goals = rng.normal(size=(5, 2)), rng.normal(size=(5, 2))
+    snapshot = agent.snapshot_policy()
+    before = agent.act(obs, goals, deterministic=True, rng=rng)
+    agent.update(random_batch(rng))
+    np.testing.assert_array_equal(
+        agent.act(obs, goals, deterministic=True, rng=rng, actor=snapshot), before
+    )
+    assert not np.array_equal(agent.act(obs, goals, deterministic=True, rng=rng), before)
+    assert agent.snapshot_policy() is snapshot  # refreshed in place
+    np.testing.assert_array_equal(
+        agent.act(obs, goals, deterministic=True, rng=rng, actor=snapshot),
+        agent.act(obs, goals, deterministic=True, rng=rng),
+    )
+
+
+class BrokenStepEnv(PointGoalEnv):
+    """Raises on the 25th step of all its copies together (in the second cycle's rollouts)."""
+
+    steps = 0
+
+    def step(self, action: np.ndarray) -> Any:
+        BrokenStepEnv.steps += 1
+        if BrokenStepEnv.steps == 25:
+            raise RuntimeError("environment died")
+        return super().step(action)
+
+
+def test_overlapped_cycle_raises_a_rollout_failure_after_stopping_the_updates() -> None:
+    BrokenStepEnv.steps = 0
+    config = small_config(n_epochs=1, n_cycles=3, n_batches=1000, overlap_updates=True)
+    trainer = Trainer(InProcessVecEnv(BrokenStepEnv, 1), config, sparse_reward)
+    with pytest.raises(RuntimeError, match="environment died"):
+        trainer.run()
+    assert trainer.updates < config.n_batches  # the update thread was told to stop
+    assert [t.name for t in threading.enumerate() if t.name == "grasp-updates"] == []
+
+
+def test_overlapped_cycle_raises_an_update_failure() -> None:
+    config = small_config(n_epochs=1, n_cycles=3, n_batches=2, overlap_updates=True)
+    trainer = Trainer(InProcessVecEnv(PointGoalEnv, 1), config, sparse_reward)
+
+    def failing_update(batch: TransitionBatch) -> dict[str, float]:
+        raise FloatingPointError("update failed")
+
+    trainer.agent.update = failing_update  # type: ignore[method-assign]
+    with pytest.raises(FloatingPointError, match="update failed"):
+        trainer.run()
+    assert trainer.buffer.n_episodes == config.n_rollouts_per_cycle  # the second cycle's are lost

@@ -13,8 +13,11 @@
     # How long to wait for one step's observation before declaring an environment dead, seconds.
     step_timeout: 10.0
     # Poll this long (seconds) for each step's observation before sleeping: an answer due
-    # within a millisecond then costs no thread wake-up. 0 never polls (many envs per core).
-    lockstep_poll: 0.002
+    # within a millisecond then costs no thread wake-up. 0 never polls. Polling takes the CPU
+    # and the interpreter lock from the update thread of overlap_updates (Push, 2 sim nodes:
+    # 201 env steps/s polling 2 ms, 221 not), and gains nothing measurable without it
+    # (163 and 165), so it is off by default.
+    lockstep_poll: 0.0
     # Run directory to continue from its checkpoint ("" starts a new run); same as --resume.
     resume: ""
     # Where each run writes its config, progress log and policy; a new subfolder per run.

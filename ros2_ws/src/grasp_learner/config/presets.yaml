@@ -38,10 +38,19 @@ reach:
   hidden_sizes: [64, 64]
   n_cycles: 10
 
-# Placeholders: the paper's values until these tasks are tuned.
+# The three object tasks, tuned for a small CPU (2 cores): the paper's values, with each cycle's
+# gradient updates overlapped with its rollouts (overlap_updates). Updates are ~60 % of a
+# sequential epoch and run on one core while the sim nodes wait; overlapped, the second core
+# runs the sim nodes meanwhile: 1.34x the env steps/s on Push (164 -> 221, 2 sim nodes). More
+# updates per cycle then make the update thread the bottleneck again (n_batches 50: 201 env
+# steps/s, 60: 180, 80: 142), so n_batches stays at 40.
+object_tasks: &object_tasks
+  <<: *her_paper
+  overlap_updates: true
+
 push:
-  <<: *her_paper
+  <<: *object_tasks
 slide:
-  <<: *her_paper
+  <<: *object_tasks
 pick_and_place:
-  <<: *her_paper
+  <<: *object_tasks

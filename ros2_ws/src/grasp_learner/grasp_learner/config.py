@@ -48,6 +48,10 @@ class DDPGHERConfig:
         n_cycles: Cycles per epoch; a cycle is the rollouts, ``n_batches`` updates and one
             target update.
         n_batches: Gradient updates per cycle.
+        overlap_updates: Run each cycle's gradient updates in a second thread while its
+            rollouts are collected, with the policy as it was when the cycle began. The updates
+            then see the episodes of the cycles before, not of this one (one cycle of lag).
+            This uses a core that would otherwise wait on the environments.
         n_test_rollouts: Deterministic test episodes at the end of each epoch.
         random_eps: Probability that an exploration action is replaced by a uniform random one.
         noise_eps: Standard deviation of the Gaussian exploration noise, as a fraction of max_u.
@@ -77,6 +81,7 @@ class DDPGHERConfig:
     n_rollouts_per_cycle: int = 2
     n_cycles: int = 50
     n_batches: int = 40
+    overlap_updates: bool = False
     n_test_rollouts: int = 10
     random_eps: float = 0.3
     noise_eps: float = 0.2

@@ -113,6 +113,7 @@ class DDPGAgent:
         self.critic = Critic(in_dim, action_dim, config.hidden_sizes, config.max_u)
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        self._policy_snapshot: Actor | None = None
         # The fused Adam kernel: the same update, about a third faster for these small nets.
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=config.actor_lr, fused=True)
         self.critic_optim = torch.optim.Adam(
@@ -146,6 +147,7 @@ class DDPGAgent:
         goals: np.ndarray,
         deterministic: bool,
         rng: np.random.Generator,
+        actor: Actor | None = None,
     ) -> np.ndarray:
         """Chooses actions for a batch of states.
 
@@ -158,13 +160,15 @@ class DDPGAgent:
             goals: Desired goals (N, goal_dim).
             deterministic: Return the policy's actions without exploration.
             rng: Source of exploration randomness.
+            actor: The policy to act with (e.g. :meth:`snapshot_policy`); the actor by default.
 
         Returns:
             Actions (N, action_dim), float32.
         """
         max_u = self.config.max_u
+        actor = self.actor if actor is None else actor
         with torch.no_grad():
-            actions = self.actor(self.inputs(obs, goals)).numpy()
+            actions = actor(self.inputs(obs, goals)).numpy()
         if deterministic:
             return actions
         actions = actions + self.config.noise_eps * max_u * rng.standard_normal(actions.shape)
@@ -172,6 +176,17 @@ class DDPGAgent:
         random_rows = rng.random(actions.shape[0]) < self.config.random_eps
         actions[random_rows] = rng.uniform(-max_u, max_u, (int(random_rows.sum()), self.action_dim))
         return actions.astype(np.float32)
+
+    def snapshot_policy(self) -> Actor:
+        """A frozen copy of the actor as it is now, to act with while updates change the actor.
+
+        The copy is reused: each call overwrites the one the previous call returned.
+        """
+        if self._policy_snapshot is None:
+            self._policy_snapshot = copy.deepcopy(self.actor).requires_grad_(False)
+        else:
+            self._policy_snapshot.load_state_dict(self.actor.state_dict())
+        return self._policy_snapshot
 
     def td_target(self, next_inputs: torch.Tensor, rewards: torch.Tensor) -> torch.Tensor:
         """Critic target ``clip(r + gamma * Q'(s', pi'(s')), -1 / (1 - gamma), 0)``.

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -20,7 +21,7 @@ from grasp_learner.checkpoint import (
     tensors_to_arrays,
 )
 from grasp_learner.config import DDPGHERConfig
-from grasp_learner.ddpg import DDPGAgent
+from grasp_learner.ddpg import Actor, DDPGAgent
 from grasp_learner.distributed import DataParallel
 from grasp_learner.her import EpisodeBatch, HerReplayBuffer, RewardFn
 
@@ -197,7 +198,9 @@ class Trainer:
     environment, with one batched policy call per step), stores the episodes, updates the
     normalisers from HER-relabelled samples of them, performs ``n_batches`` gradient updates
     and then one soft target update. Each epoch ends with ``n_test_rollouts`` deterministic
-    episodes and one log record.
+    episodes and one log record. With ``overlap_updates`` the updates run in a second thread
+    during the rollouts instead, on the episodes of the earlier cycles (see
+    :meth:`_overlapped_cycle`).
 
     With a ``checkpoint_dir``, every epoch ends by writing ``checkpoint.pt`` there (atomically,
     see :mod:`grasp_learner.checkpoint`): the agent (networks, targets, optimisers,
@@ -385,26 +388,12 @@ class Trainer:
         while self.epoch < config.n_epochs:
             train_success: list[np.ndarray] = []
             update_stats: list[dict[str, float]] = []
+            cycle_fn = self._overlapped_cycle if config.overlap_updates else self._cycle
             for cycle in range(config.n_cycles):
                 if self._stopping(boundary=True):
                     return history
-                for _ in range(config.n_rollouts_per_cycle):
-                    rollout = self._rollout(deterministic=False)
-                    if rollout is None:
-                        return history
-                    episodes, success = rollout
-                    self.buffer.store_episodes(episodes)
-                    self.agent.update_normalizers(
-                        *self.buffer.sample_for_normalizer(episodes, self.sample_rng)
-                    )
-                    self.env_steps += episodes.actions.shape[0] * episodes.actions.shape[1]
-                    train_success.append(success)
-                for _ in range(config.n_batches):
-                    if self._stopping(boundary=False):
-                        return history
-                    batch = self.buffer.sample(config.batch_size, self.sample_rng)
-                    update_stats.append(self.agent.update(batch))
-                    self.updates += 1
+                if not cycle_fn(train_success, update_stats):
+                    return history
                 self.agent.soft_update_targets()
                 if self.progress is not None:
                     self.progress(self.epoch + 1, cycle + 1, config.n_cycles)
@@ -419,7 +408,12 @@ class Trainer:
                     float(np.mean(np.concatenate(train_success))) if train_success else math.nan
                 ),
                 **{
-                    key: float(np.mean([stats[key] for stats in update_stats]))
+                    # no updates in an overlapped run's first epoch of a single cycle
+                    key: (
+                        float(np.mean([stats[key] for stats in update_stats]))
+                        if update_stats
+                        else math.nan
+                    )
                     for key in ("mean_q", "critic_loss", "actor_loss")
                 },
             }
@@ -449,6 +443,92 @@ class Trainer:
             if self._target_reached():
                 break
         return history
+
+    def _cycle(self, train_success: list[np.ndarray], update_stats: list[dict[str, float]]) -> bool:
+        """The paper's cycle: the rollouts, then the updates, which already use them.
+
+        Returns:
+            False if a stop was requested.
+        """
+        for _ in range(self.config.n_rollouts_per_cycle):
+            rollout = self._rollout(deterministic=False)
+            if rollout is None:
+                return False
+            self._store(*rollout, train_success)
+        return self._update_batches(update_stats)
+
+    def _overlapped_cycle(
+        self, train_success: list[np.ndarray], update_stats: list[dict[str, float]]
+    ) -> bool:
+        """A cycle whose updates run in a second thread while the rollouts are collected.
+
+        The rollouts act with a snapshot of the policy taken now, as the actor changes under the
+        updates. The updates sample the buffer as it is now (the first cycle of a run, with an
+        empty buffer, has none); the new episodes, and the normaliser statistics they bring,
+        enter once both threads are done. Nothing is shared while they run, so a run is still
+        deterministic given its seed, and resumes exactly.
+
+        Returns:
+            False if a stop was requested.
+        """
+        policy = self.agent.snapshot_policy()
+        abort = threading.Event()
+        outcome: list[bool | BaseException] = []
+
+        def update() -> None:
+            try:
+                outcome.append(self._update_batches(update_stats, abort))
+            except BaseException as error:  # re-raised in the training thread
+                outcome.append(error)
+
+        updater = None
+        if self.buffer.n_episodes > 0:
+            updater = threading.Thread(target=update, name="grasp-updates", daemon=True)
+            updater.start()
+        rollouts: list[tuple[EpisodeBatch, np.ndarray]] = []
+        try:
+            for _ in range(self.config.n_rollouts_per_cycle):
+                rollout = self._rollout(deterministic=False, policy=policy)
+                if rollout is None:
+                    break
+                rollouts.append(rollout)
+        finally:
+            if updater is not None:
+                if len(rollouts) < self.config.n_rollouts_per_cycle:
+                    abort.set()  # stopped, or a rollout failed: no use finishing the updates
+                updater.join()
+        if outcome and isinstance(outcome[0], BaseException):
+            raise outcome[0]
+        if len(rollouts) < self.config.n_rollouts_per_cycle or outcome == [False]:
+            return False
+        for rollout in rollouts:
+            self._store(*rollout, train_success)
+        return True
+
+    def _store(
+        self, episodes: EpisodeBatch, success: np.ndarray, train_success: list[np.ndarray]
+    ) -> None:
+        """Adds a training rollout to the buffer, the normaliser statistics and the counts."""
+        self.buffer.store_episodes(episodes)
+        self.agent.update_normalizers(*self.buffer.sample_for_normalizer(episodes, self.sample_rng))
+        self.env_steps += episodes.actions.shape[0] * episodes.actions.shape[1]
+        train_success.append(success)
+
+    def _update_batches(
+        self, update_stats: list[dict[str, float]], abort: threading.Event | None = None
+    ) -> bool:
+        """Runs a cycle's ``n_batches`` gradient updates.
+
+        Returns:
+            False if a stop was requested (or ``abort`` set) before they were all done.
+        """
+        for _ in range(self.config.n_batches):
+            if self._stopping(boundary=False) or (abort is not None and abort.is_set()):
+                return False
+            batch = self.buffer.sample(self.config.batch_size, self.sample_rng)
+            update_stats.append(self.agent.update(batch))
+            self.updates += 1
+        return True
 
     def _target_reached(self) -> bool:
         """Whether the last completed epoch met the success target."""
@@ -598,11 +678,14 @@ class Trainer:
             successes.append(rollout[1])
         return float(np.mean(np.concatenate(successes)[:n_test]))
 
-    def _rollout(self, deterministic: bool) -> tuple[EpisodeBatch, np.ndarray] | None:
+    def _rollout(
+        self, deterministic: bool, policy: Actor | None = None
+    ) -> tuple[EpisodeBatch, np.ndarray] | None:
         """Runs one episode in every copy of the environment.
 
         Args:
             deterministic: Act without exploration noise.
+            policy: The actor to act with; the agent's own by default.
 
         Returns:
             The episodes and each copy's success at the last step, or None if a stop was
@@ -627,7 +710,11 @@ class Trainer:
                 return None
             goals[:, t] = obs_dict["desired_goal"]
             actions[:, t] = self.agent.act(
-                obs[:, t], goals[:, t], deterministic=deterministic, rng=self.action_rng
+                obs[:, t],
+                goals[:, t],
+                deterministic=deterministic,
+                rng=self.action_rng,
+                actor=policy,
             )
             obs_dict, rewards, success = self.env.step(actions[:, t])
             returns += rewards
