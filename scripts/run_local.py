@@ -151,9 +151,16 @@ def main(argv: list[str] | None = None) -> int:
 
     signal.signal(signal.SIGINT, on_signal)
     signal.signal(signal.SIGTERM, on_signal)
+    interrupted = False
     try:
         statuses = [learner.wait() for learner in learners]
     except KeyboardInterrupt:
+        interrupted = True
+    # From here on a further signal must not cut the shutdown short: the children run in
+    # sessions of their own and would be left running. stop() bounds the wait anyway.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    if interrupted:
         print("[grasp] stopping the learner(s) and the sim nodes", file=sys.stderr)
         stop(learners)
         stop(recorders)
