@@ -25,12 +25,12 @@ import rclpy
 import torch
 from ament_index_python.packages import get_package_prefix
 
+from grasp_interface.rewards import make_reward_fn
 from grasp_learner.config import make_config
 from grasp_learner.ddpg import DDPGAgent
 from grasp_learner.her import EpisodeBatch, HerReplayBuffer
 from grasp_learner.ros_env import RosVecEnv
 from grasp_sim.env import GoalEnvCore
-from grasp_sim.rewards import make_reward_fn
 
 
 def per_call(fn: Callable[[], object], seconds: float = 2.0) -> float:

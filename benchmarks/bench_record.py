@@ -34,9 +34,9 @@ import rclpy
 from ament_index_python.packages import get_package_prefix
 from short_training import short_training
 
+from grasp_interface import contract
 from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.ros_env import RosVecEnv
-from grasp_sim import interface
 
 NAMESPACE = "env0"
 
@@ -92,7 +92,7 @@ def _bench(task: str, camera: bool, options, out: Path) -> dict:
         events = EpisodeEvents(node, [NAMESPACE], task)
         rng = np.random.default_rng(0)
         _episodes(env, events, 2, rng)  # warm-up: discovery, first allocations
-        observation_topic = f"/{NAMESPACE}/{interface.OBSERVATION_TOPIC}"
+        observation_topic = f"/{NAMESPACE}/{contract.OBSERVATION.name}"
         for round_ in range(2 * options.rounds):
             recording = round_ % 2 == (round_ // 2) % 2  # on/off, then off/on, ...
             if not recording:

@@ -25,10 +25,10 @@ from rclpy.action import ActionClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
+from grasp_interface import contract
 from grasp_msgs.action import Grasp, Move
 from grasp_msgs.msg import ArmCommand, GoalObservation, TactileState
 from grasp_msgs.srv import GetTaskSpec, Reset
-from grasp_sim import interface
 from tests.conftest import executable
 
 pytestmark = pytest.mark.ros
@@ -70,22 +70,22 @@ class Robot:
         self.tactile: list[TactileState] = []
         self.object_poses: list[PoseStamped] = []
         node.create_subscription(
-            GoalObservation, interface.OBSERVATION_TOPIC, self.observations.append, deep
+            GoalObservation, contract.OBSERVATION.name, self.observations.append, deep
         )
         node.create_subscription(
-            JointState, interface.JOINT_STATES_TOPIC, self.joint_states.append, deep
+            JointState, contract.JOINT_STATES.name, self.joint_states.append, deep
         )
-        node.create_subscription(TactileState, interface.TACTILE_TOPIC, self.tactile.append, deep)
+        node.create_subscription(TactileState, contract.TACTILE.name, self.tactile.append, deep)
         node.create_subscription(
-            PoseStamped, interface.OBJECT_POSE_TOPIC, self.object_poses.append, deep
+            PoseStamped, contract.OBJECT_POSE.name, self.object_poses.append, deep
         )
         self.command_pub = node.create_publisher(
-            ArmCommand, interface.COMMAND_TOPIC, interface.CONTROL_QOS
+            ArmCommand, contract.COMMAND.name, contract.CONTROL_QOS
         )
-        self.reset_client = node.create_client(Reset, interface.RESET_SERVICE)
-        self.spec_client = node.create_client(GetTaskSpec, interface.TASK_SPEC_SERVICE)
-        self.move = ActionClient(node, Move, interface.GRIPPER_MOVE_ACTION)
-        self.grasp = ActionClient(node, Grasp, interface.GRIPPER_GRASP_ACTION)
+        self.reset_client = node.create_client(Reset, contract.RESET.name)
+        self.spec_client = node.create_client(GetTaskSpec, contract.TASK_SPEC.name)
+        self.move = ActionClient(node, Move, contract.GRIPPER_MOVE.name)
+        self.grasp = ActionClient(node, Grasp, contract.GRIPPER_GRASP.name)
         self.seq = 0
 
     def spin_for(self, seconds: float) -> None:

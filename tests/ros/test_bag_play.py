@@ -16,7 +16,7 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image
 
-from grasp_learner.bag import read_episodes, read_messages
+from grasp_bag import read_episodes, read_messages
 from grasp_msgs.msg import EpisodeEvent, GoalObservation
 from tests.conftest import ROOT
 from tests.unit.test_bag_replay import observation, write_bag
@@ -39,7 +39,7 @@ def _player(bag: Path, log: Path, *args: str) -> subprocess.Popen:
     env = dict(os.environ)
     source = str(ROOT / "ros2_ws" / "src" / "grasp_learner")
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [source, env.get("PYTHONPATH")]))
-    command = [sys.executable, "-m", "grasp_learner.bag.play", str(bag), *args]
+    command = [sys.executable, "-m", "grasp_bag.transport.play", str(bag), *args]
     with log.open("wb") as out:
         return subprocess.Popen(
             command, env=env, stdout=out, stderr=subprocess.STDOUT, start_new_session=True

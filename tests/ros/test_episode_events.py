@@ -9,8 +9,8 @@ import pytest
 from rclpy.executors import SingleThreadedExecutor
 from std_msgs.msg import String
 
+from grasp_interface import contract
 from grasp_msgs.msg import EpisodeEvent
-from grasp_sim import interface
 
 pytestmark = pytest.mark.ros
 
@@ -22,7 +22,7 @@ SHORT = ["-p", "n_epochs:=1", "-p", "n_cycles:=2", "-p", "n_batches:=2",
 def test_train_publishes_episode_events_and_manifest(start_node, rclpy_node, tmp_path):
     events: list[EpisodeEvent] = []
     rclpy_node.create_subscription(
-        EpisodeEvent, interface.EPISODE_EVENT_TOPIC, events.append, interface.EVENT_QOS
+        EpisodeEvent, contract.EPISODE_EVENTS.name, events.append, contract.EVENT_QOS
     )
     start_node("grasp_sim", "sim_node")
     learner = start_node(
@@ -36,7 +36,7 @@ def test_train_publishes_episode_events_and_manifest(start_node, rclpy_node, tmp
         if events and not manifests and len(events) < 3:
             # subscribed after the learner published it: only a latched manifest arrives
             rclpy_node.create_subscription(
-                String, interface.RUN_MANIFEST_TOPIC, manifests.append, interface.MANIFEST_QOS
+                String, contract.RUN_MANIFEST.name, manifests.append, contract.LATCHED_QOS
             )
             manifests.append(None)
     assert learner.popen.returncode == 0, learner.output()

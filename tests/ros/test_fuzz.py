@@ -10,16 +10,16 @@ import pytest
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from grasp_interface import contract
 from grasp_msgs.msg import ArmCommand, GoalObservation
 from grasp_msgs.srv import Reset
-from grasp_sim import interface
 
 pytestmark = pytest.mark.ros
 
 N_MESSAGES = 3000
 ACTION_DIM = 3
 EPISODE_STEPS = 50
-# Commands in flight at once: well within the command topic's queue (interface.CONTROL_QOS).
+# Commands in flight at once: well within the command topic's queue (contract.CONTROL_QOS).
 BURST = 8
 
 
@@ -66,11 +66,9 @@ def test_fuzzed_commands(start_node, rclpy_node):
     sim = start_node("grasp_sim", "sim_node")
     deep = QoSProfile(depth=N_MESSAGES * 2, reliability=ReliabilityPolicy.RELIABLE)
     answers: list[GoalObservation] = []
-    rclpy_node.create_subscription(
-        GoalObservation, interface.OBSERVATION_TOPIC, answers.append, deep
-    )
-    publisher = rclpy_node.create_publisher(ArmCommand, interface.COMMAND_TOPIC, deep)
-    reset = rclpy_node.create_client(Reset, interface.RESET_SERVICE)
+    rclpy_node.create_subscription(GoalObservation, contract.OBSERVATION.name, answers.append, deep)
+    publisher = rclpy_node.create_publisher(ArmCommand, contract.COMMAND.name, deep)
+    reset = rclpy_node.create_client(Reset, contract.RESET.name)
     assert reset.wait_for_service(timeout_sec=30.0)
     while publisher.get_subscription_count() == 0:
         rclpy.spin_once(rclpy_node, timeout_sec=0.05)

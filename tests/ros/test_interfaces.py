@@ -8,9 +8,9 @@ import pytest
 from ament_index_python.packages import get_package_share_directory
 from rclpy.serialization import deserialize_message, serialize_message
 
+from grasp_interface import messages
 from grasp_msgs.msg import ArmCommand, EpisodeSummary, GoalObservation, TaskSpec
 from grasp_msgs.srv import GetTaskSpec, Reset
-from grasp_sim import interface
 
 pytestmark = pytest.mark.ros
 
@@ -28,7 +28,7 @@ def _observation() -> GoalObservation:
     msg = GoalObservation(episode=7, step=12, command_seq=345, reward=-1.0, truncated=True)
     msg.header.frame_id = "panda_link0"
     msg.header.stamp.sec = 17
-    interface.fill_observation(
+    messages.fill_observation(
         msg,
         {
             "observation": np.array([0.1, -0.2, 0.3, 1e-9, 2.5, -3.0]),
@@ -73,7 +73,7 @@ def test_round_trip(message):
 
 def test_observation_arrays_survive_the_wire():
     decoded = deserialize_message(serialize_message(_observation()), GoalObservation)
-    arrays = interface.ObservationArrays.from_msg(decoded)
+    arrays = messages.ObservationArrays.from_msg(decoded)
     np.testing.assert_array_equal(arrays.observation, [0.1, -0.2, 0.3, 1e-9, 2.5, -3.0])
     assert arrays.desired_goal.dtype == np.float64
 

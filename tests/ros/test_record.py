@@ -14,7 +14,7 @@ import pytest
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
-from grasp_learner.bag import read_episodes, read_manifest, read_messages
+from grasp_bag import read_episodes, read_manifest, read_messages
 from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.ros_env import RosVecEnv
 from grasp_msgs.msg import GoalObservation
@@ -61,7 +61,7 @@ def _start_recorder(start_node, rclpy_node, *params: str, prefix: str = "", coun
     return recorder
 
 
-@pytest.mark.filterwarnings("error::grasp_learner.bag.BagWarning")  # a stopped recorder's bag
+@pytest.mark.filterwarnings("error::grasp_bag.BagWarning")  # a stopped recorder's bag
 def test_records_the_episodes_of_a_training_run(start_node, rclpy_node, tmp_path):
     start_node("grasp_sim", "sim_node", "--ros-args", *CAMERA)
     everything = _start_recorder(start_node, rclpy_node)

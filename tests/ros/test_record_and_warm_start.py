@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from grasp_learner.bag import bag_info, read_episodes, read_manifest
+from grasp_bag import bag_info, read_episodes, read_manifest
 from tests.conftest import ROOT
 from tests.unit.test_bag import _rosbags_read
 

@@ -12,9 +12,9 @@ import rclpy
 from rclpy.qos import qos_profile_sensor_data
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
+from grasp_interface import contract
 from grasp_msgs.msg import ArmCommand, EpisodeSummary, GoalObservation
 from grasp_msgs.srv import GetTaskSpec, Reset
-from grasp_sim import interface
 from tests.conftest import ROOT
 
 pytestmark = pytest.mark.ros
@@ -39,11 +39,9 @@ def test_task_runs_through_the_node(start_node, rclpy_node, task, mode):
     assert (spec.observation_dim, spec.action_dim) == TASKS[task]
     answers: list[GoalObservation] = []
     rclpy_node.create_subscription(
-        GoalObservation, interface.OBSERVATION_TOPIC, answers.append, interface.CONTROL_QOS
+        GoalObservation, contract.OBSERVATION.name, answers.append, contract.CONTROL_QOS
     )
-    publisher = rclpy_node.create_publisher(
-        ArmCommand, interface.COMMAND_TOPIC, interface.CONTROL_QOS
-    )
+    publisher = rclpy_node.create_publisher(ArmCommand, contract.COMMAND.name, contract.CONTROL_QOS)
     reset = _call(rclpy_node, rclpy_node.create_client(Reset, "reset"), Reset.Request(seed=3))
     assert reset.success and len(reset.observation.observation) == spec.observation_dim
     while publisher.get_subscription_count() == 0:
@@ -71,13 +69,13 @@ def test_camera_publishes_rgbd_with_camera_info(start_node, rclpy_node):
     )  # fmt: skip
     got: dict[str, list] = {"rgb": [], "depth": [], "info": []}
     rclpy_node.create_subscription(
-        Image, interface.RGB_IMAGE_TOPIC, got["rgb"].append, qos_profile_sensor_data
+        Image, contract.RGB_IMAGE.name, got["rgb"].append, qos_profile_sensor_data
     )
     rclpy_node.create_subscription(
-        Image, interface.DEPTH_IMAGE_TOPIC, got["depth"].append, qos_profile_sensor_data
+        Image, contract.DEPTH_IMAGE.name, got["depth"].append, qos_profile_sensor_data
     )
     rclpy_node.create_subscription(
-        CameraInfo, interface.DEPTH_INFO_TOPIC, got["info"].append, qos_profile_sensor_data
+        CameraInfo, contract.DEPTH_INFO.name, got["info"].append, qos_profile_sensor_data
     )
     deadline = time.monotonic() + 30.0
     while min(len(v) for v in got.values()) < 3 and time.monotonic() < deadline:
@@ -119,13 +117,13 @@ def test_free_running_sensors_keep_streaming_after_the_episode_ends(start_node, 
     joints: list[JointState] = []
     frames: list[Image] = []
     rclpy_node.create_subscription(
-        EpisodeSummary, interface.EPISODE_TOPIC, ended.append, interface.STATE_QOS
+        EpisodeSummary, contract.EPISODE.name, ended.append, contract.STATE_QOS
     )
     rclpy_node.create_subscription(
-        JointState, interface.JOINT_STATES_TOPIC, joints.append, interface.STATE_QOS
+        JointState, contract.JOINT_STATES.name, joints.append, contract.STATE_QOS
     )
     rclpy_node.create_subscription(
-        Image, interface.RGB_IMAGE_TOPIC, frames.append, qos_profile_sensor_data
+        Image, contract.RGB_IMAGE.name, frames.append, qos_profile_sensor_data
     )
     deadline = time.monotonic() + 30.0
     while not ended and time.monotonic() < deadline:  # 50 held steps at 25 Hz

@@ -12,9 +12,9 @@ import pytest
 import rclpy
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+from grasp_interface import contract
 from grasp_msgs.msg import ArmCommand, GoalObservation
 from grasp_msgs.srv import GetTaskSpec, Reset
-from grasp_sim import interface
 
 pytestmark = pytest.mark.ros
 
@@ -47,9 +47,9 @@ class TrafficProbe:
         self.commands: list[ArmCommand] = []
         self.observations: list[GoalObservation] = []
         deep = QoSProfile(depth=100_000, reliability=ReliabilityPolicy.RELIABLE)
-        node.create_subscription(ArmCommand, interface.COMMAND_TOPIC, self.commands.append, deep)
+        node.create_subscription(ArmCommand, contract.COMMAND.name, self.commands.append, deep)
         node.create_subscription(
-            GoalObservation, interface.OBSERVATION_TOPIC, self.observations.append, deep
+            GoalObservation, contract.OBSERVATION.name, self.observations.append, deep
         )
 
     def spin_while(self, condition, timeout: float) -> None:
@@ -59,7 +59,7 @@ class TrafficProbe:
 
 
 def _wait_for_sim(node, timeout: float = 30.0):
-    client = node.create_client(GetTaskSpec, interface.TASK_SPEC_SERVICE)
+    client = node.create_client(GetTaskSpec, contract.TASK_SPEC.name)
     assert client.wait_for_service(timeout_sec=timeout)
     return client
 
@@ -140,11 +140,9 @@ def test_every_udp_socket_is_on_loopback(start_node, rclpy_node, tmp_path):
 def test_bad_commands_are_rejected_and_the_sim_keeps_serving(start_node, rclpy_node):
     sim = start_node("grasp_sim", "sim_node")
     probe = TrafficProbe(rclpy_node)
-    reset = rclpy_node.create_client(Reset, interface.RESET_SERVICE)
+    reset = rclpy_node.create_client(Reset, contract.RESET.name)
     assert reset.wait_for_service(timeout_sec=30.0)
-    publisher = rclpy_node.create_publisher(
-        ArmCommand, interface.COMMAND_TOPIC, interface.CONTROL_QOS
-    )
+    publisher = rclpy_node.create_publisher(ArmCommand, contract.COMMAND.name, contract.CONTROL_QOS)
     probe.spin_while(lambda: publisher.get_subscription_count() == 0, timeout=10.0)
     assert _call(rclpy_node, reset, Reset.Request(seed=3)).success
     probe.spin_while(lambda: not probe.observations, timeout=10.0)
@@ -191,7 +189,7 @@ def test_killing_the_learner_leaves_the_sim_serving(start_node, rclpy_node, tmp_
     assert sim.popen.poll() is None
     spec_client = _wait_for_sim(rclpy_node)
     assert _call(rclpy_node, spec_client, GetTaskSpec.Request()).spec.task == "reach"
-    reset = rclpy_node.create_client(Reset, interface.RESET_SERVICE)
+    reset = rclpy_node.create_client(Reset, contract.RESET.name)
     assert reset.wait_for_service(timeout_sec=10.0)
     response = _call(rclpy_node, reset, Reset.Request(seed=1))
     assert response.success and response.observation.step == 0

@@ -1,4 +1,4 @@
-"""Bags written by grasp_learner.bag, read back by the mcap package, rosbags and our reader."""
+"""Bags written by grasp_bag, read back by the mcap package, rosbags and our reader."""
 
 from __future__ import annotations
 
@@ -19,8 +19,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from sensor_msgs.msg import Image, JointState
 from std_msgs.msg import String
 
-from grasp_learner import bag_cli
-from grasp_learner.bag import (
+from grasp_bag import (
     BagError,
     BagWarning,
     BagWriter,
@@ -33,9 +32,10 @@ from grasp_learner.bag import (
     recover,
     type_hash,
 )
-from grasp_learner.record_node import EpisodeTracker, episode_selector
+from grasp_bag import cli as bag_cli
+from grasp_bag.transport.record import EpisodeTracker, episode_selector
+from grasp_interface import contract
 from grasp_msgs.msg import EpisodeEvent, EpisodeSummary, GoalObservation, TactileState
-from grasp_sim import interface
 
 ROOT = Path(__file__).resolve().parents[2]
 MSG_DIR = ROOT / "ros2_ws" / "src" / "grasp_msgs" / "msg"
@@ -116,12 +116,12 @@ def _event(kind: int, episode: int, phase: int = 0) -> bytes:
 
 
 TOPICS = {
-    "/env0/observation": ("grasp_msgs/msg/GoalObservation", interface.CONTROL_QOS),
-    "/env0/joint_states": ("sensor_msgs/msg/JointState", interface.STATE_QOS),
-    "/env0/tactile": ("grasp_msgs/msg/TactileState", interface.STATE_QOS),
-    "/env0/camera/color/image_raw": ("sensor_msgs/msg/Image", interface.SENSOR_QOS),
-    "/episode_events": ("grasp_msgs/msg/EpisodeEvent", interface.EVENT_QOS),
-    "/run_manifest": ("std_msgs/msg/String", interface.MANIFEST_QOS),
+    "/env0/observation": ("grasp_msgs/msg/GoalObservation", contract.CONTROL_QOS),
+    "/env0/joint_states": ("sensor_msgs/msg/JointState", contract.STATE_QOS),
+    "/env0/tactile": ("grasp_msgs/msg/TactileState", contract.STATE_QOS),
+    "/env0/camera/color/image_raw": ("sensor_msgs/msg/Image", contract.SENSOR_QOS),
+    "/episode_events": ("grasp_msgs/msg/EpisodeEvent", contract.EVENT_QOS),
+    "/run_manifest": ("std_msgs/msg/String", contract.LATCHED_QOS),
 }
 
 

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 from rclpy.serialization import serialize_message
 
-from grasp_learner.bag import BagError, BagWriter, EpisodeInfo
-from grasp_learner.bag.episodes import load_episodes, topic_of
+from grasp_bag import BagError, BagWriter, EpisodeInfo
+from grasp_bag.episodes import load_episodes, topic_of
+from grasp_interface.spec import TaskSpec
 from grasp_learner.her import EpisodeBatch
 from grasp_learner.trainer import Trainer
 from grasp_msgs.msg import ArmCommand, GoalObservation
-from grasp_sim.spec import TaskSpec
 
 HORIZON = 4
 SPEC = TaskSpec(

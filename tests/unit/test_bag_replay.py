@@ -24,7 +24,7 @@ from rclpy.serialization import serialize_message
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from sensor_msgs.msg import Image
 
-from grasp_learner.bag import (
+from grasp_bag import (
     BagError,
     BagMessage,
     BagWarning,
@@ -33,10 +33,10 @@ from grasp_learner.bag import (
     qos_dict,
     read_messages,
 )
-from grasp_learner.bag import inspect as bag_inspect
-from grasp_learner.bag import play as bag_play
+from grasp_bag import inspect as bag_inspect
+from grasp_bag.transport import play as bag_play
+from grasp_interface import contract
 from grasp_msgs.msg import EpisodeEvent, GoalObservation
-from grasp_sim import interface
 
 ROOT = Path(__file__).resolve().parents[2]
 T0 = 1_700_000_000_000_000_000
@@ -109,8 +109,8 @@ def event(kind: int, env: str, episode: int) -> EpisodeEvent:
 
 
 TOPIC_TYPES = {
-    "observation": ("grasp_msgs/msg/GoalObservation", interface.CONTROL_QOS),
-    "camera/color/image_raw": ("sensor_msgs/msg/Image", interface.SENSOR_QOS),
+    "observation": ("grasp_msgs/msg/GoalObservation", contract.CONTROL_QOS),
+    "camera/color/image_raw": ("sensor_msgs/msg/Image", contract.SENSOR_QOS),
 }
 
 
@@ -130,7 +130,7 @@ def write_bag(
     for env in envs:
         for name, (type_name, qos) in TOPIC_TYPES.items():
             writer.add_topic(f"/{env}/{name}", type_name, qos=qos)
-    writer.add_topic("/episode_events", "grasp_msgs/msg/EpisodeEvent", qos=interface.EVENT_QOS)
+    writer.add_topic("/episode_events", "grasp_msgs/msg/EpisodeEvent", qos=contract.EVENT_QOS)
     infos = []
     t = T0
     for episode in range(episodes):
@@ -375,11 +375,11 @@ def test_an_environment_plays_its_own_topics_and_events(two_envs):
 
 def test_recorded_qos_is_offered_again():
     profiles = [
-        interface.CONTROL_QOS,
-        interface.STATE_QOS,
-        interface.SENSOR_QOS,
-        interface.EVENT_QOS,
-        interface.MANIFEST_QOS,
+        contract.CONTROL_QOS,
+        contract.STATE_QOS,
+        contract.SENSOR_QOS,
+        contract.EVENT_QOS,
+        contract.LATCHED_QOS,
     ]
     for profile in profiles:
         assert bag_play.playback_qos([qos_dict(profile)]) == profile
@@ -450,7 +450,7 @@ def test_the_episode_table(two_envs, capsys):
 
 
 def _decode_png(data: bytes) -> np.ndarray:
-    """An 8-bit RGB PNG as written by grasp_learner.png (one IDAT, filter type 0)."""
+    """An 8-bit RGB PNG as written by grasp_bag.images (one IDAT, filter type 0)."""
     assert data[:8] == b"\x89PNG\r\n\x1a\n"
     chunks, position = {}, 8
     while position < len(data):

@@ -9,7 +9,7 @@ gymnasium = pytest.importorskip("gymnasium")
 
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
-from grasp_sim import rewards  # noqa: E402
+from grasp_interface import rewards  # noqa: E402
 from grasp_sim.env import TASKS  # noqa: E402
 from grasp_sim.gym_env import GraspGoalEnv, env_ids, register_envs  # noqa: E402
 

@@ -174,11 +174,6 @@ def test_validation_rejects_out_of_range(field: str, value: Any) -> None:
         validate(dataclasses.replace(DDPGHERConfig(), **{field: value}))
 
 
-def test_future_p_from_replay_k() -> None:
-    assert DDPGHERConfig().future_p == pytest.approx(0.8)
-    assert DDPGHERConfig(replay_strategy="none").future_p == 0.0
-
-
 def test_load_presets_from_explicit_path(tmp_path: Path) -> None:
     path = tmp_path / "presets.yaml"
     path.write_text("tiny:\n  n_epochs: 3\n")

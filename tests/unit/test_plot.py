@@ -8,8 +8,8 @@ import zlib
 import numpy as np
 import pytest
 
+from grasp_bag.images import PNG_SIGNATURE, encode_png, hstack_frames, write_png
 from grasp_learner import plot
-from grasp_learner.png import PNG_SIGNATURE, encode_png, hstack_frames, write_png
 
 
 def _decode_png(data: bytes) -> np.ndarray:

@@ -8,14 +8,10 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
-from grasp_sim import rewards
-from grasp_sim.env import (
-    TASKS,
-    GoalEnvCore,
-    InvalidActionError,
-    ResetNeededError,
-    TaskSpec,
-)
+from grasp_interface import rewards
+from grasp_interface.backend import InvalidActionError, ResetNeededError
+from grasp_interface.spec import TaskSpec
+from grasp_sim.env import TASKS, GoalEnvCore
 from grasp_sim.physics import PyBullet
 from grasp_sim.robot import Panda
 from grasp_sim.tasks import ObjectTask, PickAndPlace, Push, Reach, Slide

@@ -9,22 +9,20 @@
 
   <exec_depend>rclpy</exec_depend>
   <exec_depend>grasp_msgs</exec_depend>
-  <!-- The interface module and the tasks' reward functions (HER relabelling). -->
-  <exec_depend>grasp_sim</exec_depend>
+  <!-- The contract (topics, task spec, rewards for HER relabelling) and bags (warm starts). -->
+  <exec_depend>grasp_interface</exec_depend>
+  <exec_depend>grasp_bag</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
-  <!-- The recorder's message types. -->
-  <exec_depend>std_msgs</exec_depend>
+  <!-- evaluate's camera frames. -->
   <exec_depend>sensor_msgs</exec_depend>
-  <exec_depend>geometry_msgs</exec_depend>
-  <!-- bag play's simulated time (/clock). -->
-  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <!-- From pip in this repository's setup; rosdep keys on a native install. -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-torch</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <!-- tensorboard, mcap and zstandard have no rosdep key: pip (docker/requirements.txt). -->
+  <!-- tensorboard has no rosdep key: pip (docker/requirements.txt). -->
 
   <test_depend>python3-pytest</test_depend>
 

@@ -24,8 +24,6 @@ setup(
             "train = grasp_learner.train_node:main",
             "evaluate = grasp_learner.evaluate_node:main",
             "plot = grasp_learner.plot:main",
-            "record = grasp_learner.record_node:main",
-            "bag = grasp_learner.bag_cli:main",
         ],
     },
 )

@@ -29,16 +29,16 @@ from rclpy.qos import HistoryPolicy, QoSProfile
 from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Image
 
+from grasp_bag.images import hstack_frames, write_png
+from grasp_interface import contract
+from grasp_interface.params import load_defaults
+from grasp_interface.process import init_ros
 from grasp_learner.checkpoint import CheckpointError
 from grasp_learner.config import make_config
 from grasp_learner.ddpg import DDPGAgent
 from grasp_learner.events import EpisodeEvents, publish_manifest
-from grasp_learner.png import hstack_frames, write_png
 from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecEnv
 from grasp_learner.trainer import AGENT_FILE, SEED_BOUND
-from grasp_sim import interface
-from grasp_sim.params import load_defaults
-from grasp_sim.process import init_ros
 
 PACKAGE = "grasp_learner"
 # learner.yaml parameters that mean the same here as for `train`.
@@ -133,16 +133,16 @@ class _FrameRecorder:
     def __init__(self, node: Node, namespace: str, depth: int, timeout: float) -> None:
         self.timeout = timeout
         self.topic = (
-            f"{namespace.rstrip('/')}/{interface.RGB_IMAGE_TOPIC}"
+            f"{namespace.rstrip('/')}/{contract.RGB_IMAGE.name}"
             if namespace
-            else interface.RGB_IMAGE_TOPIC
+            else contract.RGB_IMAGE.name
         )
         self._node = rclpy.create_node(
             "evaluator_camera", namespace=node.get_namespace(), context=node.context
         )
         qos = QoSProfile(
-            reliability=interface.SENSOR_QOS.reliability,
-            durability=interface.SENSOR_QOS.durability,
+            reliability=contract.SENSOR_QOS.reliability,
+            durability=contract.SENSOR_QOS.durability,
             history=HistoryPolicy.KEEP_LAST,
             depth=depth,
         )

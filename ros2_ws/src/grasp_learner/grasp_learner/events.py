@@ -15,8 +15,8 @@ import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import String
 
+from grasp_interface import contract
 from grasp_msgs.msg import EpisodeEvent
-from grasp_sim import interface
 
 
 class EpisodeEvents:
@@ -33,7 +33,7 @@ class EpisodeEvents:
         self._namespaces = [namespace.strip("/") for namespace in namespaces]
         self._task = task
         self._publisher = node.create_publisher(
-            EpisodeEvent, interface.EPISODE_EVENT_TOPIC, interface.EVENT_QOS
+            EpisodeEvent, contract.EPISODE_EVENTS.name, contract.EVENT_QOS
         )
         self._episodes = [0] * len(namespaces)
         self._seeds: list[int] = [-1] * len(namespaces)
@@ -79,6 +79,6 @@ def publish_manifest(node: Node, manifest: dict[str, Any]) -> Any:
     The publisher is transient-local, so a recorder that starts later still receives it. Keep
     the returned publisher alive for as long as the manifest should be offered.
     """
-    publisher = node.create_publisher(String, interface.RUN_MANIFEST_TOPIC, interface.MANIFEST_QOS)
+    publisher = node.create_publisher(String, contract.RUN_MANIFEST.name, contract.LATCHED_QOS)
     publisher.publish(String(data=json.dumps(manifest, sort_keys=True)))
     return publisher

@@ -15,41 +15,12 @@ episode). Its reward is then recomputed by the task's reward function on ``ag[t 
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 
-RewardFn = Callable[[np.ndarray, np.ndarray, dict[str, Any]], np.ndarray]
-"""Vectorised task reward: ``reward_fn(achieved_goal_next, desired_goal, info) -> (B,)``.
-
-The buffer keeps no per-step info, so it passes an empty dict as ``info``.
-"""
-
-
-def future_p_from_replay_k(replay_k: int) -> float:
-    """Fraction of relabelled transitions for ``replay_k`` relabelled per original one.
-
-    Args:
-        replay_k: Ratio of relabelled to original transitions.
-
-    Returns:
-        ``1 - 1 / (1 + replay_k)``.
-    """
-    return 1.0 - 1.0 / (1.0 + replay_k)
-
-
-class EpisodeBatch(NamedTuple):
-    """Complete episodes, stacked along a leading episode axis of length n."""
-
-    obs: np.ndarray
-    """(n, T + 1, obs_dim) observations."""
-    ag: np.ndarray
-    """(n, T + 1, goal_dim) achieved goals."""
-    g: np.ndarray
-    """(n, T, goal_dim) desired goals."""
-    actions: np.ndarray
-    """(n, T, action_dim) actions."""
+from grasp_interface.episodes import EpisodeBatch
+from grasp_interface.rewards import RewardFn
 
 
 class TransitionBatch(NamedTuple):

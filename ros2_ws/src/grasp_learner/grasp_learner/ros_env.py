@@ -17,11 +17,11 @@ import numpy as np
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
+from grasp_interface import contract, messages
+from grasp_interface.lockstep import SubscriptionWaiter
+from grasp_interface.spec import TaskSpec
 from grasp_msgs.msg import ArmCommand, GoalObservation
 from grasp_msgs.srv import GetTaskSpec, Reset
-from grasp_sim import interface
-from grasp_sim.lockstep import SubscriptionWaiter
-from grasp_sim.spec import TaskSpec
 
 # How often a blocked wait checks whether the environment's node is still there.
 _LIVENESS_PERIOD = 0.5
@@ -66,7 +66,7 @@ class RosVecEnv:
         namespaces: One namespace per environment ("" for the node's own namespace).
         connect_timeout: Seconds to wait for every environment's services at start-up.
         step_timeout: Seconds to wait for an answer before declaring an environment dead.
-        poll: Seconds to poll for an answer before sleeping (see ``grasp_sim.lockstep``).
+        poll: Seconds to poll for an answer before sleeping (see ``grasp_interface.lockstep``).
     """
 
     def __init__(
@@ -101,20 +101,18 @@ class RosVecEnv:
         remote = _Remote(
             namespace=namespace,
             command_pub=node.create_publisher(
-                ArmCommand, _join(namespace, interface.COMMAND_TOPIC), interface.CONTROL_QOS
+                ArmCommand, _join(namespace, contract.COMMAND.name), contract.CONTROL_QOS
             ),
             observation_sub=None,
-            reset_client=node.create_client(Reset, _join(namespace, interface.RESET_SERVICE)),
-            spec_client=node.create_client(
-                GetTaskSpec, _join(namespace, interface.TASK_SPEC_SERVICE)
-            ),
+            reset_client=node.create_client(Reset, _join(namespace, contract.RESET.name)),
+            spec_client=node.create_client(GetTaskSpec, _join(namespace, contract.TASK_SPEC.name)),
         )
 
         remote.observation_sub = node.create_subscription(
             GoalObservation,
-            _join(namespace, interface.OBSERVATION_TOPIC),
+            _join(namespace, contract.OBSERVATION.name),
             lambda msg, remote=remote: _on_observation(remote, msg),
-            interface.CONTROL_QOS,
+            contract.CONTROL_QOS,
         )
         return remote
 
@@ -162,7 +160,7 @@ class RosVecEnv:
 
     def _fetch_spec(self) -> TaskSpec:
         specs = [
-            interface.spec_from_msg(
+            messages.spec_from_msg(
                 self._wait_future(
                     r, r.spec_client, r.spec_client.call_async(GetTaskSpec.Request())
                 ).spec
@@ -207,7 +205,7 @@ class RosVecEnv:
             remote.answer = None
             command = ArmCommand(seq=remote.seq, mode=ArmCommand.MODE_ACTION)
             command.header.stamp = self._node.get_clock().now().to_msg()
-            command.values = interface.to_float_array(action)
+            command.values = messages.to_float_array(action)
             remote.command_pub.publish(command)
         self.commands_sent += self.num_envs
         answers = [self._await_answer(remote) for remote in self._remotes]
@@ -247,7 +245,7 @@ class RosVecEnv:
 
     @staticmethod
     def _batch(answers: list[GoalObservation]) -> dict[str, np.ndarray]:
-        arrays = [interface.ObservationArrays.from_msg(a) for a in answers]
+        arrays = [messages.ObservationArrays.from_msg(a) for a in answers]
         return {
             key: np.stack([getattr(a, key) for a in arrays])
             for key in ("observation", "achieved_goal", "desired_goal")

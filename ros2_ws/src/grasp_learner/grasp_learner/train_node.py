@@ -27,17 +27,17 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
+from grasp_bag import BagError
+from grasp_bag.episodes import load_episodes
+from grasp_interface.params import load_defaults
+from grasp_interface.process import init_ros
+from grasp_interface.rewards import make_reward_fn
 from grasp_learner import distributed
-from grasp_learner.bag import BagError
-from grasp_learner.bag.episodes import load_episodes
 from grasp_learner.checkpoint import CheckpointError
 from grasp_learner.config import DDPGHERConfig, make_config
 from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecEnv
 from grasp_learner.trainer import Trainer, checkpoint_file
-from grasp_sim.params import load_defaults
-from grasp_sim.process import init_ros
-from grasp_sim.rewards import make_reward_fn
 
 PACKAGE = "grasp_learner"
 # What a resumed run may change; everything else comes from the run's config.json.

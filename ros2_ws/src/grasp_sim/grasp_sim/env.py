@@ -10,28 +10,30 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from grasp_sim import rewards
+from grasp_interface import rewards
+from grasp_interface.backend import (
+    InvalidActionError,
+    JointState,
+    Observation,
+    Pose,
+    ResetNeededError,
+    StepResult,
+)
+from grasp_interface.spec import (
+    N_SUBSTEPS,
+    TIMESTEP,
+    ObservationField,
+    TaskSpec,
+    validate_control_mode,
+)
 from grasp_sim.physics import PyBullet
-from grasp_sim.robot import JointState, ObservationField, Panda
-from grasp_sim.spec import N_SUBSTEPS, TIMESTEP, TaskSpec, validate_control_mode
-from grasp_sim.tasks import ObjectTask, PickAndPlace, Pose, Push, Reach, Slide, Task
+from grasp_sim.robot import Panda
+from grasp_sim.tasks import ObjectTask, PickAndPlace, Push, Reach, Slide, Task
 
 TASKS: Mapping[str, type[Task]] = MappingProxyType(
     {cls.name: cls for cls in (Reach, Push, Slide, PickAndPlace)}
 )
 """Task classes by name."""
-
-
-Observation = dict[str, np.ndarray]
-StepResult = tuple[Observation, float, bool, bool, dict[str, Any]]
-
-
-class InvalidActionError(ValueError):
-    """Raised when an action or a command is malformed or outside its valid range."""
-
-
-class ResetNeededError(RuntimeError):
-    """Raised when stepping before the first reset or after the episode has ended."""
 
 
 class GoalEnvCore:

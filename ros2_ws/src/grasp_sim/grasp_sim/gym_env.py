@@ -21,9 +21,9 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import ArrayLike
 
-from grasp_sim import rewards
+from grasp_interface import rewards
+from grasp_interface.spec import MAX_EPISODE_STEPS
 from grasp_sim.env import TASKS, GoalEnvCore, Observation
-from grasp_sim.spec import MAX_EPISODE_STEPS
 
 ENV_VERSION = "v0"
 TASK_IDS = {

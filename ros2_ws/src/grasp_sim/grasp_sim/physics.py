@@ -309,18 +309,6 @@ class PyBullet:
             self._body(name), position, orientation, physicsClientId=self._id
         )
 
-    def get_base_position(self, name: str) -> np.ndarray:
-        """Returns a body's base position (3,) in metres."""
-        position, _ = pybullet.getBasePositionAndOrientation(
-            self._body(name), physicsClientId=self._id
-        )
-        return np.array(position)
-
-    def get_base_velocity(self, name: str) -> np.ndarray:
-        """Returns a body's base linear velocity (3,) in m/s."""
-        linear, _ = pybullet.getBaseVelocity(self._body(name), physicsClientId=self._id)
-        return np.array(linear)
-
     def get_base_pose(self, name: str) -> tuple[np.ndarray, np.ndarray]:
         """Returns a body's base position (3,) in metres and orientation quaternion (x, y, z, w)."""
         position, orientation = pybullet.getBasePositionAndOrientation(
@@ -379,17 +367,6 @@ class PyBullet:
         )
         return np.array(state[4]), np.array(state[5])
 
-    def get_link_position(self, name: str, link: int) -> np.ndarray:
-        """Returns a link frame's position (3,) in metres."""
-        state = pybullet.getLinkState(
-            self._body(name), link, computeForwardKinematics=1, physicsClientId=self._id
-        )
-        return np.array(state[4])
-
-    def get_link_velocity(self, name: str, link: int) -> np.ndarray:
-        """Returns a link's linear velocity (3,) in m/s."""
-        return self.get_link_state(name, link)[1]
-
     def get_joint_states(
         self, name: str, joints: Sequence[int]
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -411,11 +388,6 @@ class PyBullet:
         """Returns joint positions (rad or m), shape ``(len(joints),)``."""
         states = pybullet.getJointStates(self._body(name), joints, physicsClientId=self._id)
         return np.array([state[0] for state in states])
-
-    def get_joint_velocities(self, name: str, joints: Sequence[int]) -> np.ndarray:
-        """Returns joint velocities (rad/s or m/s), shape ``(len(joints),)``."""
-        states = pybullet.getJointStates(self._body(name), joints, physicsClientId=self._id)
-        return np.array([state[1] for state in states])
 
     def get_joint_names(self, name: str, joints: Sequence[int]) -> tuple[str, ...]:
         """Returns the URDF names of the given joints."""

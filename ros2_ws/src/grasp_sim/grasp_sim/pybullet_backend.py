@@ -6,19 +6,19 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from grasp_sim.backend import (
+from grasp_interface.backend import (
     CameraImages,
     CameraModel,
     FingerReading,
+    JointState,
     Observation,
     Pose,
     RobotBackend,
     StepResult,
 )
+from grasp_interface.spec import TaskSpec
 from grasp_sim.env import GoalEnvCore
-from grasp_sim.robot import JointState
 from grasp_sim.sensors import Camera, CameraConfig, TactileSensor
-from grasp_sim.spec import TaskSpec
 
 
 class PyBulletBackend(RobotBackend):

@@ -3,47 +3,12 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import NamedTuple
 
 import numpy as np
 
+from grasp_interface.backend import JointState
+from grasp_interface.spec import ObservationField, build_layout, validate_control_mode
 from grasp_sim.physics import PyBullet
-from grasp_sim.spec import validate_control_mode
-
-
-class JointState(NamedTuple):
-    """Joint names with positions (rad or m), velocities and applied motor efforts (N m or N)."""
-
-    names: tuple[str, ...]
-    positions: np.ndarray
-    velocities: np.ndarray
-    efforts: np.ndarray
-
-
-class ObservationField(NamedTuple):
-    """A named slice ``[start, stop)`` of an observation vector and the unit of its values."""
-
-    name: str
-    start: int
-    stop: int
-    unit: str
-
-
-def build_layout(fields: Sequence[tuple[str, int, str]], start: int = 0) -> list[ObservationField]:
-    """Lays named fields out one after the other.
-
-    Args:
-        fields: ``(name, size, unit)`` triples in observation order.
-        start: Index of the first field.
-
-    Returns:
-        One :class:`ObservationField` per field, contiguous from ``start``.
-    """
-    layout = []
-    for name, size, unit in fields:
-        layout.append(ObservationField(name, start, start + size, unit))
-        start += size
-    return layout
 
 
 class Panda:
@@ -178,11 +143,6 @@ class Panda:
     def ee_position(self) -> np.ndarray:
         """End-effector position (3,) in metres at the last state update (read-only)."""
         return self._ee_position
-
-    @property
-    def ee_velocity(self) -> np.ndarray:
-        """End-effector linear velocity (3,) in m/s at the last state update (read-only)."""
-        return self._ee_velocity
 
     @property
     def finger_width(self) -> float:

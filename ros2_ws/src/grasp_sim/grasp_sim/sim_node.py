@@ -1,7 +1,7 @@
 """``sim_node``: a grasp environment (the PyBullet Franka Panda) behind the grasp ROS interface.
 
-The node holds no task logic: it wires a :class:`grasp_sim.backend.RobotBackend` to the topics,
-services and actions of :mod:`grasp_sim.interface`.
+The node holds no task logic: it wires a :class:`grasp_interface.backend.RobotBackend` to the
+topics, services and actions of :mod:`grasp_interface.contract`.
 
 - **lockstep** (default): each ``ArmCommand`` advances the environment by exactly one control
   step and is answered by one ``GoalObservation`` carrying the command's ``seq``: deterministic,
@@ -28,6 +28,16 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
+from grasp_interface import contract, messages
+from grasp_interface.backend import (
+    CameraModel,
+    InvalidActionError,
+    ResetNeededError,
+    RobotBackend,
+)
+from grasp_interface.lockstep import SubscriptionWaiter
+from grasp_interface.params import load_defaults
+from grasp_interface.process import init_ros
 from grasp_msgs.action import Grasp, Move
 from grasp_msgs.msg import (
     ArmCommand,
@@ -37,12 +47,6 @@ from grasp_msgs.msg import (
     TactileState,
 )
 from grasp_msgs.srv import GetTaskSpec, Reset
-from grasp_sim import interface
-from grasp_sim.backend import CameraModel, RobotBackend
-from grasp_sim.env import InvalidActionError, ResetNeededError
-from grasp_sim.lockstep import SubscriptionWaiter
-from grasp_sim.params import load_defaults
-from grasp_sim.process import init_ros
 
 PACKAGE = "grasp_sim"
 MODES = ("lockstep", "free_running")
@@ -82,7 +86,7 @@ class SimNode(Node):
             param("task"), param("reward_type"), param("control_mode")
         )
         spec = self._backend.spec
-        self._spec_msg = interface.spec_to_msg(spec, self._backend.observation_layout())
+        self._spec_msg = messages.spec_to_msg(spec, self._backend.observation_layout())
         self._joint_every = _Every(param("joint_state_rate"), spec.control_dt)
         self._pose_every = _Every(param("pose_rate"), spec.control_dt)
         self._tactile_every = _Every(param("tactile_rate"), spec.control_dt)
@@ -103,27 +107,27 @@ class SimNode(Node):
         self.commands_received = 0
         self.commands_rejected = 0
 
-        qos = interface.STATE_QOS
+        qos = contract.STATE_QOS
         self._obs_pub = self.create_publisher(
-            GoalObservation, interface.OBSERVATION_TOPIC, interface.CONTROL_QOS
+            GoalObservation, contract.OBSERVATION.name, contract.CONTROL_QOS
         )
-        self._joint_pub = self.create_publisher(JointState, interface.JOINT_STATES_TOPIC, qos)
-        self._episode_pub = self.create_publisher(EpisodeSummary, interface.EPISODE_TOPIC, qos)
-        self._tactile_pub = self.create_publisher(TactileState, interface.TACTILE_TOPIC, qos)
-        self._object_pub = self.create_publisher(PoseStamped, interface.OBJECT_POSE_TOPIC, qos)
-        self._goal_pub = self.create_publisher(PoseStamped, interface.GOAL_POSE_TOPIC, qos)
+        self._joint_pub = self.create_publisher(JointState, contract.JOINT_STATES.name, qos)
+        self._episode_pub = self.create_publisher(EpisodeSummary, contract.EPISODE.name, qos)
+        self._tactile_pub = self.create_publisher(TactileState, contract.TACTILE.name, qos)
+        self._object_pub = self.create_publisher(PoseStamped, contract.OBJECT_POSE.name, qos)
+        self._goal_pub = self.create_publisher(PoseStamped, contract.GOAL_POSE.name, qos)
         self._camera = None
         if self._camera_every.period:
             self._setup_camera()
         self.command_subscription = self.create_subscription(
-            ArmCommand, interface.COMMAND_TOPIC, self._on_command, interface.CONTROL_QOS
+            ArmCommand, contract.COMMAND.name, self._on_command, contract.CONTROL_QOS
         )
         self.lockstep_services = [
-            self.create_service(Reset, interface.RESET_SERVICE, self._on_reset),
-            self.create_service(GetTaskSpec, interface.TASK_SPEC_SERVICE, self._on_task_spec),
+            self.create_service(Reset, contract.RESET.name, self._on_reset),
+            self.create_service(GetTaskSpec, contract.TASK_SPEC.name, self._on_task_spec),
         ]
-        ActionServer(self, Move, interface.GRIPPER_MOVE_ACTION, self._on_gripper_move)
-        ActionServer(self, Grasp, interface.GRIPPER_GRASP_ACTION, self._on_gripper_grasp)
+        ActionServer(self, Move, contract.GRIPPER_MOVE.name, self._on_gripper_move)
+        ActionServer(self, Grasp, contract.GRIPPER_GRASP.name, self._on_gripper_grasp)
         if self._mode == "free_running":
             self.create_timer(spec.control_dt, self._on_tick)
         self._publish_sensors(self.get_clock().now().to_msg(), step=0)
@@ -172,14 +176,14 @@ class SimNode(Node):
             target=list(param("camera_target")),
         )
         frame = param("camera_frame_id")
-        sensor = interface.SENSOR_QOS
+        sensor = contract.SENSOR_QOS
         self._camera = (
             model,
             _camera_info(model, frame),
-            self.create_publisher(Image, interface.RGB_IMAGE_TOPIC, sensor),
-            self.create_publisher(CameraInfo, interface.RGB_INFO_TOPIC, sensor),
-            self.create_publisher(Image, interface.DEPTH_IMAGE_TOPIC, sensor),
-            self.create_publisher(CameraInfo, interface.DEPTH_INFO_TOPIC, sensor),
+            self.create_publisher(Image, contract.RGB_IMAGE.name, sensor),
+            self.create_publisher(CameraInfo, contract.RGB_INFO.name, sensor),
+            self.create_publisher(Image, contract.DEPTH_IMAGE.name, sensor),
+            self.create_publisher(CameraInfo, contract.DEPTH_INFO.name, sensor),
         )
 
     # -- services -------------------------------------------------------------------------------
@@ -252,7 +256,7 @@ class SimNode(Node):
             self._apply(self._latest)
         else:
             hold = ArmCommand(seq=self._last_seq, mode=ArmCommand.MODE_ACTION)
-            hold.values = interface.to_float_array(np.zeros(self._backend.spec.action_dim))
+            hold.values = messages.to_float_array(np.zeros(self._backend.spec.action_dim))
             self._apply(hold)
 
     def _check_command(self, msg: ArmCommand) -> str | None:
@@ -376,7 +380,7 @@ class SimNode(Node):
         msg.episode = self._episode
         msg.step = self._backend.step_count
         msg.command_seq = seq
-        interface.fill_observation(msg, self._obs)
+        messages.fill_observation(msg, self._obs)
         msg.reward = float(reward)
         msg.terminated = terminated
         msg.truncated = truncated
@@ -402,9 +406,9 @@ class SimNode(Node):
         msg = JointState()
         msg.header.stamp = stamp
         msg.name = list(names)
-        msg.position = interface.to_float_array(positions)
-        msg.velocity = interface.to_float_array(velocities)
-        msg.effort = interface.to_float_array(efforts)
+        msg.position = messages.to_float_array(positions)
+        msg.velocity = messages.to_float_array(velocities)
+        msg.effort = messages.to_float_array(efforts)
         self._joint_pub.publish(msg)
 
     def _pose_msg(self, stamp, position, orientation) -> PoseStamped:

@@ -13,12 +13,11 @@ from typing import ClassVar
 
 import numpy as np
 
-from grasp_sim import rewards
+from grasp_interface import rewards
+from grasp_interface.backend import Pose
+from grasp_interface.spec import ObservationField, build_layout
 from grasp_sim.physics import PyBullet
-from grasp_sim.robot import ObservationField, Panda, build_layout
-
-Pose = tuple[np.ndarray, np.ndarray]
-"""A position (3,) in metres and an orientation quaternion (x, y, z, w)."""
+from grasp_sim.robot import Panda
 
 _IDENTITY_QUATERNION = np.array([0.0, 0.0, 0.0, 1.0])
 _GOAL_COLOUR = (0.1, 0.9, 0.1, 0.3)

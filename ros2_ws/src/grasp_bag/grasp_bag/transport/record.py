@@ -4,7 +4,7 @@ The node subscribes (serialised, ``raw=True``) to the configured topics of each 
 namespace, and to the learner's ``episode_events`` and ``run_manifest``. It keeps what belongs to
 the selected episodes (all, every n-th, or evaluation only), with the receive time as log time and
 the publisher's source timestamp as publish time, and writes it with
-:class:`grasp_learner.bag.BagWriter` to ``<output_dir>/<bag_name>`` (by default under the run
+:class:`grasp_bag.BagWriter` to ``<output_dir>/<bag_name>`` (by default under the run
 directory the manifest names).
 
 An episode of environment ``ns`` opens at the learner's START event for ``ns`` and closes once
@@ -16,7 +16,7 @@ see :class:`EpisodeTracker`. Messages are handled in order of their receive time
 subscription they came from.
 
 Messages are taken in batches every ``take_period`` seconds through a wait set of the node's own
-(see :mod:`grasp_sim.lockstep`), deep subscription queues holding what arrives in between: a
+(see :mod:`grasp_interface.lockstep`), deep subscription queues holding what arrives in between: a
 recorder that woke for every message would take CPU from the training it records.
 """
 
@@ -41,35 +41,35 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import String
 
-from grasp_learner.bag import BagError, BagWriter, EpisodeInfo, type_name_of
-from grasp_learner.bag.common import PHASES
+from grasp_bag import BagError, BagWriter, EpisodeInfo, type_name_of
+from grasp_bag.storage.common import PHASES
+from grasp_interface import contract
+from grasp_interface.lockstep import SubscriptionWaiter
+from grasp_interface.params import load_defaults
+from grasp_interface.process import init_ros
 from grasp_msgs.msg import ArmCommand, EpisodeEvent, EpisodeSummary, GoalObservation, TactileState
-from grasp_sim import interface
-from grasp_sim.lockstep import SubscriptionWaiter
-from grasp_sim.params import load_defaults
-from grasp_sim.process import init_ros
 
-PACKAGE = "grasp_learner"
+PACKAGE = "grasp_bag"
 EPISODE_MODES = ("all", "every_n", "eval")
 # What each environment topic carries and how its publisher offers it.
 TOPICS: dict[str, tuple[type, QoSProfile]] = {
-    interface.COMMAND_TOPIC: (ArmCommand, interface.CONTROL_QOS),
-    interface.OBSERVATION_TOPIC: (GoalObservation, interface.CONTROL_QOS),
-    interface.JOINT_STATES_TOPIC: (JointState, interface.STATE_QOS),
-    interface.TACTILE_TOPIC: (TactileState, interface.STATE_QOS),
-    interface.OBJECT_POSE_TOPIC: (PoseStamped, interface.STATE_QOS),
-    interface.GOAL_POSE_TOPIC: (PoseStamped, interface.STATE_QOS),
-    interface.EPISODE_TOPIC: (EpisodeSummary, interface.STATE_QOS),
-    interface.RGB_IMAGE_TOPIC: (Image, interface.SENSOR_QOS),
-    interface.RGB_INFO_TOPIC: (CameraInfo, interface.SENSOR_QOS),
-    interface.DEPTH_IMAGE_TOPIC: (Image, interface.SENSOR_QOS),
-    interface.DEPTH_INFO_TOPIC: (CameraInfo, interface.SENSOR_QOS),
+    contract.COMMAND.name: (ArmCommand, contract.CONTROL_QOS),
+    contract.OBSERVATION.name: (GoalObservation, contract.CONTROL_QOS),
+    contract.JOINT_STATES.name: (JointState, contract.STATE_QOS),
+    contract.TACTILE.name: (TactileState, contract.STATE_QOS),
+    contract.OBJECT_POSE.name: (PoseStamped, contract.STATE_QOS),
+    contract.GOAL_POSE.name: (PoseStamped, contract.STATE_QOS),
+    contract.EPISODE.name: (EpisodeSummary, contract.STATE_QOS),
+    contract.RGB_IMAGE.name: (Image, contract.SENSOR_QOS),
+    contract.RGB_INFO.name: (CameraInfo, contract.SENSOR_QOS),
+    contract.DEPTH_IMAGE.name: (Image, contract.SENSOR_QOS),
+    contract.DEPTH_INFO.name: (CameraInfo, contract.SENSOR_QOS),
 }
 # How the episode tracker tells episodes apart, by topic.
 KINDS = {
-    interface.OBSERVATION_TOPIC: "observation",
-    interface.EPISODE_TOPIC: "summary",
-    interface.COMMAND_TOPIC: "command",
+    contract.OBSERVATION.name: "observation",
+    contract.EPISODE.name: "summary",
+    contract.COMMAND.name: "command",
 }
 # Subscription queues hold what arrives between two takes, with a wide margin: a reliable topic
 # at a few thousand messages per second fills a few dozen per take period.
@@ -295,10 +295,6 @@ class EpisodeTracker:
             for window in sorted(table.values(), key=lambda w: w.start_ns):
                 self._finish(window)
 
-    @property
-    def open_episodes(self) -> int:
-        return len(self._current) + len(self._pending)
-
     def _finish_pending(self, namespace: str) -> None:
         pending = self._pending.get(namespace)
         if pending is not None:
@@ -351,7 +347,7 @@ class RecordNode(Node):
         self._tracker = EpisodeTracker(
             select,
             self._on_episode,
-            expect_summary=interface.EPISODE_TOPIC in topics,
+            expect_summary=contract.EPISODE.name in topics,
             summary_timeout_ns=int(float(param("summary_timeout")) * 1e9),
         )
 
@@ -367,8 +363,8 @@ class RecordNode(Node):
                     namespace=namespace,
                     kind=KINDS.get(topic, "other"),
                 )
-        self._subscribe(EpisodeEvent, interface.EPISODE_EVENT_TOPIC, interface.EVENT_QOS, "event")
-        self._subscribe(String, interface.RUN_MANIFEST_TOPIC, interface.MANIFEST_QOS, "manifest")
+        self._subscribe(EpisodeEvent, contract.EPISODE_EVENTS.name, contract.EVENT_QOS, "event")
+        self._subscribe(String, contract.RUN_MANIFEST.name, contract.LATCHED_QOS, "manifest")
         self._waiter = SubscriptionWaiter(
             self.context, [entry.subscription for entry in self._subscribed]
         )

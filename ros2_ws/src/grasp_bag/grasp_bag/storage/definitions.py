@@ -18,7 +18,7 @@ import yaml
 from rclpy.qos import QoSProfile
 from rclpy.serialization import deserialize_message
 
-from grasp_learner.bag.common import BagError
+from grasp_bag.storage.common import BagError
 
 # rosbag2's dependency search in .msg text (rosbag2_cpp LocalMessageDefinitionSource): the type
 # word at the start of a line, optionally an array suffix, then whitespace.

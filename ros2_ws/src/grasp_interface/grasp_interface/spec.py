@@ -1,18 +1,18 @@
 """The static description of a task's interface, shared by the simulator and the learner.
 
-Free of pybullet: the learner builds it from the ``TaskSpec`` message a sim node (or robot
-driver) sends, without a simulator of its own.
+The learner builds it from the ``TaskSpec`` message a sim node (or robot driver) sends, without
+a simulator of its own.
 """
 
 from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
-from grasp_sim import rewards
+from grasp_interface import rewards
 
 TIMESTEP = 0.002
 """Physics step in seconds."""
@@ -22,6 +22,32 @@ MAX_EPISODE_STEPS = 50
 """Control steps per episode."""
 CONTROL_MODES = ("ee", "joints")
 """Action spaces: end-effector displacements or arm joint displacements."""
+
+
+class ObservationField(NamedTuple):
+    """A named slice ``[start, stop)`` of an observation vector and the unit of its values."""
+
+    name: str
+    start: int
+    stop: int
+    unit: str
+
+
+def build_layout(fields: Sequence[tuple[str, int, str]], start: int = 0) -> list[ObservationField]:
+    """Lays named fields out one after the other.
+
+    Args:
+        fields: ``(name, size, unit)`` triples in observation order.
+        start: Index of the first field.
+
+    Returns:
+        One :class:`ObservationField` per field, contiguous from ``start``.
+    """
+    layout = []
+    for name, size, unit in fields:
+        layout.append(ObservationField(name, start, start + size, unit))
+        start += size
+    return layout
 
 
 def validate_control_mode(control_mode: str) -> str:

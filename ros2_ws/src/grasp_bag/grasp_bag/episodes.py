@@ -1,4 +1,4 @@
-"""Recorded episodes back into training data: bags to :class:`grasp_learner.her.EpisodeBatch`.
+"""Recorded episodes as training data: bags to :class:`~grasp_interface.episodes.EpisodeBatch`.
 
 An episode of environment ``ns`` is rebuilt from what went over its topics between the
 episode's start and end (the ``grasp_episode`` records give both): the observations on
@@ -20,11 +20,11 @@ from pathlib import Path
 
 import numpy as np
 
-from grasp_learner.bag.common import BagError, EpisodeInfo, Warn, warn_with
-from grasp_learner.bag.reader import read_episodes, read_messages
-from grasp_learner.her import EpisodeBatch
-from grasp_sim import interface
-from grasp_sim.spec import TaskSpec
+from grasp_bag.storage.common import BagError, EpisodeInfo, Warn, warn_with
+from grasp_bag.storage.reader import read_episodes, read_messages
+from grasp_interface import contract
+from grasp_interface.episodes import EpisodeBatch
+from grasp_interface.spec import TaskSpec
 
 OBSERVATION_TYPE = "grasp_msgs/msg/GoalObservation"
 COMMAND_TYPE = "grasp_msgs/msg/ArmCommand"
@@ -99,7 +99,7 @@ def load_episodes(
         else:
             episode = _Pending(info)
             pending.append(episode)
-            for name in (interface.OBSERVATION_TOPIC, interface.COMMAND_TOPIC):
+            for name in (contract.OBSERVATION.name, contract.COMMAND.name):
                 by_topic[topic_of(info.env_namespace, name)].append(episode)
     # One pass over the files, not one per episode; each message goes to the episode of its
     # environment whose time window holds it.

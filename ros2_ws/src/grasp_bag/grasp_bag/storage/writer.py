@@ -13,7 +13,7 @@ them in log-time order.
 
 Crash safety: buffered messages are written out as chunks at least every ``flush_period_s`` (and
 whenever a group has ``chunk_bytes`` pending), so a killed process loses at most that much. The
-file then lacks its summary and footer; :func:`grasp_learner.bag.recover` completes it.
+file then lacks its summary and footer; :func:`grasp_bag.storage.recover` completes it.
 """
 
 from __future__ import annotations
@@ -27,7 +27,7 @@ from typing import Any, BinaryIO
 from mcap.writer import CompressionType, IndexType, Writer
 from rclpy.qos import QoSProfile
 
-from grasp_learner.bag.common import (
+from grasp_bag.storage.common import (
     EPISODE_RECORD,
     MANIFEST_RECORD,
     MESSAGE_ENCODING,
@@ -37,8 +37,8 @@ from grasp_learner.bag.common import (
     EpisodeInfo,
     manifest_record,
 )
-from grasp_learner.bag.definitions import message_definition, qos_list, type_hash
-from grasp_learner.bag.metadata import (
+from grasp_bag.storage.definitions import message_definition, qos_list, type_hash
+from grasp_bag.storage.metadata import (
     FileStats,
     TopicSpec,
     bag_metadata,
@@ -46,7 +46,7 @@ from grasp_learner.bag.metadata import (
     write_metadata_file,
 )
 
-LIBRARY = "grasp_learner.bag"
+LIBRARY = "grasp_bag"
 # Types whose messages are large: each topic of these gets chunks of its own.
 LARGE_TYPES = frozenset(
     {"sensor_msgs/msg/Image", "sensor_msgs/msg/CompressedImage", "sensor_msgs/msg/PointCloud2"}

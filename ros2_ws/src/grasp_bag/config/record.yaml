@@ -1,5 +1,5 @@
 # Defaults of the `record` node's parameters (episodes to MCAP bags), e.g.
-#   ros2 run grasp_learner record --ros-args -p episodes:=eval -p env_namespaces:="[env0, env1]"
+#   ros2 run grasp_bag record --ros-args -p episodes:=eval -p env_namespaces:="[env0, env1]"
 # Start it in the learner's namespace: it listens there for the learner's episode events and
 # run manifest, and in each environment namespace for the topics below.
 /**:

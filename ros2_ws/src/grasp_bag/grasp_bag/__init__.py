@@ -24,8 +24,8 @@ A file whose recording was killed lacks its index: readers warn and read it as f
 and :func:`recover` rewrites it into a complete file.
 """
 
-from grasp_learner.bag.common import BagError, BagWarning, EpisodeInfo
-from grasp_learner.bag.definitions import (
+from grasp_bag.storage.common import BagError, BagWarning, EpisodeInfo
+from grasp_bag.storage.definitions import (
     deserialize,
     message_class,
     message_definition,
@@ -33,7 +33,7 @@ from grasp_learner.bag.definitions import (
     type_hash,
     type_name_of,
 )
-from grasp_learner.bag.reader import (
+from grasp_bag.storage.reader import (
     BagInfo,
     BagMessage,
     FileInfo,
@@ -44,8 +44,8 @@ from grasp_learner.bag.reader import (
     read_manifest,
     read_messages,
 )
-from grasp_learner.bag.recover import RecoveredFile, recover
-from grasp_learner.bag.writer import BagWriter
+from grasp_bag.storage.recover import RecoveredFile, recover
+from grasp_bag.storage.writer import BagWriter
 
 __all__ = [
     "BagError",

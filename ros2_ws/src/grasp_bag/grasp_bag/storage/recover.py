@@ -16,7 +16,7 @@ from pathlib import Path
 
 from mcap.records import Channel, Message, Metadata, Schema
 
-from grasp_learner.bag.common import (
+from grasp_bag.storage.common import (
     EPISODE_RECORD,
     MANIFEST_RECORD,
     METADATA_FILE,
@@ -28,16 +28,16 @@ from grasp_learner.bag.common import (
     manifest_from_record,
     warn_with,
 )
-from grasp_learner.bag.definitions import deserialize, qos_from_yaml
-from grasp_learner.bag.metadata import (
+from grasp_bag.storage.definitions import deserialize, qos_from_yaml
+from grasp_bag.storage.metadata import (
     FileStats,
     TopicSpec,
     bag_metadata,
     dump_yaml,
     write_metadata_file,
 )
-from grasp_learner.bag.reader import bag_files, open_file
-from grasp_learner.bag.writer import McapFile, default_group
+from grasp_bag.storage.reader import bag_files, open_file
+from grasp_bag.storage.writer import McapFile, default_group
 
 EVENT_TYPE = "grasp_msgs/msg/EpisodeEvent"
 _EVENT_START = 0

@@ -1,10 +1,10 @@
 """The seam between the ROS node and the robot it serves.
 
-``sim_node`` talks to a :class:`RobotBackend` only. :class:`PyBulletBackend` is the simulated
-Panda; a driver for the real robot implements the same methods on top of its hardware
+``sim_node`` talks to a :class:`RobotBackend` only. ``grasp_sim``'s ``PyBulletBackend`` is the
+simulated Panda; a driver for the real robot implements the same methods on top of its hardware
 interfaces (franka_ros2's joint states, gripper actions and Cartesian velocity interface) and
 serves the same ROS contract through the same node, or through a node of its own that passes the
-conformance suite in ``tests/conformance``.
+conformance suite in ``tests/conformance``. Nothing here needs the simulator.
 
 Units are SI and positions are in the robot base frame (REP-103), as in the messages.
 """
@@ -14,16 +14,35 @@ from __future__ import annotations
 import abc
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
-from grasp_sim.robot import JointState
-from grasp_sim.spec import TaskSpec
+from grasp_interface.spec import ObservationField, TaskSpec
 
 Observation = dict[str, np.ndarray]
+"""Float64 vectors under ``"observation"``, ``"achieved_goal"`` and ``"desired_goal"``."""
 StepResult = tuple[Observation, float, bool, bool, dict[str, Any]]
+"""Observation, reward, terminated, truncated, info: as gymnasium's ``step``."""
 Pose = tuple[np.ndarray, np.ndarray]
+"""A position (3,) in metres and an orientation quaternion (x, y, z, w)."""
+
+
+class InvalidActionError(ValueError):
+    """Raised when an action or a command is malformed or outside its valid range."""
+
+
+class ResetNeededError(RuntimeError):
+    """Raised when stepping before the first reset or after the episode has ended."""
+
+
+class JointState(NamedTuple):
+    """Joint names with positions (rad or m), velocities and applied motor efforts (N m or N)."""
+
+    names: tuple[str, ...]
+    positions: np.ndarray
+    velocities: np.ndarray
+    efforts: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -71,7 +90,7 @@ class RobotBackend(abc.ABC):
         """The task's interface: dimensions, bounds, reward definition."""
 
     @abc.abstractmethod
-    def observation_layout(self) -> list[tuple[str, int, int, str]]:
+    def observation_layout(self) -> list[ObservationField]:
         """Named slices (name, start, stop, unit) of the observation vector."""
 
     @property

@@ -36,9 +36,9 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 
-from grasp_learner.bag.common import BagError, EpisodeInfo, Warn, print_warning, warn_with
-from grasp_learner.bag.definitions import message_class
-from grasp_learner.bag.reader import BagMessage, TopicInfo, bag_info, read_messages
+from grasp_bag.storage.common import BagError, EpisodeInfo, Warn, print_warning, warn_with
+from grasp_bag.storage.definitions import message_class
+from grasp_bag.storage.reader import BagMessage, TopicInfo, bag_info, read_messages
 
 HELP = "republish a bag's messages on their topics, at recorded or scaled speed"
 EVENT_TYPE = "grasp_msgs/msg/EpisodeEvent"
@@ -94,7 +94,7 @@ def _duration(value: Any) -> Duration:
 
 
 def qos_from_dict(profile: Mapping[str, Any]) -> QoSProfile:
-    """The inverse of :func:`grasp_learner.bag.qos_dict`: a rosbag2 QoS mapping as a profile.
+    """The inverse of :func:`grasp_bag.qos_dict`: a rosbag2 QoS mapping as a profile.
 
     Unknown or missing policies fall back to the ROS default (reliable, volatile, keep last 10).
     """
@@ -646,7 +646,7 @@ def run(arguments: argparse.Namespace, warn: Warn | None = None) -> int:
     """
     import rclpy
 
-    from grasp_sim.process import init_ros
+    from grasp_interface.process import init_ros
 
     warn = warn or print_warning
     try:
@@ -721,7 +721,7 @@ def run(arguments: argparse.Namespace, warn: Warn | None = None) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m grasp_learner.bag.play PATH ...``: the same as ``bag play``."""
+    """``python -m grasp_bag.transport.play PATH ...``: the same as ``bag play``."""
     parser = argparse.ArgumentParser(prog="bag play", description=HELP)
     add_arguments(parser)
     return run(parser.parse_args(sys.argv[1:] if argv is None else argv))

@@ -19,9 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from grasp_learner.bag.common import BagError, EpisodeInfo, Warn, print_warning, warn_with
-from grasp_learner.bag.reader import bag_files, open_file, read_episodes, read_messages
-from grasp_learner.png import hstack_frames, write_png
+from grasp_bag.images import hstack_frames, write_png
+from grasp_bag.storage.common import BagError, EpisodeInfo, Warn, print_warning, warn_with
+from grasp_bag.storage.reader import bag_files, open_file, read_episodes, read_messages
 
 HELP = "list a bag's episodes; render one episode's camera frames to a PNG strip"
 RGB_TOPIC = "camera/color/image_raw"
@@ -394,7 +394,7 @@ def run(arguments: argparse.Namespace, warn: Warn | None = None) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m grasp_learner.bag.inspect PATH ...``: the same as ``bag inspect``."""
+    """``python -m grasp_bag.inspect PATH ...``: the same as ``bag inspect``."""
     parser = argparse.ArgumentParser(prog="bag inspect", description=HELP)
     add_arguments(parser)
     try:

@@ -11,7 +11,7 @@ from typing import Any
 
 import yaml
 
-from grasp_learner.bag.common import (
+from grasp_bag.storage.common import (
     MANIFEST_CUSTOM_DATA,
     MESSAGE_ENCODING,
     METADATA_FILE,
@@ -21,7 +21,7 @@ from grasp_learner.bag.common import (
     STORAGE_IDENTIFIER,
     BagError,
 )
-from grasp_learner.bag.definitions import QosDict, qos_yaml
+from grasp_bag.storage.definitions import QosDict, qos_yaml
 
 
 @dataclass(frozen=True)

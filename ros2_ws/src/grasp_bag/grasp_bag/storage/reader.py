@@ -27,7 +27,7 @@ from mcap.records import Channel, Chunk, DataEnd, Footer, Header, Message, Metad
 from mcap.stream_reader import CRCValidationError, StreamReader, breakup_chunk
 from mcap.summary import Summary
 
-from grasp_learner.bag.common import (
+from grasp_bag.storage.common import (
     EPISODE_RECORD,
     MANIFEST_RECORD,
     MESSAGE_ENCODING,
@@ -38,8 +38,8 @@ from grasp_learner.bag.common import (
     manifest_from_record,
     warn_with,
 )
-from grasp_learner.bag.definitions import QosDict, deserialize, qos_from_yaml
-from grasp_learner.bag.metadata import read_metadata_file
+from grasp_bag.storage.definitions import QosDict, deserialize, qos_from_yaml
+from grasp_bag.storage.metadata import read_metadata_file
 
 MAGIC = b"\x89MCAP0\r\n"
 # What reading damaged bytes can raise, from the mcap package, struct, zstd or text decoding.

@@ -21,10 +21,10 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from grasp_learner.bag import BagError, BagInfo, bag_info, recover
-from grasp_learner.bag import inspect as bag_inspect
-from grasp_learner.bag import play as bag_play
-from grasp_learner.bag.common import Warn, print_warning
+from grasp_bag import BagError, BagInfo, bag_info, recover
+from grasp_bag import inspect as bag_inspect
+from grasp_bag.storage.common import Warn, print_warning
+from grasp_bag.transport import play as bag_play
 
 
 def _size(n: float) -> str:
@@ -77,7 +77,7 @@ def format_info(info: BagInfo) -> str:
             f"{(e.end_ns - origin) / 1e9:.3f} s  {e.file}{status}"
         )
     if info.manifest is None:
-        lines.append(f"{'Manifest:':<12}none (not recorded by grasp_learner's record node?)")
+        lines.append(f"{'Manifest:':<12}none (not recorded by grasp_bag's record node?)")
     else:
         shown = ("task", "seed", "preset", "run_dir", "git_revision", "started")
         parts = [f"{key} {info.manifest[key]}" for key in shown if key in info.manifest]

@@ -1,0 +1,32 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>grasp_bag</name>
+  <version>0.1.0</version>
+  <description>Episodes to and from rosbag2-compatible MCAP bags: record, info, inspect, play, recover, episodes for warm starts. No learning framework needed.</description>
+  <maintainer email="maintainers@grasp.invalid">grasp maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>grasp_msgs</exec_depend>
+  <exec_depend>grasp_interface</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
+  <!-- The recorded message types. -->
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <!-- bag play's simulated time (/clock). -->
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <!-- From pip in this repository's setup; rosdep keys on a native install. -->
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-pil</exec_depend>
+  <!-- mcap and zstandard have no rosdep key: pip (docker/requirements.txt). -->
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

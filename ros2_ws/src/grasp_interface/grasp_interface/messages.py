@@ -1,0 +1,113 @@
+"""Conversions between the contract's messages and numpy arrays.
+
+Both sides of the contract (:mod:`grasp_interface.contract`) pack and unpack messages here, so a
+message layout is spelled out once.
+"""
+
+from __future__ import annotations
+
+import array
+from dataclasses import dataclass
+
+import numpy as np
+from sensor_msgs.msg import Image
+
+from grasp_interface.spec import TaskSpec
+from grasp_msgs.msg import GoalObservation
+from grasp_msgs.msg import TaskSpec as TaskSpecMsg
+
+
+def to_float_array(values: np.ndarray) -> array.array:
+    """Pack a numpy vector for a ``float64[]`` field (rclpy takes ``array('d')`` without copying
+    element by element).
+    """
+    packed = array.array("d")
+    packed.frombytes(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return packed
+
+
+def from_float_array(values: array.array) -> np.ndarray:
+    """View a ``float64[]`` field as a numpy vector (a copy, so the message can be reused)."""
+    return np.frombuffer(values, dtype=np.float64).copy()
+
+
+@dataclass(frozen=True)
+class ObservationArrays:
+    """The goal-env part of a ``GoalObservation`` as numpy arrays."""
+
+    observation: np.ndarray
+    achieved_goal: np.ndarray
+    desired_goal: np.ndarray
+
+    @classmethod
+    def from_msg(cls, msg: GoalObservation) -> ObservationArrays:
+        return cls(
+            observation=from_float_array(msg.observation),
+            achieved_goal=from_float_array(msg.achieved_goal),
+            desired_goal=from_float_array(msg.desired_goal),
+        )
+
+
+def fill_observation(msg: GoalObservation, obs: dict[str, np.ndarray]) -> GoalObservation:
+    """Write a goal-env observation dict into ``msg`` and return it."""
+    msg.observation = to_float_array(obs["observation"])
+    msg.achieved_goal = to_float_array(obs["achieved_goal"])
+    msg.desired_goal = to_float_array(obs["desired_goal"])
+    return msg
+
+
+def spec_to_msg(spec, layout: list[tuple[str, int, int, str]] = ()) -> TaskSpecMsg:
+    """Convert a :class:`~grasp_interface.spec.TaskSpec` and its observation layout to a message."""
+    return TaskSpecMsg(
+        control_mode=spec.control_mode,
+        observation_names=[name for name, _, _, _ in layout],
+        observation_starts=[start for _, start, _, _ in layout],
+        observation_stops=[stop for _, _, stop, _ in layout],
+        observation_units=[unit for _, _, _, unit in layout],
+        task=spec.task,
+        reward_type=spec.reward_type,
+        observation_dim=spec.observation_dim,
+        goal_dim=spec.goal_dim,
+        action_dim=spec.action_dim,
+        action_low=float(spec.action_low),
+        action_high=float(spec.action_high),
+        distance_threshold=float(spec.distance_threshold),
+        max_episode_steps=spec.max_episode_steps,
+        control_dt=float(spec.control_dt),
+    )
+
+
+def spec_from_msg(msg: TaskSpecMsg):
+    """Convert a ``TaskSpec`` message back into a :class:`grasp_interface.spec.TaskSpec`."""
+    return TaskSpec(
+        control_mode=msg.control_mode,
+        task=msg.task,
+        reward_type=msg.reward_type,
+        observation_dim=msg.observation_dim,
+        goal_dim=msg.goal_dim,
+        action_dim=msg.action_dim,
+        action_low=msg.action_low,
+        action_high=msg.action_high,
+        distance_threshold=msg.distance_threshold,
+        max_episode_steps=msg.max_episode_steps,
+        control_dt=msg.control_dt,
+    )
+
+
+def rgb_from_image(msg: Image) -> np.ndarray:
+    """An ``rgb8`` or ``bgr8`` ``sensor_msgs/Image`` as an (H, W, 3) uint8 RGB array.
+
+    Raises:
+        ValueError: Another encoding, or data that does not fill the image.
+    """
+    if msg.encoding not in ("rgb8", "bgr8"):
+        raise ValueError(f"'{msg.encoding}' image; expected rgb8 or bgr8")
+    height, width, step = int(msg.height), int(msg.width), int(msg.step)
+    data = bytes(msg.data)
+    if height < 1 or width < 1 or step < 3 * width or len(data) < height * step:
+        raise ValueError(
+            f"{width}x{height} image with step {step} and {len(data)} bytes of data: malformed"
+        )
+    rows = np.frombuffer(data, dtype=np.uint8, count=height * step).reshape(height, step)
+    pixels = rows[:, : 3 * width].reshape(height, width, 3)
+    return pixels[..., ::-1].copy() if msg.encoding == "bgr8" else pixels.copy()
