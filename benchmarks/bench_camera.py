@@ -11,7 +11,7 @@ step time. The ideas:
   flags (no segmentation mask, no shadow, no lighting), or with the hardware OpenGL renderer of
   the EGL plugin when it loads (without a GPU, Mesa's llvmpipe); the EGL idea steps an
   environment of its own and runs last, since the plugin stays loaded.
-* copy: :class:`grasp_sim.sensors.Camera` drawing its render-only copy of the whole scene every
+* copy: :class:`grasp_sim.camera.Camera` drawing its render-only copy of the whole scene every
   frame (``cache_background=False``) with the visual meshes, the collision shapes or one box per
   collision mesh.
 * cached: the same with the still background cached and the moving links drawn into their image
@@ -46,9 +46,9 @@ from dataclasses import replace
 import numpy as np
 import pybullet
 
-from grasp_sim import sensors
+from grasp_sim.camera import Camera
+from grasp_sim.camera_model import CameraConfig
 from grasp_sim.env import GoalEnvCore
-from grasp_sim.sensors import Camera, CameraConfig
 
 EPISODE_STEPS = 50
 CONFIG = CameraConfig(width=128, height=128)
@@ -143,7 +143,7 @@ class Threaded(Idea):
         def work() -> None:
             while (frames := self._requests.get()) is not None:
                 rgba, depth = renderer.draw(*frames)
-                self._done.put((sensors._rgb_from_packed(rgba), depth.copy()))
+                self._done.put((renderer.rgb_from_packed(rgba), depth.copy()))
 
         self._thread = threading.Thread(target=work, daemon=True)
         self._thread.start()

@@ -8,23 +8,20 @@ from collections.abc import Iterator
 import numpy as np
 import pytest
 
+from grasp_interface.backend import FingerReading
+from grasp_sim.camera import Camera
+from grasp_sim.camera_model import FIDELITIES, CameraConfig, camera_intrinsics, linearize_depth
 from grasp_sim.env import GoalEnvCore
 from grasp_sim.physics import PyBullet
 from grasp_sim.robot import Panda
-from grasp_sim.sensors import (
-    FIDELITIES,
+from grasp_sim.rotations import (
     OPTICAL_FROM_BODY,
-    Camera,
-    CameraConfig,
-    FingerContact,
-    TactileSensor,
-    camera_intrinsics,
-    linearize_depth,
     look_at_quaternion,
     optical_frame_quaternion,
     quaternion_multiply,
     quaternion_to_matrix,
 )
+from grasp_sim.tactile import TactileSensor
 
 TABLE_TOP = 0.0
 SMALL = {"width": 40, "height": 30}
@@ -369,7 +366,7 @@ def test_tactile_reads_zero_without_contact(gripper: tuple[PyBullet, Panda]) -> 
     readings = TactileSensor(sim).read()
     assert [r.name for r in readings] == ["panda_finger_joint1", "panda_finger_joint2"]
     for reading in readings:
-        assert isinstance(reading, FingerContact)
+        assert isinstance(reading, FingerReading)
         assert reading.contact_count == 0 and reading.normal_force == 0.0
         np.testing.assert_array_equal(reading.lateral_force, np.zeros(3))
         np.testing.assert_array_equal(reading.centroid, np.zeros(3))

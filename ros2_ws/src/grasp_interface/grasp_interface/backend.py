@@ -47,7 +47,14 @@ class JointState(NamedTuple):
 
 @dataclass(frozen=True)
 class CameraImages:
-    """One RGB-D frame: ``rgb`` uint8 (H, W, 3), ``depth`` float32 (H, W) in metres."""
+    """One RGB-D image pair, pixel (0, 0) at the top left.
+
+    Attributes:
+        rgb: Colour image (height, width, 3) uint8.
+        depth: Depth (height, width) float32 in metres along the optical axis (the optical
+            frame's z, not the distance along the pixel's ray); the far plane where nothing is
+            seen.
+    """
 
     rgb: np.ndarray
     depth: np.ndarray
@@ -72,7 +79,19 @@ class CameraModel:
 
 @dataclass(frozen=True)
 class FingerReading:
-    """Contact on one finger pad: forces in newtons, positions in metres, base frame."""
+    """Contact on one finger pad, summed over its contact points.
+
+    Attributes:
+        name: Name of the finger's joint, e.g. ``"panda_finger_joint1"``.
+        contact_count: Number of contact points.
+        normal_force: Sum of the normal forces in newtons.
+        lateral_force: Sum of the lateral friction forces (3,) in newtons.
+        centroid: Normal-force-weighted mean (3,) of the contact positions in metres; the plain
+            mean if all normal forces are zero, and zeros without contact.
+
+    A backend reports vectors in the base frame; the simulator's sensors report them in its
+    world frame and the backend converts them.
+    """
 
     name: str
     contact_count: int

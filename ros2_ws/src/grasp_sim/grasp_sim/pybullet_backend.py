@@ -17,8 +17,10 @@ from grasp_interface.backend import (
     StepResult,
 )
 from grasp_interface.spec import TaskSpec
+from grasp_sim.camera import Camera
+from grasp_sim.camera_model import CameraConfig
 from grasp_sim.env import GoalEnvCore
-from grasp_sim.sensors import Camera, CameraConfig, TactileSensor
+from grasp_sim.tactile import TactileSensor
 
 
 class PyBulletBackend(RobotBackend):
@@ -75,16 +77,7 @@ class PyBulletBackend(RobotBackend):
         return self._env.poses()
 
     def tactile(self) -> Sequence[FingerReading]:
-        return [
-            FingerReading(
-                name=contact.name,
-                contact_count=contact.contact_count,
-                normal_force=contact.normal_force,
-                lateral_force=contact.lateral_force,
-                centroid=contact.centroid,
-            )
-            for contact in self._tactile.read()
-        ]
+        return self._tactile.read()
 
     def configure_camera(
         self,
@@ -112,8 +105,7 @@ class PyBulletBackend(RobotBackend):
     def capture(self) -> CameraImages:
         if self._camera is None:
             raise RuntimeError("configure_camera() first")
-        frame = self._camera.capture()
-        return CameraImages(rgb=frame.rgb, depth=frame.depth)
+        return self._camera.capture()
 
     def close(self) -> None:
         self._env.close()
