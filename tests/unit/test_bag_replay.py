@@ -3,16 +3,16 @@
 from __future__ import annotations
 
 import argparse
+import io
 import re
-import struct
 import warnings
-import zlib
 from pathlib import Path
 
 import mcap.reader
 import numpy as np
 import pytest
 from mcap.writer import Writer
+from PIL import Image as PILImage
 from rclpy.qos import (
     DurabilityPolicy,
     HistoryPolicy,
@@ -34,6 +34,7 @@ from grasp_bag import (
     read_messages,
 )
 from grasp_bag import inspect as bag_inspect
+from grasp_bag.images import PNG_SIGNATURE
 from grasp_bag.transport import play as bag_play
 from grasp_interface import contract
 from grasp_msgs.msg import EpisodeEvent, GoalObservation
@@ -450,23 +451,11 @@ def test_the_episode_table(two_envs, capsys):
 
 
 def _decode_png(data: bytes) -> np.ndarray:
-    """An 8-bit RGB PNG as written by grasp_bag.images (one IDAT, filter type 0)."""
-    assert data[:8] == b"\x89PNG\r\n\x1a\n"
-    chunks, position = {}, 8
-    while position < len(data):
-        (length,) = struct.unpack(">I", data[position : position + 4])
-        kind = data[position + 4 : position + 8]
-        body = data[position + 8 : position + 8 + length]
-        crc = struct.unpack(">I", data[position + 8 + length : position + 12 + length])[0]
-        assert zlib.crc32(kind + body) & 0xFFFFFFFF == crc
-        chunks[kind] = chunks.get(kind, b"") + body
-        position += 12 + length
-    width, height, depth, color = struct.unpack(">IIBB", chunks[b"IHDR"][:10])
-    assert (depth, color) == (8, 2)
-    rows = np.frombuffer(zlib.decompress(chunks[b"IDAT"]), dtype=np.uint8)
-    rows = rows.reshape(height, 1 + 3 * width)
-    assert not rows[:, 0].any()
-    return rows[:, 1:].reshape(height, width, 3)
+    """An 8-bit RGB PNG as an (H, W, 3) array; Pillow checks every chunk's CRC on the way."""
+    assert data[:8] == PNG_SIGNATURE
+    with PILImage.open(io.BytesIO(data)) as png:
+        assert (png.format, png.mode) == ("PNG", "RGB")
+        return np.asarray(png)
 
 
 @pytest.mark.parametrize("every", [1, 2, 4])

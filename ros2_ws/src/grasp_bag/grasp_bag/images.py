@@ -1,26 +1,28 @@
-"""Minimal PNG writing (8-bit RGB, no dependencies beyond the standard library and numpy).
+"""Camera frames to PNG: one image, or an episode's frames side by side as one strip.
 
-Used to save camera frames of an evaluation episode as one strip, frames side by side.
+Pillow encodes; this module checks that an array is an RGB image and lays frames out.
 """
 
 from __future__ import annotations
 
-import struct
-import zlib
+import io
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from PIL import Image
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
-# Colour type 2: truecolour (RGB), 8 bits per channel.
-_COLOR_TYPE_RGB = 2
+"""The first eight bytes of every PNG file."""
 
 
-def _chunk(kind: bytes, data: bytes) -> bytes:
-    """One PNG chunk: length, type, data and the CRC of type and data."""
-    crc = zlib.crc32(kind + data) & 0xFFFFFFFF
-    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", crc)
+def _checked_rgb(rgb: np.ndarray) -> np.ndarray:
+    rgb = np.asarray(rgb)
+    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3 or 0 in rgb.shape:
+        raise ValueError(
+            f"expected a non-empty (H, W, 3) uint8 image, got shape {rgb.shape} of {rgb.dtype}"
+        )
+    return np.ascontiguousarray(rgb)
 
 
 def encode_png(rgb: np.ndarray) -> bytes:
@@ -35,22 +37,10 @@ def encode_png(rgb: np.ndarray) -> bytes:
     Raises:
         ValueError: If the array is not a non-empty (H, W, 3) uint8 image.
     """
-    rgb = np.asarray(rgb)
-    if rgb.dtype != np.uint8 or rgb.ndim != 3 or rgb.shape[2] != 3 or 0 in rgb.shape:
-        raise ValueError(
-            f"expected a non-empty (H, W, 3) uint8 image, got shape {rgb.shape} of {rgb.dtype}"
-        )
-    height, width, _ = rgb.shape
-    header = struct.pack(">IIBBBBB", width, height, 8, _COLOR_TYPE_RGB, 0, 0, 0)
-    # Every scanline starts with its filter type; 0 (none) keeps the encoder trivial.
-    rows = np.zeros((height, 1 + 3 * width), dtype=np.uint8)
-    rows[:, 1:] = np.ascontiguousarray(rgb).reshape(height, 3 * width)
-    return (
-        PNG_SIGNATURE
-        + _chunk(b"IHDR", header)
-        + _chunk(b"IDAT", zlib.compress(rows.tobytes(), 6))
-        + _chunk(b"IEND", b"")
-    )
+    buffer = io.BytesIO()
+    # A (H, W, 3) uint8 array is Pillow's "RGB" mode.
+    Image.fromarray(_checked_rgb(rgb)).save(buffer, format="PNG")
+    return buffer.getvalue()
 
 
 def write_png(path: Path | str, rgb: np.ndarray) -> None:
@@ -62,6 +52,7 @@ def write_png(path: Path | str, rgb: np.ndarray) -> None:
 
     Raises:
         ValueError: If the array is not a non-empty (H, W, 3) uint8 image.
+        OSError: If the file cannot be written.
     """
     Path(path).write_bytes(encode_png(rgb))
 
