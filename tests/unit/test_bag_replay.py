@@ -34,9 +34,11 @@ from grasp_bag import (
     read_messages,
 )
 from grasp_bag import inspect as bag_inspect
+from grasp_bag.episodes import topic_of
 from grasp_bag.images import PNG_SIGNATURE
 from grasp_bag.transport import play as bag_play
 from grasp_interface import contract
+from grasp_interface.messages import rgb_from_image
 from grasp_msgs.msg import EpisodeEvent, GoalObservation
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -493,13 +495,21 @@ def test_inspect_command_renders_a_strip(two_envs, tmp_path, capsys):
 
 
 def test_image_decoding():
-    rgb = bag_inspect.image_array(image(0, 1))
+    rgb = rgb_from_image(image(0, 1))
     np.testing.assert_array_equal(rgb, frame_pixels(0, 1))
-    np.testing.assert_array_equal(bag_inspect.image_array(image(0, 1, "bgr8")), rgb)
+    np.testing.assert_array_equal(rgb_from_image(image(0, 1, "bgr8")), rgb)
     with pytest.raises(ValueError, match="'32FC1' image"):
-        bag_inspect.image_array(Image(height=1, width=1, encoding="32FC1", step=4, data=b"...."))
+        rgb_from_image(Image(height=1, width=1, encoding="32FC1", step=4, data=b"...."))
     with pytest.raises(ValueError, match="malformed"):
-        bag_inspect.image_array(Image(height=2, width=2, encoding="rgb8", step=6, data=b"\x00"))
+        rgb_from_image(Image(height=2, width=2, encoding="rgb8", step=6, data=b"\x00"))
+
+
+def test_camera_topics_are_absolute_under_the_environment_namespace():
+    assert bag_inspect.camera_topic("env1") == "/env1/camera/color/image_raw"
+    assert bag_inspect.camera_topic("/env1") == "/env1/camera/color/image_raw"
+    assert bag_inspect.camera_topic("") == "/camera/color/image_raw"
+    assert topic_of("env0", "observation") == "/env0/observation"
+    assert topic_of("", "command") == "/command"
 
 
 # -- bad input ----------------------------------------------------------------------------------

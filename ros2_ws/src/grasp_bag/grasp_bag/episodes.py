@@ -26,13 +26,15 @@ from grasp_interface import contract
 from grasp_interface.episodes import EpisodeBatch
 from grasp_interface.spec import TaskSpec
 
-OBSERVATION_TYPE = "grasp_msgs/msg/GoalObservation"
-COMMAND_TYPE = "grasp_msgs/msg/ArmCommand"
+OBSERVATION_TYPE = contract.OBSERVATION.type_name
+COMMAND_TYPE = contract.COMMAND.type_name
 
 
 def topic_of(namespace: str, name: str) -> str:
-    """Fully qualified name of an environment's topic (``""`` = the root namespace)."""
-    return f"/{namespace}/{name}" if namespace else f"/{name}"
+    """Fully qualified name of an environment's topic (``""`` = the root namespace), as a bag
+    stores it.
+    """
+    return "/" + contract.join_namespace(namespace.strip("/"), name)
 
 
 @dataclass

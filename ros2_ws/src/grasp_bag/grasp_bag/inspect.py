@@ -15,17 +15,18 @@ import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 
+from grasp_bag.episodes import topic_of
 from grasp_bag.images import hstack_frames, write_png
 from grasp_bag.storage.common import BagError, EpisodeInfo, Warn, print_warning, warn_with
 from grasp_bag.storage.reader import bag_files, open_file, read_episodes, read_messages
+from grasp_interface import contract
+from grasp_interface.messages import rgb_from_image
 
 HELP = "list a bag's episodes; render one episode's camera frames to a PNG strip"
-RGB_TOPIC = "camera/color/image_raw"
-IMAGE_TYPE = "sensor_msgs/msg/Image"
+IMAGE_TYPE = contract.RGB_IMAGE.type_name
 DEFAULT_EVERY = 4
 EXIT_BAG_ERROR = 2
 
@@ -193,29 +194,9 @@ def format_table(rows: Sequence[EpisodeRow]) -> str:
 # -- camera frames ------------------------------------------------------------------------------
 
 
-def image_array(msg: Any) -> np.ndarray:
-    """An ``rgb8`` or ``bgr8`` ``sensor_msgs/Image`` as an (H, W, 3) uint8 RGB array.
-
-    Raises:
-        ValueError: Another encoding, or data that does not fill the image.
-    """
-    if msg.encoding not in ("rgb8", "bgr8"):
-        raise ValueError(f"'{msg.encoding}' image; expected rgb8 or bgr8")
-    height, width, step = int(msg.height), int(msg.width), int(msg.step)
-    data = bytes(msg.data)
-    if height < 1 or width < 1 or step < 3 * width or len(data) < height * step:
-        raise ValueError(
-            f"{width}x{height} image with step {step} and {len(data)} bytes of data: malformed"
-        )
-    rows = np.frombuffer(data, dtype=np.uint8, count=height * step).reshape(height, step)
-    pixels = rows[:, : 3 * width].reshape(height, width, 3)
-    return pixels[..., ::-1].copy() if msg.encoding == "bgr8" else pixels.copy()
-
-
 def camera_topic(env_namespace: str) -> str:
-    """The RGB image topic of an environment."""
-    namespace = env_namespace.strip("/")
-    return f"/{namespace}/{RGB_TOPIC}" if namespace else f"/{RGB_TOPIC}"
+    """The RGB image topic of an environment, as a bag stores it."""
+    return topic_of(env_namespace, contract.RGB_IMAGE.name)
 
 
 def episode_frames(
@@ -247,7 +228,7 @@ def episode_frames(
                 message.file or topic, f"topic '{topic}' holds {message.type_name}, not images"
             )
         try:
-            frames.append(image_array(message.deserialize()))
+            frames.append(rgb_from_image(message.deserialize()))
         except (BagError, ValueError) as error:
             warn(f"{message.file}: frame at {message.log_time_ns} ns on '{topic}': {error}")
     return frames

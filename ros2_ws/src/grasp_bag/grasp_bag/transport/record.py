@@ -77,10 +77,6 @@ RELIABLE_DEPTH = 2000
 BEST_EFFORT_DEPTH = 200
 
 
-def _join(namespace: str, name: str) -> str:
-    return f"{namespace.rstrip('/')}/{name}" if namespace else name
-
-
 def episode_selector(mode: str, every_n: int) -> Callable[[int, int], bool]:
     """Which episodes to record, from (episode counter, phase).
 
@@ -357,7 +353,7 @@ class RecordNode(Node):
                 message_type, offered = TOPICS[topic]
                 self._subscribe(
                     message_type,
-                    _join(namespace, topic),
+                    contract.join_namespace(namespace, topic),
                     offered,
                     "env",
                     namespace=namespace,
