@@ -101,7 +101,7 @@ def _bench(task: str, camera: bool, options, out: Path) -> dict:
             bag = f"round{round_}"
             recorder = subprocess.Popen(
                 [
-                    _executable("grasp_learner", "record"),
+                    _executable("grasp_bag", "record"),
                     "--ros-args",
                     "-p",
                     f"env_namespaces:=[{NAMESPACE}]",

@@ -37,7 +37,7 @@ BEST_EFFORT = QoSProfile(depth=1000, reliability=ReliabilityPolicy.BEST_EFFORT)
 def _player(bag: Path, log: Path, *args: str) -> subprocess.Popen:
     """`bag play` as its own process, from this source tree, as the pytest run imports it."""
     env = dict(os.environ)
-    source = str(ROOT / "ros2_ws" / "src" / "grasp_learner")
+    source = str(ROOT / "ros2_ws" / "src" / "grasp_bag")
     env["PYTHONPATH"] = os.pathsep.join(filter(None, [source, env.get("PYTHONPATH")]))
     command = [sys.executable, "-m", "grasp_bag.transport.play", str(bag), *args]
     with log.open("wb") as out:

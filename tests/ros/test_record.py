@@ -54,7 +54,7 @@ def _wait_for_subscriptions(node, topics: list[str], count: int, timeout: float 
 
 def _start_recorder(start_node, rclpy_node, *params: str, prefix: str = "", count: int = 1):
     """Start a recorder and wait until the graph shows its subscriptions (``count`` recorders)."""
-    recorder = start_node("grasp_learner", "record", "--ros-args", *params)
+    recorder = start_node("grasp_bag", "record", "--ros-args", *params)
     recorder.wait_for_output("recording", timeout=60.0)
     topics = [f"{prefix}/{name}" for name in SIM_TOPICS] + ["/episode_events"]
     _wait_for_subscriptions(rclpy_node, topics, count)
@@ -119,7 +119,7 @@ def test_records_the_episodes_of_a_training_run(start_node, rclpy_node, tmp_path
     assert len(files) == 3 and all(read_manifest(f)["seed"] == 5 for f in files)
 
     info = subprocess.run(
-        [str(executable("grasp_learner", "bag")), "info", str(bag)],
+        [str(executable("grasp_bag", "bag")), "info", str(bag)],
         capture_output=True, text=True, timeout=60,
     )  # fmt: skip
     assert info.returncode == 0, info.stderr
@@ -163,7 +163,7 @@ def test_a_killed_recorder_loses_at_most_a_second(start_node, rclpy_node, tmp_pa
 
     bag = tmp_path / "bags" / "crash"
     recovered = subprocess.run(
-        [str(executable("grasp_learner", "bag")), "recover", str(bag)],
+        [str(executable("grasp_bag", "bag")), "recover", str(bag)],
         capture_output=True, text=True, timeout=120,
     )  # fmt: skip
     assert recovered.returncode == 0, recovered.stderr
