@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
         processes.append(subprocess.Popen([str(sim), *ros_args], start_new_session=True))
     recorders = []
     if options.record is not None:
-        record = resolve_executable("grasp_learner", "record")
+        record = resolve_executable("grasp_bag", "record")
         ns_list = f"env_namespaces:=[{','.join(namespaces)}]" if options.envs > 1 else None
         extra = ["-p", ns_list] if ns_list else []
         recorders.append(

@@ -18,8 +18,10 @@ pytestmark = pytest.mark.ros
     [
         ("grasp_sim", "sim_node"),
         ("grasp_learner", "train"),
-        ("grasp_learner", "record"),
-        ("grasp_learner", "bag"),
+        ("grasp_learner", "evaluate"),
+        ("grasp_learner", "plot"),
+        ("grasp_bag", "record"),
+        ("grasp_bag", "bag"),
     ],
 )
 def test_resolves_like_ros2_run(package, name):
@@ -73,8 +75,8 @@ def test_parameters_come_from_ros_args(start_node, rclpy_node):
         ("grasp_sim", "sim_node", "task:=juggle", "juggle"),
         ("grasp_learner", "train", "preset:=nonsense", "nonsense"),
         ("grasp_learner", "train", "gamma:=1.5", "gamma"),
-        ("grasp_learner", "record", "episodes:=sometimes", "sometimes"),
-        ("grasp_learner", "record", "topics:=[odometry]", "odometry"),
+        ("grasp_bag", "record", "episodes:=sometimes", "sometimes"),
+        ("grasp_bag", "record", "topics:=[odometry]", "odometry"),
     ],
 )
 def test_bad_parameters_give_one_clear_line(start_node, package, name, param, message):
