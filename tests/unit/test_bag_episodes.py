@@ -120,7 +120,7 @@ def test_no_loadable_episode_is_a_clear_error(tmp_path):
 
 
 def test_prefill_fills_buffer_and_normalisers_then_updates():
-    from grasp_learner.trainer import InProcessVecEnv
+    from grasp_learner.vec_env import InProcessVecEnv
     from tests.unit.test_learner_core import PointGoalEnv, small_config, sparse_reward
 
     env = InProcessVecEnv(PointGoalEnv, 1)
@@ -148,7 +148,7 @@ def test_prefill_fills_buffer_and_normalisers_then_updates():
 
 
 def test_offline_training_learns_from_the_prefilled_buffer_only():
-    from grasp_learner.trainer import InProcessVecEnv
+    from grasp_learner.vec_env import InProcessVecEnv
     from tests.unit.test_learner_core import PointGoalEnv, small_config, sparse_reward
 
     config = small_config(n_rollouts_per_cycle=0, n_epochs=1, n_cycles=2, n_batches=3)

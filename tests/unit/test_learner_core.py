@@ -26,7 +26,8 @@ from grasp_learner.config import (
 from grasp_learner.ddpg import DDPGAgent
 from grasp_learner.her import EpisodeBatch, HerReplayBuffer, TransitionBatch
 from grasp_learner.normalizer import RunningNormalizer
-from grasp_learner.trainer import InProcessVecEnv, Trainer
+from grasp_learner.trainer import Trainer
+from grasp_learner.vec_env import InProcessVecEnv
 
 THRESHOLD = 0.05
 

@@ -1,11 +1,11 @@
 """The learner's side of the grasp ROS interface: N remote environments as one vectorised env.
 
-:class:`RosVecEnv` implements the trainer's ``VecGoalEnv`` protocol over DDS. Each environment is
-a sim node (or robot driver) under its own namespace. A step publishes one ``ArmCommand`` to every
-environment, then spins until each has answered with the ``GoalObservation`` that echoes the
-command's ``seq``, so all environments advance in lockstep and their observations reach the
-policy as one batch. An environment that stops answering raises :class:`EnvUnavailableError`
-after a timeout instead of hanging.
+:class:`RosVecEnv` implements :class:`grasp_learner.vec_env.VecGoalEnv` over DDS. Each
+environment is a sim node (or robot driver) under its own namespace. A step publishes one
+``ArmCommand`` to every environment, then spins until each has answered with the
+``GoalObservation`` that echoes the command's ``seq``, so all environments advance in lockstep
+and their observations reach the policy as one batch. An environment that stops answering
+raises :class:`EnvUnavailableError` after a timeout instead of hanging.
 """
 
 from __future__ import annotations
