@@ -3,6 +3,10 @@
 # Then, in two containers sharing the host's IPC and network namespaces (or one container):
 #   docker run --rm -it --ipc=host --net=host grasp ros2 run grasp_sim sim_node
 #   docker run --rm -it --ipc=host --net=host grasp ros2 run grasp_learner train
+# and, to record the episodes to MCAP bags (grasp_bag needs no torch):
+#   docker run --rm -it --ipc=host --net=host -v $PWD/bags:/bags grasp \
+#     ros2 run grasp_bag record --ros-args -p output_dir:=/bags
+# The image's ros-base includes tf2_msgs, so sim_node also publishes /tf_static here.
 FROM ros:jazzy
 
 # rclpy, the messages, colcon and Fast DDS come with the image; the rest is pinned here.
@@ -17,6 +21,7 @@ RUN pip3 install --no-cache-dir --break-system-packages \
       --extra-index-url https://download.pytorch.org/whl/cpu -r /tmp/grasp-requirements.txt
 
 WORKDIR /grasp
+# Five packages: grasp_msgs, grasp_interface (the contract), grasp_sim, grasp_learner, grasp_bag.
 COPY ros2_ws/src ros2_ws/src
 RUN . /opt/ros/jazzy/setup.sh \
  && cd ros2_ws && colcon build --event-handlers console_direct-

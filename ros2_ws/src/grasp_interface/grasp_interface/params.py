@@ -47,7 +47,11 @@ def config_path(package: str, filename: str) -> Path:
 
 def load_defaults(package: str, filename: str) -> dict[str, Any]:
     """Return the ``/**: ros__parameters`` mapping of a package's parameter file."""
-    path = config_path(package, filename)
+    return read_defaults(config_path(package, filename))
+
+
+def read_defaults(path: Path) -> dict[str, Any]:
+    """Return the ``/**: ros__parameters`` mapping of a parameter file."""
     with path.open() as stream:
         document = yaml.safe_load(stream) or {}
     try:
@@ -107,8 +111,12 @@ def load_parameters(package: str, filename: str) -> dict[str, ParameterInfo]:
         ValueError: If the file is not a ``/**: ros__parameters`` mapping, or a ``range:`` line
             is malformed.
     """
-    defaults = load_defaults(package, filename)
-    path = config_path(package, filename)
+    return read_parameters(config_path(package, filename))
+
+
+def read_parameters(path: Path) -> dict[str, ParameterInfo]:
+    """Every parameter of a parameter file, as :func:`load_parameters` describes them."""
+    defaults = read_defaults(path)
     described: dict[str, ParameterInfo] = {}
     comment: list[str] = []
     previous = ""
