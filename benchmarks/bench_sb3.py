@@ -61,6 +61,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from grasp_learner.config import DDPGHERConfig, make_config
+from grasp_learner.run_dir import CONFIG_FILE, PROGRESS_FILE
 
 ROOT = Path(__file__).resolve().parents[1]
 WORKER = ROOT / "benchmarks" / "sb3_worker.py"
@@ -312,7 +313,7 @@ def run_ours(args: argparse.Namespace, work: Path) -> Curve:
         return found[-1] if found else None
 
     def read() -> list[Point]:
-        path = run_file("progress.csv")
+        path = run_file(PROGRESS_FILE)
         return read_progress(path) if path else []
 
     start: dict[str, float] = {}
@@ -323,10 +324,10 @@ def run_ours(args: argparse.Namespace, work: Path) -> Curve:
         # a little after its wall_time, which dates the start more closely; both err late, and
         # records past the budget are dropped.
         if "exact" not in start and points:
-            path = run_file("progress.csv")
+            path = run_file(PROGRESS_FILE)
             if path is not None:
                 start["exact"] = path.stat().st_mtime - points[-1].wall_time
-        if "config" not in start and run_file("config.json") is not None:
+        if "config" not in start and run_file(CONFIG_FILE) is not None:
             start["config"] = time.time()
         begun = start.get("exact", start.get("config"))
         return begun + args.budget_s if begun is not None else None

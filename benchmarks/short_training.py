@@ -12,6 +12,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from grasp_learner.run_dir import PROGRESS_FILE
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -38,6 +40,6 @@ def short_training(
         *params,
     ]  # fmt: skip
     subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    (progress,) = runs_dir.glob("*/progress.csv")
+    (progress,) = runs_dir.glob(f"*/{PROGRESS_FILE}")
     last = list(csv.DictReader(progress.open()))[-1]
     return {key: float(value) for key, value in last.items() if value != ""}

@@ -18,7 +18,8 @@ import pytest
 import torch
 
 from grasp_learner.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
-from grasp_learner.trainer import AGENT_FILE, CHECKPOINT_FILE, Trainer
+from grasp_learner.run_dir import AGENT_FILE, CHECKPOINT_FILE
+from grasp_learner.trainer import Trainer
 from grasp_learner.vec_env import InProcessVecEnv
 from tests.unit.test_learner_core import PointGoalEnv, PointSpec, small_config, sparse_reward
 

@@ -16,7 +16,8 @@ import torch
 
 from grasp_learner import distributed
 from grasp_learner.ddpg import DDPGAgent
-from grasp_learner.trainer import AGENT_FILE, Trainer, checkpoint_file
+from grasp_learner.run_dir import AGENT_FILE, checkpoint_file
+from grasp_learner.trainer import Trainer
 from grasp_learner.vec_env import InProcessVecEnv
 from tests.unit.test_learner_core import PointGoalEnv, random_batch, small_config, sparse_reward
 

@@ -14,7 +14,6 @@ environment's RGB camera (the sim node must publish it: ``-p camera_rate:=25.0``
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -38,7 +37,8 @@ from grasp_learner.config import make_config
 from grasp_learner.ddpg import DDPGAgent
 from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecEnv
-from grasp_learner.trainer import AGENT_FILE, SEED_BOUND
+from grasp_learner.run_dir import AGENT_FILE, CONFIG_FILE, MANIFEST_FILE, read_json
+from grasp_learner.trainer import SEED_BOUND
 
 PACKAGE = "grasp_learner"
 # learner.yaml parameters that mean the same here as for `train`.
@@ -96,16 +96,16 @@ class EvaluateNode(Node):
 
 
 def _load_run(run_dir: Path) -> tuple[dict, dict]:
-    """The run's config.json and its agent weights.
+    """The run's config and its agent weights.
 
     Raises:
         ValueError: If either is missing or unreadable.
     """
     try:
-        run = json.loads((run_dir / "config.json").read_text())
+        run = read_json(run_dir, CONFIG_FILE)
         preset, hyperparameters = run["preset"], run["hyperparameters"]
     except (OSError, ValueError, KeyError, TypeError) as error:
-        raise ValueError(f"cannot evaluate {run_dir}: config.json: {error}") from None
+        raise ValueError(f"cannot evaluate {run_dir}: {CONFIG_FILE}: {error}") from None
     try:
         state = torch.load(run_dir / AGENT_FILE, weights_only=True)
     except Exception as error:  # torch raises many kinds for a missing or corrupt file
@@ -302,8 +302,8 @@ def main(args: list[str] | None = None) -> int:
                 node, node.namespaces[0], spec.max_episode_steps + 16, node.camera_timeout
             )
             recorder.wait_for_camera()
-        manifest_file = run_dir / "manifest.json"
-        manifest = json.loads(manifest_file.read_text()) if manifest_file.is_file() else {}
+        has_manifest = (run_dir / MANIFEST_FILE).is_file()
+        manifest = read_json(run_dir, MANIFEST_FILE) if has_manifest else {}
         publish_manifest(
             node,
             {

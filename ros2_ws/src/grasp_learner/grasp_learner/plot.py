@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-PROGRESS_FILE = "progress.csv"
+from grasp_learner.run_dir import PROGRESS_FILE
+
 DEFAULT_METRIC = "test_success_rate"
 
 

@@ -12,7 +12,6 @@ import argparse
 import csv
 import dataclasses
 import importlib.metadata
-import json
 import os
 import platform
 import subprocess
@@ -37,7 +36,17 @@ from grasp_learner.checkpoint import CheckpointError
 from grasp_learner.config import DDPGHERConfig, make_config
 from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecEnv
-from grasp_learner.trainer import Trainer, checkpoint_file
+from grasp_learner.run_dir import (
+    CONFIG_FILE,
+    MANIFEST_FILE,
+    PROGRESS_FILE,
+    TENSORBOARD_DIR,
+    checkpoint_file,
+    new_run_dir,
+    read_json,
+    write_json,
+)
+from grasp_learner.trainer import Trainer
 
 PACKAGE = "grasp_learner"
 # What a resumed run may change; everything else comes from the run's config.json.
@@ -80,7 +89,7 @@ class TrainNode(Node):
         if self.resume_dir is not None:
             # A resumed run keeps its own hyperparameters; only its length and target can change.
             try:
-                run = json.loads((self.resume_dir / "config.json").read_text())
+                run = read_json(self.resume_dir, CONFIG_FILE)
             except (OSError, ValueError) as error:
                 raise ValueError(f"cannot resume {self.resume_dir}: {error}") from None
             preset, saved = run["preset"], run["hyperparameters"]
@@ -151,18 +160,6 @@ def _git_revision(where: str) -> str | None:
     return result.stdout.strip() or None
 
 
-def _make_run_dir(runs_dir: Path, task: str) -> Path:
-    stamp = time.strftime("%Y%m%d-%H%M%S")
-    for attempt in range(100):
-        run_dir = runs_dir / (f"{stamp}-{task}" + (f"-{attempt}" if attempt else ""))
-        try:
-            run_dir.mkdir(parents=True)
-            return run_dir
-        except FileExistsError:
-            continue
-    raise FileExistsError(f"could not create a new run directory under {runs_dir}")
-
-
 # TensorBoard tags, grouped the usual way: charts/ for outcomes, losses/ for the optimisation.
 _TENSORBOARD_TAGS = {
     "test_success_rate": "charts/test_success_rate",
@@ -185,11 +182,11 @@ class _RunLog:
         from torch.utils.tensorboard import SummaryWriter
 
         self._logger = node.get_logger()
-        self._file = (run_dir / "progress.csv").open("w", newline="")
+        self._file = (run_dir / PROGRESS_FILE).open("w", newline="")
         self._csv = csv.DictWriter(self._file, fieldnames=_PROGRESS_FIELDS, extrasaction="ignore")
         self._csv.writeheader()
         self._csv.writerows(history)
-        self._tensorboard = SummaryWriter(str(run_dir / "tensorboard"))
+        self._tensorboard = SummaryWriter(str(run_dir / TENSORBOARD_DIR))
         self._bar = sys.stderr.isatty()
 
     def progress(self, epoch: int, cycle: int, cycles: int) -> None:
@@ -270,26 +267,25 @@ def main(args: list[str] | None = None) -> int:
         if node.resume_dir is not None:
             run_dir = node.resume_dir
         elif main_rank:
-            run_dir = _make_run_dir(node.runs_dir, spec.task)
-            (run_dir / "config.json").write_text(
-                json.dumps(
-                    {
-                        "preset": node.preset,
-                        "hyperparameters": dataclasses.asdict(node.config),
-                        "task": spec.to_dict(),
-                        "env_namespaces": node.namespaces,
-                        "world_size": node.world_size,
-                    },
-                    indent=2,
-                )
+            run_dir = new_run_dir(node.runs_dir, spec.task)
+            write_json(
+                run_dir,
+                CONFIG_FILE,
+                {
+                    "preset": node.preset,
+                    "hyperparameters": dataclasses.asdict(node.config),
+                    "task": spec.to_dict(),
+                    "env_namespaces": node.namespaces,
+                    "world_size": node.world_size,
+                },
             )
             manifest = _manifest(node, spec)
-            (run_dir / "manifest.json").write_text(json.dumps(manifest, indent=2))
+            write_json(run_dir, MANIFEST_FILE, manifest)
         if parallel is not None and node.resume_dir is None:
             run_dir = Path(parallel.broadcast_object(str(run_dir) if main_rank else None))
         if main_rank:
             if manifest is None:
-                manifest = json.loads((run_dir / "manifest.json").read_text())
+                manifest = read_json(run_dir, MANIFEST_FILE)
             publish_manifest(
                 node,
                 {**manifest, "run_dir": str(run_dir.resolve()), "config": node.config_dict()},

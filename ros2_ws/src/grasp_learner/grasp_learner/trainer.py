@@ -24,6 +24,7 @@ from grasp_learner.config import DDPGHERConfig
 from grasp_learner.ddpg import Actor, DDPGAgent
 from grasp_learner.distributed import DataParallel
 from grasp_learner.her import EpisodeBatch, HerReplayBuffer, RewardFn
+from grasp_learner.run_dir import AGENT_FILE, checkpoint_file
 from grasp_learner.vec_env import EpisodeListener, VecGoalEnv
 
 SEED_BOUND = 2**31 - 1
@@ -35,22 +36,11 @@ CHECKPOINT_FORMAT = "grasp_learner.trainer_checkpoint"
 CHECKPOINT_VERSION = 1
 """Layout version of the trainer checkpoint."""
 
-CHECKPOINT_FILE = "checkpoint.pt"
-"""Name of the full training checkpoint in ``checkpoint_dir``."""
-
-AGENT_FILE = "agent.pt"
-"""Name of the agent-only state (``DDPGAgent.state_dict()``) in ``checkpoint_dir``."""
-
 BUFFER_POLICIES = ("full", "none")
 """What a checkpoint keeps of the replay buffer: every stored episode, or nothing."""
 
 RESUME_MAY_CHANGE = ("n_epochs", "success_target")
 """Config fields that may differ from the checkpoint's on resume: they only decide when to stop."""
-
-
-def checkpoint_file(rank: int = 0) -> str:
-    """Name of a data-parallel learner's checkpoint: each rank keeps its own buffer and RNGs."""
-    return CHECKPOINT_FILE if rank == 0 else f"checkpoint.rank{rank}.pt"
 
 
 class Trainer:
@@ -85,8 +75,9 @@ class Trainer:
     copies and buffer, with its own random streams; the agent averages gradients and normaliser
     statistics over the ranks, so the networks stay identical. Records are the same on every
     rank: success rates are means over the ranks and ``env_steps`` counts all ranks' steps.
-    Each rank checkpoints to its own file (:func:`checkpoint_file`); only rank 0 writes
-    ``agent.pt``. A stop request is honoured by all ranks together at the next cycle boundary.
+    Each rank checkpoints to its own file (:func:`grasp_learner.run_dir.checkpoint_file`); only
+    rank 0 writes ``agent.pt``. A stop request is honoured by all ranks together at the next
+    cycle boundary.
 
     Args:
         env: Environment with ``num_envs == config.n_workers``.
@@ -435,8 +426,8 @@ class Trainer:
     def save(self, directory: Path) -> None:
         """Writes ``checkpoint.pt`` (see :meth:`state_dict`) and ``agent.pt``, each atomically.
 
-        Data-parallel ranks other than 0 write their own checkpoint (:func:`checkpoint_file`)
-        and no ``agent.pt``.
+        Data-parallel ranks other than 0 write their own checkpoint
+        (:func:`grasp_learner.run_dir.checkpoint_file`) and no ``agent.pt``.
 
         Args:
             directory: Where to write; created if missing.

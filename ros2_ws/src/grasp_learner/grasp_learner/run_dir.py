@@ -1,0 +1,73 @@
+"""The files of a run directory: ``train`` writes them; ``evaluate``, ``plot`` and ``--resume``
+read them. This module is the one place their names are spelt::
+
+    runs/<date>-<task>/
+        config.json          preset, hyperparameters, task spec, env namespaces, world size
+        manifest.json        what reproduces the run: seed, package versions, source revision
+        progress.csv         one row per completed epoch
+        checkpoint.pt        everything needed to resume exactly (checkpoint.rank<N>.pt: rank N)
+        agent.pt             the agent alone, for evaluation
+        tensorboard/         TensorBoard event files
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+from typing import Any
+
+CONFIG_FILE = "config.json"
+"""Preset, hyperparameters, task spec, environment namespaces and world size of the run."""
+
+MANIFEST_FILE = "manifest.json"
+"""Seed, task, preset, package versions and source revision: what reproduces the run."""
+
+PROGRESS_FILE = "progress.csv"
+"""One row per completed epoch, the trainer's record."""
+
+CHECKPOINT_FILE = "checkpoint.pt"
+"""The full training checkpoint (of rank 0 of data-parallel learners)."""
+
+AGENT_FILE = "agent.pt"
+"""The agent alone (``DDPGAgent.state_dict()`` and its observation frame), for evaluation."""
+
+TENSORBOARD_DIR = "tensorboard"
+"""TensorBoard event files of the run."""
+
+
+def checkpoint_file(rank: int = 0) -> str:
+    """Name of a data-parallel learner's checkpoint: each rank keeps its own buffer and RNGs."""
+    return CHECKPOINT_FILE if rank == 0 else f"checkpoint.rank{rank}.pt"
+
+
+def new_run_dir(runs_dir: Path, task: str) -> Path:
+    """A new, empty run directory ``<runs_dir>/<date>-<time>-<task>[-N]``.
+
+    Raises:
+        FileExistsError: If no free name was found.
+    """
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    for attempt in range(100):
+        run_dir = runs_dir / (f"{stamp}-{task}" + (f"-{attempt}" if attempt else ""))
+        try:
+            run_dir.mkdir(parents=True)
+            return run_dir
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"could not create a new run directory under {runs_dir}")
+
+
+def read_json(run_dir: Path, name: str) -> Any:
+    """The JSON file ``name`` of a run directory.
+
+    Raises:
+        OSError: If it cannot be read.
+        ValueError: If it is not JSON.
+    """
+    return json.loads((Path(run_dir) / name).read_text())
+
+
+def write_json(run_dir: Path, name: str, data: Any) -> None:
+    """Writes ``data`` as the JSON file ``name`` of a run directory."""
+    (Path(run_dir) / name).write_text(json.dumps(data, indent=2))
