@@ -29,7 +29,7 @@ from rclpy.utilities import remove_ros_args
 from sensor_msgs.msg import Image
 
 from grasp_bag.images import hstack_frames, write_png
-from grasp_interface import contract
+from grasp_interface import contract, messages
 from grasp_interface.params import load_defaults
 from grasp_interface.process import init_ros
 from grasp_learner.checkpoint import CheckpointError
@@ -114,12 +114,15 @@ def _load_run(run_dir: Path) -> tuple[dict, dict]:
 
 
 def _rgb(msg: Image) -> np.ndarray:
-    """An ``rgb8`` or ``bgr8`` image message as an (H, W, 3) uint8 array."""
-    if msg.encoding not in ("rgb8", "bgr8"):
-        raise EnvProtocolError(f"camera sends '{msg.encoding}' images; expected rgb8 or bgr8")
-    rows = np.frombuffer(bytes(msg.data), dtype=np.uint8).reshape(msg.height, msg.step)
-    pixels = rows[:, : 3 * msg.width].reshape(msg.height, msg.width, 3)
-    return pixels[..., ::-1].copy() if msg.encoding == "bgr8" else pixels.copy()
+    """An ``rgb8`` or ``bgr8`` image message as an (H, W, 3) uint8 array.
+
+    Raises:
+        EnvProtocolError: If the camera sends another encoding or malformed images.
+    """
+    try:
+        return messages.rgb_from_image(msg)
+    except ValueError as error:
+        raise EnvProtocolError(f"camera sends {error}") from None
 
 
 class _FrameRecorder:
@@ -132,11 +135,6 @@ class _FrameRecorder:
 
     def __init__(self, node: Node, namespace: str, depth: int, timeout: float) -> None:
         self.timeout = timeout
-        self.topic = (
-            f"{namespace.rstrip('/')}/{contract.RGB_IMAGE.name}"
-            if namespace
-            else contract.RGB_IMAGE.name
-        )
         self._node = rclpy.create_node(
             "evaluator_camera", namespace=node.get_namespace(), context=node.context
         )
@@ -146,7 +144,9 @@ class _FrameRecorder:
             history=HistoryPolicy.KEEP_LAST,
             depth=depth,
         )
-        self._subscription = self._node.create_subscription(Image, self.topic, self._on_image, qos)
+        self._subscription = contract.create_subscription(
+            self._node, contract.RGB_IMAGE, self._on_image, namespace, qos
+        )
         self._executor = SingleThreadedExecutor(context=node.context)
         self._executor.add_node(self._node)
         self.frames: list[np.ndarray] = []

@@ -32,9 +32,7 @@ class EpisodeEvents:
         self._node = node
         self._namespaces = [namespace.strip("/") for namespace in namespaces]
         self._task = task
-        self._publisher = node.create_publisher(
-            EpisodeEvent, contract.EPISODE_EVENTS.name, contract.EVENT_QOS
-        )
+        self._publisher = contract.create_publisher(node, contract.EPISODE_EVENTS)
         self._episodes = [0] * len(namespaces)
         self._seeds: list[int] = [-1] * len(namespaces)
 
@@ -79,6 +77,6 @@ def publish_manifest(node: Node, manifest: dict[str, Any]) -> Any:
     The publisher is transient-local, so a recorder that starts later still receives it. Keep
     the returned publisher alive for as long as the manifest should be offered.
     """
-    publisher = node.create_publisher(String, contract.RUN_MANIFEST.name, contract.LATCHED_QOS)
+    publisher = contract.create_publisher(node, contract.RUN_MANIFEST)
     publisher.publish(String(data=json.dumps(manifest, sort_keys=True)))
     return publisher

@@ -54,10 +54,6 @@ def _on_observation(remote: _Remote, msg: GoalObservation) -> None:
         remote.answer = msg
 
 
-def _join(namespace: str, name: str) -> str:
-    return f"{namespace.rstrip('/')}/{name}" if namespace else name
-
-
 class RosVecEnv:
     """Drives ``len(namespaces)`` environments in lockstep through one ROS node.
 
@@ -100,21 +96,23 @@ class RosVecEnv:
         node = self._node
         remote = _Remote(
             namespace=namespace,
-            command_pub=node.create_publisher(
-                ArmCommand, _join(namespace, contract.COMMAND.name), contract.CONTROL_QOS
-            ),
+            command_pub=contract.create_publisher(node, contract.COMMAND, namespace),
             observation_sub=None,
-            reset_client=node.create_client(Reset, _join(namespace, contract.RESET.name)),
-            spec_client=node.create_client(GetTaskSpec, _join(namespace, contract.TASK_SPEC.name)),
+            reset_client=self._client(contract.RESET, namespace),
+            spec_client=self._client(contract.TASK_SPEC, namespace),
         )
-
-        remote.observation_sub = node.create_subscription(
-            GoalObservation,
-            _join(namespace, contract.OBSERVATION.name),
+        remote.observation_sub = contract.create_subscription(
+            node,
+            contract.OBSERVATION,
             lambda msg, remote=remote: _on_observation(remote, msg),
-            contract.CONTROL_QOS,
+            namespace,
         )
         return remote
+
+    def _client(self, service: contract.Endpoint, namespace: str):
+        return self._node.create_client(
+            service.type, contract.join_namespace(namespace, service.name)
+        )
 
     def _describe(self, remote: _Remote) -> str:
         name = remote.namespace or self._node.get_namespace()

@@ -46,11 +46,9 @@ from grasp_learner.run_dir import (
     read_json,
     write_json,
 )
-from grasp_learner.trainer import Trainer
+from grasp_learner.trainer import RESUME_MAY_CHANGE, Trainer
 
 PACKAGE = "grasp_learner"
-# What a resumed run may change; everything else comes from the run's config.json.
-RESUMABLE_CHANGES = ("n_epochs", "success_target")
 _PROGRESS_FIELDS = (
     "epoch",
     "test_success_rate",
@@ -104,7 +102,7 @@ class TrainNode(Node):
                 continue
             default = _ros_value(getattr(preset_config, f.name))
             value = self.declare_parameter(f.name, default, dynamic).value
-            if value != default and (not saved or f.name in RESUMABLE_CHANGES):
+            if value != default and (not saved or f.name in RESUME_MAY_CHANGE):
                 overrides[f.name] = value
         self.config = make_config(preset, {**saved, **overrides})
         self.preset = preset
