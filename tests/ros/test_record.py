@@ -11,10 +11,12 @@ from pathlib import Path
 import mcap.reader
 import numpy as np
 import pytest
+from rcl_interfaces.srv import DescribeParameters, GetParameters
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from grasp_bag import read_episodes, read_manifest, read_messages
+from grasp_bag.transport.record import record_parameters
 from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.ros_env import RosVecEnv
 from grasp_msgs.msg import GoalObservation
@@ -191,3 +193,43 @@ def test_a_killed_recorder_loses_at_most_a_second(start_node, rclpy_node, tmp_pa
     assert {e for e, t in ended.items() if t < killed_at - 1_000_000_000} <= set(episodes)
     for number, episode in episodes.items():
         assert episode.complete == (number != cut_episode), episode
+
+
+def _call(node, client, request):
+    import rclpy
+
+    assert client.wait_for_service(timeout_sec=30.0)
+    future = client.call_async(request)
+    rclpy.spin_until_future_complete(node, future, timeout_sec=10.0)
+    assert future.result() is not None, "no answer"
+    return future.result()
+
+
+def test_the_recorder_describes_its_parameters_and_refuses_values_out_of_range(
+    start_node, rclpy_node
+):
+    refused = start_node("grasp_bag", "record", "--ros-args", "-p", "every_n:=0")
+    assert refused.popen.wait(timeout=60) == 2
+    assert "every_n" in refused.output() and "Traceback" not in refused.output()
+
+    recorder = start_node("grasp_bag", "record", "--ros-args", "-p", "topics:=[command, episode]")
+    recorder.wait_for_output("recording 2 topics", timeout=60.0)
+    parameters = record_parameters()
+    described = _call(
+        rclpy_node,
+        rclpy_node.create_client(DescribeParameters, "/recorder/describe_parameters"),
+        DescribeParameters.Request(names=list(parameters)),
+    ).descriptors
+    assert [d.name for d in described] == list(parameters)
+    for descriptor, info in zip(described, parameters.values(), strict=True):
+        expected = info.descriptor(read_only=True)
+        assert descriptor.description == expected.description != ""
+        assert descriptor.read_only
+        assert descriptor.integer_range == expected.integer_range, info.name
+        assert descriptor.floating_point_range == expected.floating_point_range, info.name
+    (topics,) = _call(
+        rclpy_node,
+        rclpy_node.create_client(GetParameters, "/recorder/get_parameters"),
+        GetParameters.Request(names=["topics"]),
+    ).values
+    assert list(topics.string_array_value) == ["command", "episode"]

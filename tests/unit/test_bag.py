@@ -33,9 +33,16 @@ from grasp_bag import (
     type_hash,
 )
 from grasp_bag import cli as bag_cli
-from grasp_bag.transport.record import EpisodeTracker, episode_selector
+from grasp_bag.transport.record import (
+    DEFAULT_TOPICS,
+    EpisodeTracker,
+    environment_topics,
+    episode_selector,
+    record_parameters,
+)
 from grasp_interface import contract
-from grasp_msgs.msg import EpisodeEvent, EpisodeSummary, GoalObservation, TactileState
+from grasp_interface.params import load_defaults
+from grasp_msgs.msg import ArmCommand, EpisodeEvent, EpisodeSummary, GoalObservation, TactileState
 
 ROOT = Path(__file__).resolve().parents[2]
 MSG_DIR = ROOT / "ros2_ws" / "src" / "grasp_msgs" / "msg"
@@ -599,3 +606,36 @@ def test_tracker_closes_an_ended_episode_whose_summary_never_comes():
     assert [e.episode for e in run.finished] == [0]
     run.tracker.poll(run.t + 11 * STEP_NS)
     assert [e.episode for e in run.finished] == [0, 1]
+
+
+# -- what the recorder subscribes to and how it is configured ----------------------------------
+
+
+def test_the_recorded_topics_come_from_the_contract():
+    # The parameter file names no topic: the contract's table is the one list.
+    assert load_defaults("grasp_bag", "record.yaml")["topics"] == []
+    recorded = [e.name for e in contract.ENDPOINTS if e.recorded]
+    assert record_parameters()["topics"].default == recorded
+    assert list(DEFAULT_TOPICS) == recorded
+    command, image = environment_topics(["command", "camera/color/image_raw"])
+    assert (command.type, command.qos) == (ArmCommand, contract.CONTROL_QOS)
+    assert (image.type, image.qos) == (Image, contract.SENSOR_QOS)
+    # The learner's own topics are followed once, in its namespace, not per environment.
+    with pytest.raises(ValueError, match=r"unknown topics \['odometry', 'episode_events'\]"):
+        environment_topics(["odometry", "episode_events", "command"])
+
+
+def test_every_record_parameter_is_described_and_every_number_ranged():
+    parameters = record_parameters()
+    assert set(parameters) == set(load_defaults("grasp_bag", "record.yaml"))
+    for info in parameters.values():
+        descriptor = info.descriptor(read_only=True)
+        assert descriptor.description == info.description and len(info.description) > 20
+        assert descriptor.read_only
+        if isinstance(info.default, int | float) and not isinstance(info.default, bool):
+            assert descriptor.integer_range or descriptor.floating_point_range, info.name
+    every_n = parameters["every_n"].descriptor().integer_range[0]
+    assert (every_n.from_value, every_n.to_value) == (1, 2**63 - 1)
+    flush = parameters["flush_period"].descriptor().floating_point_range[0]
+    assert 0.0 < flush.from_value <= parameters["flush_period"].default
+    assert parameters["max_episodes_per_file"].description.startswith("Start a new file")

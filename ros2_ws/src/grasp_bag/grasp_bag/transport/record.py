@@ -1,9 +1,10 @@
 """``record``: records episodes, as they go over the topics, into rosbag2-compatible MCAP bags.
 
 The node subscribes (serialised, ``raw=True``) to the configured topics of each environment
-namespace, and to the learner's ``episode_events`` and ``run_manifest``. It keeps what belongs to
-the selected episodes (all, every n-th, or evaluation only), with the receive time as log time and
-the publisher's source timestamp as publish time, and writes it with
+namespace (by default every one that :mod:`grasp_interface.contract` marks recorded; types and
+QoS come from there too), and to the learner's ``episode_events`` and ``run_manifest``. It keeps
+what belongs to the selected episodes (all, every n-th, or evaluation only), with the receive
+time as log time and the publisher's source timestamp as publish time, and writes it with
 :class:`grasp_bag.BagWriter` to ``<output_dir>/<bag_name>`` (by default under the run
 directory the manifest names).
 
@@ -26,45 +27,41 @@ import json
 import signal
 import sys
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import rclpy
-from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import ParameterDescriptor
-from rclpy.executors import ExternalShutdownException
+from rclpy.callback_groups import CallbackGroup
+from rclpy.exceptions import ParameterException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
-from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import String
 
 from grasp_bag import BagError, BagWriter, EpisodeInfo, type_name_of
 from grasp_bag.storage.common import PHASES
 from grasp_interface import contract
 from grasp_interface.lockstep import SubscriptionWaiter
-from grasp_interface.params import load_defaults
+from grasp_interface.params import ParameterInfo, load_parameters
 from grasp_interface.process import init_ros
-from grasp_msgs.msg import ArmCommand, EpisodeEvent, EpisodeSummary, GoalObservation, TactileState
+from grasp_msgs.msg import EpisodeEvent, EpisodeSummary, GoalObservation
 
 PACKAGE = "grasp_bag"
+PARAMETER_FILE = "record.yaml"
 EPISODE_MODES = ("all", "every_n", "eval")
-# What each environment topic carries and how its publisher offers it.
-TOPICS: dict[str, tuple[type, QoSProfile]] = {
-    contract.COMMAND.name: (ArmCommand, contract.CONTROL_QOS),
-    contract.OBSERVATION.name: (GoalObservation, contract.CONTROL_QOS),
-    contract.JOINT_STATES.name: (JointState, contract.STATE_QOS),
-    contract.TACTILE.name: (TactileState, contract.STATE_QOS),
-    contract.OBJECT_POSE.name: (PoseStamped, contract.STATE_QOS),
-    contract.GOAL_POSE.name: (PoseStamped, contract.STATE_QOS),
-    contract.EPISODE.name: (EpisodeSummary, contract.STATE_QOS),
-    contract.RGB_IMAGE.name: (Image, contract.SENSOR_QOS),
-    contract.RGB_INFO.name: (CameraInfo, contract.SENSOR_QOS),
-    contract.DEPTH_IMAGE.name: (Image, contract.SENSOR_QOS),
-    contract.DEPTH_INFO.name: (CameraInfo, contract.SENSOR_QOS),
+# The learner's own topics, in its namespace: the recorder follows them once, not per environment.
+LEARNER_TOPICS = (contract.EPISODE_EVENTS, contract.RUN_MANIFEST)
+ENVIRONMENT_NAMESPACE_TOPICS: dict[str, contract.Endpoint] = {
+    e.name: e for e in contract.ENDPOINTS if e.kind == "topic" and e not in LEARNER_TOPICS
 }
+"""The topics of an environment's namespace the recorder can subscribe to, by relative name."""
+DEFAULT_TOPICS: tuple[str, ...] = tuple(
+    name for name, e in ENVIRONMENT_NAMESPACE_TOPICS.items() if e.recorded
+)
+"""What the recorder subscribes to in each environment namespace unless ``topics`` says less."""
 # How the episode tracker tells episodes apart, by topic.
 KINDS = {
     contract.OBSERVATION.name: "observation",
@@ -75,6 +72,31 @@ KINDS = {
 # at a few thousand messages per second fills a few dozen per take period.
 RELIABLE_DEPTH = 2000
 BEST_EFFORT_DEPTH = 200
+
+
+def record_parameters() -> dict[str, ParameterInfo]:
+    """The ``record`` node's parameters as ``config/record.yaml`` describes them, with the
+    contract's recorded topics as the default of ``topics`` where the file leaves it empty.
+    """
+    parameters = load_parameters(PACKAGE, PARAMETER_FILE)
+    topics = parameters["topics"]
+    if not topics.default:
+        # A declared [] would be a byte array, and a list of names given later would not match it.
+        parameters["topics"] = replace(topics, default=list(DEFAULT_TOPICS))
+    return parameters
+
+
+def environment_topics(names: Iterable[str]) -> list[contract.Endpoint]:
+    """The contract's endpoints of an environment's topics, by relative name.
+
+    Raises:
+        ValueError: A name is not a topic of an environment's namespace.
+    """
+    names = list(names)
+    unknown = [name for name in names if name not in ENVIRONMENT_NAMESPACE_TOPICS]
+    if unknown:
+        raise ValueError(f"unknown topics {unknown}; known: {sorted(ENVIRONMENT_NAMESPACE_TOPICS)}")
+    return [ENVIRONMENT_NAMESPACE_TOPICS[name] for name in names]
 
 
 def episode_selector(mode: str, every_n: int) -> Callable[[int, int], bool]:
@@ -304,6 +326,19 @@ class EpisodeTracker:
             self._on_finished(window.info())
 
 
+class _TakenByTheRecorder(CallbackGroup):
+    """Keeps an executor off the subscriptions: the recorder takes their messages in batches."""
+
+    def can_execute(self, entity) -> bool:
+        return False
+
+    def beginning_execution(self, entity) -> bool:
+        return False
+
+    def ending_execution(self, entity) -> None:
+        pass
+
+
 @dataclass
 class _Subscribed:
     """What the node does with the messages of one subscription."""
@@ -322,47 +357,42 @@ class RecordNode(Node):
 
     def __init__(self) -> None:
         super().__init__("recorder")
-        for name, value in load_defaults(PACKAGE, "record.yaml").items():
-            self.declare_parameter(name, value, ParameterDescriptor(read_only=True))
+        for info in record_parameters().values():
+            self.declare_parameter(info.name, info.default, info.descriptor(read_only=True))
         param = self._param
         self._output_dir = str(param("output_dir"))
         self._bag_name = str(param("bag_name")) or time.strftime("record_%Y%m%d-%H%M%S")
         self._namespaces = [str(ns) for ns in param("env_namespaces")]
-        topics = [str(t) for t in param("topics")]
-        unknown = [t for t in topics if t not in TOPICS]
-        if unknown:
-            raise ValueError(f"unknown topics {unknown}; known: {sorted(TOPICS)}")
+        topics = environment_topics(str(t) for t in param("topics"))
         self._mode = str(param("episodes"))
         select = episode_selector(self._mode, int(param("every_n")))
         self._max_file_bytes = int(param("max_file_bytes"))
         self._max_episodes = int(param("max_episodes_per_file"))
         self._flush_period = float(param("flush_period"))
         self._take_period = float(param("take_period"))
-        if self._flush_period <= 0 or self._take_period < 0:
-            raise ValueError("flush_period must be > 0 and take_period >= 0")
         self._tracker = EpisodeTracker(
             select,
             self._on_episode,
-            expect_summary=contract.EPISODE.name in topics,
+            expect_summary=contract.EPISODE in topics,
             summary_timeout_ns=int(float(param("summary_timeout")) * 1e9),
         )
 
         self._subscribed: list[_Subscribed] = []
+        self._taken_here = _TakenByTheRecorder()
         for namespace in self._namespaces:
             for topic in topics:
-                message_type, offered = TOPICS[topic]
-                self._subscribe(
-                    message_type,
-                    contract.join_namespace(namespace, topic),
-                    offered,
-                    "env",
-                    namespace=namespace,
-                    kind=KINDS.get(topic, "other"),
-                )
-        self._subscribe(EpisodeEvent, contract.EPISODE_EVENTS.name, contract.EVENT_QOS, "event")
-        self._subscribe(String, contract.RUN_MANIFEST.name, contract.LATCHED_QOS, "manifest")
+                kind = KINDS.get(topic.name, "other")
+                self._subscribe(topic, "env", namespace=namespace, kind=kind)
+        self._subscribe(contract.EPISODE_EVENTS, "event")
+        self._subscribe(contract.RUN_MANIFEST, "manifest")
+        # The executor serves only the parameter services (`ros2 param describe /recorder`),
+        # whenever a request interrupts the wait for messages.
+        self._executor = SingleThreadedExecutor(context=self.context)
+        self._executor.add_node(self)
         self._waiter = SubscriptionWaiter(
-            self.context, [entry.subscription for entry in self._subscribed]
+            self.context,
+            [entry.subscription for entry in self._subscribed],
+            services=list(self.services),
         )
         self._writer: BagWriter | None = None
         self._finished: list[EpisodeInfo] = []
@@ -388,8 +418,10 @@ class RecordNode(Node):
         return self.get_parameter(name).value
 
     def _subscribe(
-        self, message_type: type, topic: str, offered: QoSProfile, role: str, **details: Any
+        self, endpoint: contract.Endpoint, role: str, namespace: str = "", **details: Any
     ) -> None:
+        """Subscribe to ``endpoint`` under ``namespace``, with the QoS its publishers offer."""
+        offered = endpoint.qos
         if role == "manifest":
             qos = offered
         else:
@@ -400,17 +432,23 @@ class RecordNode(Node):
                 history=HistoryPolicy.KEEP_LAST,
                 depth=RELIABLE_DEPTH if reliable else BEST_EFFORT_DEPTH,
             )
-        # Messages are taken through the waiter; the callback only runs if an executor spins.
+        # Messages are taken through the waiter, never by the executor: the callback never runs.
         subscription = self.create_subscription(
-            message_type, topic, lambda data, info: None, qos, raw=True
+            endpoint.type,
+            contract.join_namespace(namespace, endpoint.name),
+            lambda data, info: None,
+            qos,
+            callback_group=self._taken_here,
+            raw=True,
         )
         self._subscribed.append(
             _Subscribed(
                 subscription,
                 subscription.topic_name,
-                type_name_of(message_type),
+                type_name_of(endpoint.type),
                 offered,
                 role,
+                namespace=namespace,
                 **details,
             )
         )
@@ -420,7 +458,9 @@ class RecordNode(Node):
     def run(self) -> None:
         """Record until :attr:`stop_requested` (set by SIGINT/SIGTERM) or shutdown."""
         while rclpy.ok() and not self.stop_requested:
-            ready, _ = self._waiter.wait(timeout_s=0.1)
+            ready, requested = self._waiter.wait(timeout_s=0.1)
+            if requested:
+                self._executor.spin_once(timeout_sec=0.0)
             if ready or self._carry:
                 self._take()
             self._tracker.poll(time.time_ns())
@@ -550,6 +590,7 @@ class RecordNode(Node):
 
     def close(self) -> None:
         """Take what is left, close open episodes and finish the bag."""
+        self._executor.shutdown(timeout_sec=0.0)
         self._take(everything=True)
         self._tracker.close()
         self._store_finished()
@@ -584,7 +625,7 @@ def main(args: list[str] | None = None) -> int:
         node.run()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as error:  # bad parameters: say so in one line
+    except (ValueError, ParameterException) as error:  # bad parameters: say so in one line
         print(f"record: {error}", file=sys.stderr)
         status = 2
     except BagError as error:
