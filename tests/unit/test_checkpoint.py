@@ -18,6 +18,7 @@ import pytest
 import torch
 
 from grasp_learner.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
+from grasp_learner.her import EpisodeBatch
 from grasp_learner.run_dir import AGENT_FILE, CHECKPOINT_FILE
 from grasp_learner.trainer import Trainer
 from grasp_learner.vec_env import InProcessVecEnv
@@ -205,6 +206,49 @@ def test_resume_reproduces_the_uninterrupted_run(
     assert history[:2] == first_history  # restored records, wall times included
     assert records[0]["wall_time"] > first_history[-1]["wall_time"]
     assert load_checkpoint(tmp_path / CHECKPOINT_FILE)["counters"]["epoch"] == 4
+
+
+def recorded_episodes(count: int, seed: int) -> EpisodeBatch:
+    """Episodes as a bag warm start brings them: complete, of the point task's shape."""
+    horizon, rng = PointSpec.max_episode_steps, np.random.default_rng(seed)
+    return EpisodeBatch(
+        obs=rng.uniform(-1, 1, (count, horizon + 1, 2)).astype(np.float32),
+        ag=rng.uniform(-1, 1, (count, horizon + 1, 2)).astype(np.float32),
+        g=rng.uniform(-1, 1, (count, horizon, 2)).astype(np.float32),
+        actions=rng.uniform(-1, 1, (count, horizon, 2)).astype(np.float32),
+    )
+
+
+def test_resume_after_a_warm_start_reproduces_the_uninterrupted_run(tmp_path: Path) -> None:
+    # 6 slots; 3 prefilled episodes, which env_steps does not count, then 8 per epoch: the ring
+    # has wrapped at the save, and its write position is not env_steps // T.
+    sizes = {"n_workers": 2, "buffer_size": 6 * PointSpec.max_episode_steps}
+    prefill = recorded_episodes(3, seed=11)
+    straight = make_trainer(resume_config(**sizes))
+    straight.prefill(prefill, updates=4)
+    straight_history = straight.run()
+
+    first = make_trainer(resume_config(**sizes, n_epochs=2), checkpoint_dir=tmp_path)
+    first.prefill(prefill, updates=4)
+    first.run()
+    assert first.buffer.n_episodes == 6 and first.env_steps // PointSpec.max_episode_steps == 16
+
+    resumed = make_trainer(resume_config(**sizes), checkpoint_dir=tmp_path)
+    resumed.resume(tmp_path / CHECKPOINT_FILE)  # as train --resume: no second prefill
+    history = resumed.run()
+    assert comparable(history) == comparable(straight_history)
+    for name, array in straight.buffer.state_dict().items():
+        np.testing.assert_array_equal(resumed.buffer.state_dict()[name], array, err_msg=name)
+    rng = np.random.default_rng(0)
+    np.testing.assert_array_equal(
+        straight.buffer.sample(64, np.random.default_rng(5)).obs,
+        resumed.buffer.sample(64, np.random.default_rng(5)).obs,
+    )
+    obs = rng.normal(size=(5, 2))
+    np.testing.assert_array_equal(
+        straight.agent.act(obs, obs, True, np.random.default_rng(0)),
+        resumed.agent.act(obs, obs, True, np.random.default_rng(0)),
+    )
 
 
 def test_agent_file_loads_into_an_agent(tmp_path: Path) -> None:

@@ -315,6 +315,33 @@ def test_buffer_ring_overwrites_oldest_and_round_trips() -> None:
     np.testing.assert_array_equal(restored.state_dict()["ag"][:, 0, 0], [100.0, 200.0, 300.0])
 
 
+def test_buffer_round_trip_keeps_the_slots_and_the_write_position() -> None:
+    horizon = 3
+    buffer = make_buffer(horizon, future_p=0.5, buffer_size=3 * horizon)
+    for offset in range(5):  # 5 episodes into 3 slots: wrapped, writing to slot 2 next
+        buffer.store_episodes(line_episode(horizon, 100.0 * offset))
+    state = buffer.state_dict()
+    assert int(state["next_slot"]) == 2 and int(state["n_episodes"]) == 3
+    restored = make_buffer(horizon, future_p=0.5, buffer_size=3 * horizon)
+    restored.load_state_dict(state)
+    for copy in (buffer, restored):
+        copy.store_episodes(line_episode(horizon, 500.0))
+    for original, loaded in zip(
+        buffer.sample(100, np.random.default_rng(8)),
+        restored.sample(100, np.random.default_rng(8)),
+        strict=True,
+    ):
+        np.testing.assert_array_equal(original, loaded)
+    np.testing.assert_array_equal(restored.state_dict()["ag"][:, 0, 0], [300.0, 400.0, 500.0])
+    # Saved by an older version, without the write position: a buffer that is not full still
+    # loads (its write position follows from its size); a full one cannot be put back exactly.
+    partial = make_buffer(horizon, future_p=0.5, buffer_size=10 * horizon)
+    partial.load_state_dict({k: v for k, v in state.items() if k != "next_slot"})
+    assert partial.n_episodes == 3
+    with pytest.raises(ValueError, match="no write position"):
+        restored.load_state_dict({k: v for k, v in state.items() if k != "next_slot"})
+
+
 def test_sample_for_normalizer_draws_relabelled_goals_from_given_episodes() -> None:
     horizon = 4
     buffer = make_buffer(horizon, future_p=1.0)

@@ -180,8 +180,9 @@ class HerReplayBuffer:
         """Returns the stored episodes, oldest first, as numpy arrays (e.g. for ``np.savez``).
 
         Returns:
-            ``obs``, ``ag``, ``g``, ``actions`` with a leading axis of n_episodes, and
-            ``n_episodes`` as a 0-d int64 array.
+            ``obs``, ``ag``, ``g``, ``actions`` with a leading axis of n_episodes,
+            ``n_episodes`` and ``next_slot`` (the ring's write position, where the oldest
+            episode is once the buffer is full) as 0-d int64 arrays.
         """
         start = self._next if self._n_stored == self.capacity else 0
         order = (start + np.arange(self._n_stored)) % self.capacity
@@ -191,22 +192,39 @@ class HerReplayBuffer:
             "g": self._g[order],
             "actions": self._actions[order],
             "n_episodes": np.array(self._n_stored, dtype=np.int64),
+            "next_slot": np.array(self._next, dtype=np.int64),
         }
 
     def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
         """Replaces the contents with episodes saved by :meth:`state_dict`.
 
+        Sampling draws slots, so a buffer of the same capacity gets every episode back into the
+        slot it was in, and its write position with it: it then samples and overwrites exactly
+        as the saved one would have. Into a buffer of another capacity the episodes go oldest
+        first from slot 0.
+
         Args:
             state: The saved buffer, possibly from a buffer of another capacity.
 
         Raises:
-            ValueError: If the saved episodes have other shapes or there are too many.
+            ValueError: If the saved episodes have other shapes or there are too many, or a full
+                buffer was saved without its write position (by an older version).
         """
         n = int(state["n_episodes"])
         if n > self.capacity:
             raise ValueError(f"{n} saved episodes do not fit a buffer of {self.capacity}")
+        start = 0
+        if n == self.capacity:
+            if "next_slot" not in state:
+                raise ValueError(
+                    "the saved replay buffer is full but has no write position (saved by an "
+                    "older version), so its episodes cannot be put back in their slots"
+                )
+            start = int(state["next_slot"])
+            if not 0 <= start < self.capacity:
+                raise ValueError(f"next_slot {start} is outside a buffer of {self.capacity}")
         self._n_stored = 0
-        self._next = 0
+        self._next = start
         self.store_episodes(
             EpisodeBatch(
                 obs=np.asarray(state["obs"]),

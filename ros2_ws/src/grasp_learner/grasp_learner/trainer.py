@@ -33,8 +33,8 @@ SEED_BOUND = 2**31 - 1
 CHECKPOINT_FORMAT = "grasp_learner.trainer_checkpoint"
 """Value of the ``format`` entry that marks a file as a :class:`Trainer` checkpoint."""
 
-CHECKPOINT_VERSION = 1
-"""Layout version of the trainer checkpoint."""
+CHECKPOINT_VERSION = 2
+"""Layout version of the trainer checkpoint (2: the replay buffer keeps its write position)."""
 
 BUFFER_POLICIES = ("full", "none")
 """What a checkpoint keeps of the replay buffer: every stored episode, or nothing."""
@@ -457,7 +457,11 @@ class Trainer:
         if state.get("format") != CHECKPOINT_FORMAT:
             raise CheckpointError(path, "not a trainer checkpoint (no format marker)")
         if state.get("version") != CHECKPOINT_VERSION:
-            raise CheckpointError(path, f"unsupported version {state.get('version')!r}")
+            raise CheckpointError(
+                path,
+                f"checkpoint version {state.get('version')!r}, but this learner reads version "
+                f"{CHECKPOINT_VERSION}; start a new run, or resume with the version that wrote it",
+            )
         current = _config_to_dict(self.config)
         differing = sorted(
             name
@@ -474,7 +478,7 @@ class Trainer:
             self.agent.load_state_dict(state["agent"])
             self.buffer = self._new_buffer()
             if state["buffer"] is not None:
-                self._restore_buffer(tensors_to_arrays(state["buffer"]), state["counters"])
+                self.buffer.load_state_dict(tensors_to_arrays(state["buffer"]))
             rng = state["rng"]
             self.env_rng.bit_generator.state = rng["env"]
             self.action_rng.bit_generator.state = rng["action"]
@@ -488,33 +492,6 @@ class Trainer:
             self.history = [dict(record) for record in state["history"]]
         except (KeyError, TypeError, ValueError, RuntimeError) as error:
             raise CheckpointError(path, f"does not fit this trainer ({error!r})") from error
-
-    def _restore_buffer(self, saved: dict[str, np.ndarray], counters: dict[str, Any]) -> None:
-        """Refills the buffer with saved episodes, in the ring slots they were in.
-
-        The saved episodes are oldest first. Sampling picks slots, so an exact continuation
-        needs each episode back in its slot: a buffer that has wrapped around writes its next
-        episode to slot ``episodes_stored % capacity``, where that oldest one is. Loading the
-        episodes in slot order and then storing the first ``next_slot`` again (unchanged)
-        leaves both the slots and the write position as they were.
-
-        Args:
-            saved: ``HerReplayBuffer.state_dict()`` as numpy arrays.
-            counters: The checkpoint's counters (``env_steps`` gives the episodes stored).
-        """
-        buffer = self.buffer
-        if int(saved["n_episodes"]) < buffer.capacity:
-            buffer.load_state_dict(saved)
-            return
-        episodes_stored = int(counters["env_steps"]) // buffer.T
-        next_slot = episodes_stored % buffer.capacity
-        fields = ("obs", "ag", "g", "actions")
-        by_slot = {name: np.roll(saved[name], next_slot, axis=0) for name in fields}
-        buffer.load_state_dict({**by_slot, "n_episodes": saved["n_episodes"]})
-        if next_slot:
-            buffer.store_episodes(
-                EpisodeBatch(**{name: by_slot[name][:next_slot] for name in fields})
-            )
 
     def _test(self) -> float | None:
         """Success rate of ``n_test_rollouts`` deterministic episodes, spread over the copies.
