@@ -26,6 +26,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
 from grasp_interface import contract
+from grasp_interface.messages import layout_from_msg
 from grasp_msgs.action import Grasp, Move
 from grasp_msgs.msg import ArmCommand, GoalObservation, TactileState
 from grasp_msgs.srv import GetTaskSpec, Reset
@@ -185,6 +186,11 @@ def test_task_spec_describes_the_observation(robot):
     assert spec.observation_stops[-1] == spec.observation_dim
     assert spec.observation_starts[0] == 0
     assert list(spec.observation_starts[1:]) == list(spec.observation_stops[:-1])
+    # Positions are announced in the base frame, so a learner never guesses from names.
+    assert spec.goal_frame_id == contract.BASE_FRAME
+    frames = {field.name: field.frame for field in layout_from_msg(spec)}
+    assert frames["ee_position"] == frames["object_position"] == contract.BASE_FRAME
+    assert set(frames.values()) == {"", contract.BASE_FRAME}
     obs = robot.reset(seed=1)
     assert len(obs.observation) == spec.observation_dim
     assert len(obs.achieved_goal) == len(obs.desired_goal) == spec.goal_dim
@@ -271,9 +277,10 @@ def test_reset_is_seeded_and_takes_options(robot):
     assert list(first.desired_goal) == list(again.desired_goal)
     assert list(first.achieved_goal) == list(again.achieved_goal)
     assert list(robot.reset(seed=12).desired_goal) != list(first.desired_goal)
-    goal = [0.05, -0.05, 0.1]
-    obs = robot.reset(seed=13, goal=goal, object_position=[0.0, 0.1, 0.02])
+    # Base frame: 0.65 m in front of the robot, on (and above) the table top.
+    goal = [0.65, -0.05, 0.1]
+    obs = robot.reset(seed=13, goal=goal, object_position=[0.6, 0.1, 0.02])
     np.testing.assert_allclose(obs.desired_goal, goal)
-    np.testing.assert_allclose(obs.achieved_goal[:2], [0.0, 0.1], atol=1e-3)
+    np.testing.assert_allclose(obs.achieved_goal[:2], [0.6, 0.1], atol=1e-3)
     response = robot.call(robot.reset_client, Reset.Request(seed=1, goal=[0.0, 0.0]))
     assert not response.success and "goal" in response.message

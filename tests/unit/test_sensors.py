@@ -9,10 +9,12 @@ import numpy as np
 import pytest
 
 from grasp_interface.backend import FingerReading
+from grasp_interface.params import load_defaults
 from grasp_sim.camera import Camera
 from grasp_sim.camera_model import FIDELITIES, CameraConfig, camera_intrinsics, linearize_depth
 from grasp_sim.env import GoalEnvCore
 from grasp_sim.physics import PyBullet
+from grasp_sim.pybullet_backend import PyBulletBackend
 from grasp_sim.robot import Panda
 from grasp_sim.rotations import (
     OPTICAL_FROM_BODY,
@@ -344,6 +346,29 @@ def test_rendering_leaves_the_physics_bit_identical() -> None:
             return np.concatenate(states)
 
     np.testing.assert_array_equal(rollout(sensing=True), rollout(sensing=False))
+
+
+def test_backend_camera_is_placed_in_the_base_frame_and_keeps_its_view() -> None:
+    defaults = load_defaults("grasp_sim", "sim.yaml")
+    eye, target = defaults["camera_eye"], defaults["camera_target"]
+    backend = PyBulletBackend("push", "sparse")
+    try:
+        backend.reset(seed=0)
+        model = backend.configure_camera(40, 30, defaults["camera_fov"], eye, target)
+        frame = backend.capture()
+        # The view sim.yaml gave in the world frame before it was given in the base frame.
+        fov = defaults["camera_fov"]
+        world = CameraConfig(position=(0.9, 0.0, 0.6), target=(0.0, 0.0, 0.1), fov_deg=fov, **SMALL)
+        with Camera(backend._env.sim, world) as camera:
+            expected = camera.capture()
+            position, orientation = camera.optical_pose()
+    finally:
+        backend.close()
+    np.testing.assert_allclose(model.position, eye)
+    np.testing.assert_allclose(model.position, position + (0.6, 0.0, 0.0))
+    np.testing.assert_allclose(model.orientation, orientation)  # the frames are not rotated
+    np.testing.assert_array_equal(frame.rgb, expected.rgb)
+    np.testing.assert_array_equal(frame.depth, expected.depth)
 
 
 # --- tactile -------------------------------------------------------------------------------------

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from collections.abc import Iterator
 
@@ -10,10 +11,14 @@ import pytest
 
 from grasp_interface import rewards
 from grasp_interface.backend import InvalidActionError, ResetNeededError
+from grasp_interface.frames import BASE_FRAME
 from grasp_interface.spec import TaskSpec
 from grasp_sim.env import TASKS, GoalEnvCore
+from grasp_sim.frames import WORLD_FRAME, WorldToBase
 from grasp_sim.physics import PyBullet
+from grasp_sim.pybullet_backend import PyBulletBackend
 from grasp_sim.robot import Panda
+from grasp_sim.tactile import TactileSensor
 from grasp_sim.tasks import ObjectTask, PickAndPlace, Push, Reach, Slide
 
 OBS_KEYS = ("observation", "achieved_goal", "desired_goal")
@@ -424,8 +429,10 @@ def test_observation_layout_tiles_the_observation(
     assert layout[-1].stop == env.spec.observation_dim
     for before, after in itertools.pairwise(layout):
         assert before.stop == after.start
-    for name, start, stop, unit in layout:
+    for name, start, stop, unit, frame in layout:
         assert stop > start and unit in ("m", "m/s", "rad", "rad/s"), name
+        # Positions are measured from the world origin; nothing else depends on one.
+        assert frame == (WORLD_FRAME if name.endswith("_position") else ""), name
     fields = {field.name: field for field in layout}
     assert len(fields) == len(layout)
     assert ("finger_width" in fields) is (task == "pick_and_place")
@@ -913,3 +920,111 @@ def test_gripper_request_during_a_physics_failure_fails_and_ends_the_episode(
         env.step(np.zeros(4))
     env.reset(seed=0)
     assert env.gripper_move(0.08, 0.1)
+
+
+# --- the backend: everything in the robot base frame ---------------------------------------------
+
+# The base stands 0.6 m behind the world origin (panda-gym's table-centred frame), not rotated.
+WORLD_ORIGIN_IN_BASE = np.array([0.6, 0.0, 0.0])
+
+
+def test_the_world_origin_lies_0_6_m_in_front_of_the_base(env: GoalEnvCore) -> None:
+    np.testing.assert_array_equal(env.base_position, -WORLD_ORIGIN_IN_BASE)
+    frames = WorldToBase(env.base_position, env.observation_layout(), WORLD_FRAME, 3)
+    np.testing.assert_array_equal(frames.world_origin, WORLD_ORIGIN_IN_BASE)
+    np.testing.assert_array_equal(frames.position(np.zeros(3)), WORLD_ORIGIN_IN_BASE)
+    np.testing.assert_array_equal(frames.position_to_world(WORLD_ORIGIN_IN_BASE), np.zeros(3))
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_backend_serves_the_core_in_the_base_frame(task: str) -> None:
+    rng = np.random.default_rng(4)
+    with GoalEnvCore(task) as core:
+        backend = PyBulletBackend(task, "sparse")
+        try:
+            layout = backend.observation_layout()
+            assert [f[:4] for f in layout] == [f[:4] for f in core.observation_layout()]
+            positions = [f for f in layout if f.frame]
+            assert {f.name for f in positions} == (
+                {"ee_position"} if task == "reach" else {"ee_position", "object_position"}
+            )
+            assert {f.frame for f in positions} == {BASE_FRAME}
+            assert (backend.spec.goal_frame_id, core.spec.goal_frame_id) == (BASE_FRAME, "world")
+            assert dataclasses.replace(backend.spec, goal_frame_id="world") == core.spec
+            shift = np.zeros(core.spec.observation_dim)
+            for field in positions:
+                shift[field.start : field.stop] = WORLD_ORIGIN_IN_BASE
+            results = [(backend.reset(seed=5), core.reset(seed=5))]
+            for _ in range(5):
+                action = rng.uniform(-1.0, 1.0, core.spec.action_dim)
+                base_step, world_step = backend.step(action), core.step(action)
+                assert base_step[1:] == world_step[1:]  # reward, flags and info
+                results.append((base_step[0], world_step[0]))
+            for base, world in results:
+                np.testing.assert_allclose(base["observation"], world["observation"] + shift)
+                for key in ("achieved_goal", "desired_goal"):
+                    np.testing.assert_allclose(base[key], world[key] + WORLD_ORIGIN_IN_BASE)
+            for name, (position, orientation) in backend.poses().items():
+                world_position, world_orientation = core.poses()[name]
+                np.testing.assert_allclose(position, world_position + WORLD_ORIGIN_IN_BASE)
+                np.testing.assert_array_equal(orientation, world_orientation)
+        finally:
+            backend.close()
+
+
+def test_backend_converts_a_physics_failure_observation_once() -> None:
+    backend = PyBulletBackend("push", "sparse")
+    try:
+        backend.reset(seed=0)
+        last, *_ = backend.step(np.zeros(3))
+        backend._env.sim.set_base_pose("object", (0.0, 0.0, -1.0))
+        failed, _, _, truncated, info = backend.step(np.zeros(3))
+        assert truncated and "below the floor" in info["physics_error"]
+        for key in OBS_KEYS:
+            np.testing.assert_array_equal(failed[key], last[key])
+    finally:
+        backend.close()
+
+
+def test_backend_reset_overrides_are_in_the_base_frame() -> None:
+    backend = PyBulletBackend("push", "sparse")
+    try:
+        goal, start = np.array([0.7, -0.1, 0.02]), np.array([0.6, 0.05, 0.02])
+        obs = backend.reset(seed=0, goal=goal, object_position=start)
+        np.testing.assert_allclose(obs["desired_goal"], goal)
+        np.testing.assert_allclose(obs["achieved_goal"], start)
+        np.testing.assert_allclose(backend.poses()["goal"][0], goal)
+        np.testing.assert_allclose(backend._env.poses()["goal"][0], goal - WORLD_ORIGIN_IN_BASE)
+        with pytest.raises(ValueError, match="shape"):
+            backend.reset(None, goal=(0.7, 0.1))
+        with pytest.raises(ValueError, match="finite"):
+            backend.reset(None, object_position=(np.nan, 0.0, 0.02))
+        with pytest.raises(ValueError, match="real numeric"):
+            backend.reset(None, goal=(True, False, True))
+        with pytest.raises(ValueError, match="outside the workspace"):
+            backend.reset(None, object_position=(5.6, 0.0, 0.02))
+    finally:
+        backend.close()
+
+
+def test_backend_tactile_centroids_are_in_the_base_frame() -> None:
+    backend = PyBulletBackend("pick_and_place", "sparse")
+    try:
+        assert all(r.contact_count == 0 for r in backend.tactile())
+        assert all(np.array_equal(r.centroid, np.zeros(3)) for r in backend.tactile())
+        lower_open_gripper_onto_cube(backend)
+        assert backend.gripper_grasp(0.04, 0.05, 40.0, 0.005, 0.005)
+        world = TactileSensor(backend._env.sim).read()
+        base = backend.tactile()
+        for base_reading, world_reading in zip(base, world, strict=True):
+            assert base_reading.contact_count == world_reading.contact_count > 0
+            np.testing.assert_allclose(
+                base_reading.centroid, world_reading.centroid + WORLD_ORIGIN_IN_BASE
+            )
+            np.testing.assert_array_equal(base_reading.lateral_force, world_reading.lateral_force)
+            assert base_reading.normal_force == world_reading.normal_force
+        cube = backend.poses()["object"][0]
+        for reading in base:  # on the cube's faces, in the frame the cube is reported in
+            assert np.linalg.norm(reading.centroid - cube) < 0.04
+    finally:
+        backend.close()

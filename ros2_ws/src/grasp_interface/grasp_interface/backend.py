@@ -6,7 +6,9 @@ interfaces (franka_ros2's joint states, gripper actions and Cartesian velocity i
 serves the same ROS contract through the same node, or through a node of its own that passes the
 conformance suite in ``tests/conformance``. Nothing here needs the simulator.
 
-Units are SI and positions are in the robot base frame (REP-103), as in the messages.
+Units are SI and positions are in the robot base frame
+:data:`~grasp_interface.frames.BASE_FRAME` (REP-103), as in the messages: observations, goals,
+poses, reset overrides, tactile centroids and the camera pose alike.
 """
 
 from __future__ import annotations
@@ -87,7 +89,7 @@ class FingerReading:
         normal_force: Sum of the normal forces in newtons.
         lateral_force: Sum of the lateral friction forces (3,) in newtons.
         centroid: Normal-force-weighted mean (3,) of the contact positions in metres; the plain
-            mean if all normal forces are zero, and zeros without contact.
+            mean if all normal forces are zero, and zeros (not a position) without contact.
 
     A backend reports vectors in the base frame; the simulator's sensors report them in its
     world frame and the backend converts them.
@@ -110,7 +112,9 @@ class RobotBackend(abc.ABC):
 
     @abc.abstractmethod
     def observation_layout(self) -> list[ObservationField]:
-        """Named slices (name, start, stop, unit) of the observation vector."""
+        """Named slices (name, start, stop, unit, frame) of the observation vector; positions
+        are in the base frame.
+        """
 
     @property
     @abc.abstractmethod
@@ -124,7 +128,7 @@ class RobotBackend(abc.ABC):
         goal: Sequence[float] | None = None,
         object_position: Sequence[float] | None = None,
     ) -> Observation:
-        """Start an episode; ``goal``/``object_position`` override the sampled ones."""
+        """Start an episode; ``goal``/``object_position`` (base frame) override the sampled ones."""
 
     @abc.abstractmethod
     def step(self, action: np.ndarray) -> StepResult:
@@ -160,7 +164,9 @@ class RobotBackend(abc.ABC):
 
     @abc.abstractmethod
     def poses(self) -> dict[str, Pose]:
-        """Poses of named things: ``"goal"``, and ``"object"`` for tasks with one."""
+        """Poses of named things in the base frame: ``"goal"``, and ``"object"`` for tasks with
+        one.
+        """
 
     @abc.abstractmethod
     def tactile(self) -> Sequence[FingerReading]:
@@ -175,7 +181,9 @@ class RobotBackend(abc.ABC):
         eye: Sequence[float],
         target: Sequence[float],
     ) -> CameraModel:
-        """Set up the camera; returns its model for ``CameraInfo``."""
+        """Set up the camera looking from ``eye`` at ``target`` (base frame, metres); returns its
+        model for ``CameraInfo`` and the TF tree.
+        """
 
     @abc.abstractmethod
     def capture(self) -> CameraImages:

@@ -31,6 +31,7 @@ from rclpy.subscription import Subscription
 from sensor_msgs.msg import CameraInfo, Image, JointState
 from std_msgs.msg import String
 
+from grasp_interface import frames
 from grasp_msgs.action import Grasp, Move
 from grasp_msgs.msg import (
     ArmCommand,
@@ -41,7 +42,7 @@ from grasp_msgs.msg import (
 )
 from grasp_msgs.srv import GetTaskSpec, Reset
 
-BASE_FRAME = "panda_link0"
+BASE_FRAME = frames.BASE_FRAME
 """The frame of every position, orientation and goal on the contract: the robot base."""
 
 # Lockstep control: every command must arrive and be answered, in order. KEEP_LAST with a depth

@@ -7,12 +7,13 @@ message layout is spelled out once.
 from __future__ import annotations
 
 import array
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 from sensor_msgs.msg import Image
 
-from grasp_interface.spec import TaskSpec
+from grasp_interface.spec import ObservationField, TaskSpec
 from grasp_msgs.msg import GoalObservation
 from grasp_msgs.msg import TaskSpec as TaskSpecMsg
 
@@ -56,14 +57,16 @@ def fill_observation(msg: GoalObservation, obs: dict[str, np.ndarray]) -> GoalOb
     return msg
 
 
-def spec_to_msg(spec, layout: list[tuple[str, int, int, str]] = ()) -> TaskSpecMsg:
+def spec_to_msg(spec: TaskSpec, layout: Sequence[ObservationField] = ()) -> TaskSpecMsg:
     """Convert a :class:`~grasp_interface.spec.TaskSpec` and its observation layout to a message."""
     return TaskSpecMsg(
         control_mode=spec.control_mode,
-        observation_names=[name for name, _, _, _ in layout],
-        observation_starts=[start for _, start, _, _ in layout],
-        observation_stops=[stop for _, _, stop, _ in layout],
-        observation_units=[unit for _, _, _, unit in layout],
+        goal_frame_id=spec.goal_frame_id,
+        observation_names=[field.name for field in layout],
+        observation_starts=[field.start for field in layout],
+        observation_stops=[field.stop for field in layout],
+        observation_units=[field.unit for field in layout],
+        observation_frames=[field.frame for field in layout],
         task=spec.task,
         reward_type=spec.reward_type,
         observation_dim=spec.observation_dim,
@@ -77,10 +80,11 @@ def spec_to_msg(spec, layout: list[tuple[str, int, int, str]] = ()) -> TaskSpecM
     )
 
 
-def spec_from_msg(msg: TaskSpecMsg):
+def spec_from_msg(msg: TaskSpecMsg) -> TaskSpec:
     """Convert a ``TaskSpec`` message back into a :class:`grasp_interface.spec.TaskSpec`."""
     return TaskSpec(
         control_mode=msg.control_mode,
+        goal_frame_id=msg.goal_frame_id,
         task=msg.task,
         reward_type=msg.reward_type,
         observation_dim=msg.observation_dim,
@@ -92,6 +96,25 @@ def spec_from_msg(msg: TaskSpecMsg):
         max_episode_steps=msg.max_episode_steps,
         control_dt=msg.control_dt,
     )
+
+
+def layout_from_msg(msg: TaskSpecMsg) -> list[ObservationField]:
+    """The observation layout a ``TaskSpec`` message announces.
+
+    Raises:
+        ValueError: If the layout arrays differ in length (``zip``'s strict check).
+    """
+    columns = (
+        msg.observation_names,
+        msg.observation_starts,
+        msg.observation_stops,
+        msg.observation_units,
+        msg.observation_frames,
+    )
+    return [
+        ObservationField(name, int(start), int(stop), unit, frame)
+        for name, start, stop, unit, frame in zip(*columns, strict=True)
+    ]
 
 
 def rgb_from_image(msg: Image) -> np.ndarray:

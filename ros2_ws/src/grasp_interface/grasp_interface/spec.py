@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 from grasp_interface import rewards
+from grasp_interface.frames import BASE_FRAME
 
 TIMESTEP = 0.002
 """Physics step in seconds."""
@@ -25,27 +26,35 @@ CONTROL_MODES = ("ee", "joints")
 
 
 class ObservationField(NamedTuple):
-    """A named slice ``[start, stop)`` of an observation vector and the unit of its values."""
+    """A named slice ``[start, stop)`` of an observation vector, its unit and its frame.
+
+    ``frame`` names the frame whose origin a position is measured from (:data:`BASE_FRAME` on
+    the contract); it is empty for quantities that do not depend on an origin (velocities,
+    angles, widths). Every vector is given along the base frame's axes.
+    """
 
     name: str
     start: int
     stop: int
     unit: str
+    frame: str = ""
 
 
-def build_layout(fields: Sequence[tuple[str, int, str]], start: int = 0) -> list[ObservationField]:
+def build_layout(
+    fields: Sequence[tuple[str, int, str, str]], start: int = 0
+) -> list[ObservationField]:
     """Lays named fields out one after the other.
 
     Args:
-        fields: ``(name, size, unit)`` triples in observation order.
+        fields: ``(name, size, unit, frame)`` in observation order.
         start: Index of the first field.
 
     Returns:
         One :class:`ObservationField` per field, contiguous from ``start``.
     """
     layout = []
-    for name, size, unit in fields:
-        layout.append(ObservationField(name, start, start + size, unit))
+    for name, size, unit, frame in fields:
+        layout.append(ObservationField(name, start, start + size, unit, frame))
         start += size
     return layout
 
@@ -84,6 +93,8 @@ class TaskSpec:
         control_dt: Simulated seconds per step.
         control_mode: ``"ee"`` when the action moves the end effector in Cartesian space,
             ``"joints"`` when it moves the 7 arm joints; see :data:`CONTROL_MODES`.
+        goal_frame_id: Frame of the achieved and desired goals (positions):
+            :data:`~grasp_interface.frames.BASE_FRAME` on the contract.
     """
 
     task: str
@@ -97,10 +108,13 @@ class TaskSpec:
     max_episode_steps: int = MAX_EPISODE_STEPS
     control_dt: float = TIMESTEP * N_SUBSTEPS
     control_mode: str = "ee"
+    goal_frame_id: str = BASE_FRAME
 
     def __post_init__(self) -> None:
         rewards.validate_reward_type(self.reward_type)
         validate_control_mode(self.control_mode)
+        if not isinstance(self.goal_frame_id, str):
+            raise ValueError(f"goal_frame_id must be a frame name, got {self.goal_frame_id!r}")
         for name in ("observation_dim", "goal_dim", "action_dim", "max_episode_steps"):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:

@@ -15,10 +15,15 @@ float64 distance_threshold
 uint32 max_episode_steps
 # Control period in seconds.
 float64 control_dt
+# Frame of achieved_goal and desired_goal (positions): "panda_link0", the robot base frame.
+string goal_frame_id
 
 # Layout of the observation vector: entry i spans [observation_starts[i], observation_stops[i])
-# and is named observation_names[i], in observation_units[i].
+# and is named observation_names[i], in observation_units[i]. observation_frames[i] is the frame
+# a position is measured from ("panda_link0"), empty for what has no origin (velocities, angles,
+# widths); every vector is along the base frame's axes.
 string[] observation_names
 uint32[] observation_starts
 uint32[] observation_stops
 string[] observation_units
+string[] observation_frames

@@ -18,18 +18,17 @@
     command_timeout: 0.5
     # Seed of the episode the node starts in (later episodes are seeded by reset requests).
     seed: 0
-    # Frame of all positions: the robot base frame (REP-103: x forward, y left, z up, metres).
-    frame_id: panda_link0
     # Publication rates in Hz of simulated time (at most the 25 Hz control rate; 0 = off).
     joint_state_rate: 25.0
     pose_rate: 25.0
     tactile_rate: 25.0
     # RGB-D camera: rate (0 = off), resolution in pixels, vertical field of view in degrees,
-    # eye and target points in the base frame (metres), frame of the images (optical frame).
+    # eye and target points in the robot base frame panda_link0 (metres), frame of the images
+    # (the optical frame, placed in the base frame on /tf_static where tf2 is installed).
     camera_rate: 0.0
     camera_width: 128
     camera_height: 128
     camera_fov: 60.0
-    camera_eye: [0.9, 0.0, 0.6]
-    camera_target: [0.0, 0.0, 0.1]
+    camera_eye: [1.5, 0.0, 0.6]
+    camera_target: [0.6, 0.0, 0.1]
     camera_frame_id: camera_color_optical_frame

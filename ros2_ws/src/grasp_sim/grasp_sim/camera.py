@@ -2,8 +2,8 @@
 
 It only reads the :class:`~grasp_sim.physics.PyBullet` server, so the physics stays
 bit-identical whether it is used or not. Positions are in the simulator's world frame
-(REP-103: x forward, y left, z up; the origin lies on the table top); quaternions are
-(x, y, z, w).
+(REP-103: x forward, y left, z up; the origin lies on the table top); the backend converts the
+pose to the robot base frame (:mod:`grasp_sim.frames`). Quaternions are (x, y, z, w).
 """
 
 from __future__ import annotations
@@ -81,8 +81,8 @@ class Camera:
     def optical_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Returns the optical frame's position (3,) and quaternion (x, y, z, w) in the world.
 
-        The optical frame (z forward, x right, y down) is the :attr:`frame_id` frame a ROS node
-        publishes as a transform from the world frame.
+        The optical frame (z forward, x right, y down) is the :attr:`frame_id` frame; the sim
+        node publishes its pose, converted to the base frame, on ``/tf_static``.
         """
         return self._position.copy(), self._optical.copy()
 

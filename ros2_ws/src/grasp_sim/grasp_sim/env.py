@@ -26,6 +26,7 @@ from grasp_interface.spec import (
     TaskSpec,
     validate_control_mode,
 )
+from grasp_sim.frames import WORLD_FRAME
 from grasp_sim.physics import PyBullet
 from grasp_sim.robot import Panda
 from grasp_sim.tasks import ObjectTask, PickAndPlace, Push, Reach, Slide, Task
@@ -41,8 +42,11 @@ class GoalEnvCore:
 
     Observations are dictionaries with float64 vectors under ``"observation"``,
     ``"achieved_goal"`` and ``"desired_goal"``; :meth:`observation_layout` names the slices of
-    ``"observation"``. Episodes are truncated after ``spec.max_episode_steps`` steps and never
-    terminate early. The simulation runs at 500 Hz and is controlled at 25 Hz.
+    ``"observation"``. Positions (and goals, poses and reset overrides) are in the simulator's
+    world frame :data:`~grasp_sim.frames.WORLD_FRAME`; the backend
+    (:class:`grasp_sim.pybullet_backend.PyBulletBackend`) serves them in the robot base frame.
+    Episodes are truncated after ``spec.max_episode_steps`` steps and never terminate early. The
+    simulation runs at 500 Hz and is controlled at 25 Hz.
 
     Two command paths drive the robot:
 
@@ -99,6 +103,7 @@ class GoalEnvCore:
             distance_threshold=task_cls.distance_threshold,
             control_dt=self._sim.dt,
             control_mode=control_mode,
+            goal_frame_id=WORLD_FRAME,
         )
         self._rng = np.random.default_rng()
         self._obs: Observation = {}
@@ -128,6 +133,11 @@ class GoalEnvCore:
         return self._sim
 
     @property
+    def base_position(self) -> tuple[float, float, float]:
+        """Position of the robot base in the world frame, metres; the base is not rotated."""
+        return self._robot.base_position
+
+    @property
     def physics_error(self) -> str | None:
         """Why the current episode ended on a physics failure; ``None`` when it did not."""
         return self._physics_error
@@ -136,8 +146,9 @@ class GoalEnvCore:
         """Names the slices of the ``"observation"`` vector.
 
         Returns:
-            ``(name, start, stop, unit)`` entries covering ``[0, spec.observation_dim)`` without
-            gaps; all quantities are in the world frame.
+            ``(name, start, stop, unit, frame)`` entries covering ``[0, spec.observation_dim)``
+            without gaps; positions are in the world frame (``frame`` is
+            :data:`~grasp_sim.frames.WORLD_FRAME`).
         """
         return self._task.observation_layout()
 
@@ -152,9 +163,9 @@ class GoalEnvCore:
         Args:
             seed: Reseeds the random generator when given; ``None`` continues the current one.
                 The same seed and the same actions reproduce an episode bit for bit.
-            goal: Replaces the sampled goal, shape ``(goal_dim,)``, metres.
-            object_position: Replaces the sampled object start position (3,) in metres, for
-                tasks with an object; the object starts upright and at rest there.
+            goal: Replaces the sampled goal, shape ``(goal_dim,)``, metres, world frame.
+            object_position: Replaces the sampled object start position (3,) in metres (world
+                frame), for tasks with an object; the object starts upright and at rest there.
 
         Returns:
             The first observation.
@@ -163,14 +174,16 @@ class GoalEnvCore:
             ValueError: If an override has the wrong shape, is not finite, or (for the object)
                 lies outside the workspace or the task has no object.
         """
-        goal_array = self._validate_point("goal", goal, self._spec.goal_dim)
-        object_array = self._validate_point("object_position", object_position, 3)
+        goal_array = self.validate_point("goal", goal, self._spec.goal_dim)
+        object_array = self.validate_point("object_position", object_position, 3)
         if object_array is not None:
             if not isinstance(self._task, ObjectTask):
                 raise ValueError(f"task {self._spec.task!r} has no object to place")
             if not self._task.object_in_bounds(object_array):
+                # No numbers: the caller may have given them in another frame.
                 raise ValueError(
-                    f"object_position {object_array.tolist()} lies outside the workspace"
+                    "object_position lies outside the workspace (too far from the table, or "
+                    "below the floor)"
                 )
         if seed is not None:
             self._rng = np.random.default_rng(seed)
@@ -312,7 +325,9 @@ class GoalEnvCore:
         return robot.arm_joint_low.copy(), robot.arm_joint_high.copy(), robot.MAX_FINGER_WIDTH
 
     def ee_pose(self) -> Pose:
-        """Queries the end-effector pose: position (3,) in metres and quaternion (x, y, z, w)."""
+        """Queries the end-effector pose: position (3,) in metres (world frame) and quaternion
+        (x, y, z, w).
+        """
         return self._robot.ee_pose()
 
     def poses(self) -> dict[str, Pose]:
@@ -454,9 +469,14 @@ class GoalEnvCore:
         return array.astype(np.float64, copy=False)
 
     @staticmethod
-    def _validate_point(
+    def validate_point(
         name: str, values: Sequence[float] | np.ndarray | None, size: int
     ) -> np.ndarray | None:
+        """Checks a reset override: ``None``, or ``size`` finite numbers (a float64 copy).
+
+        Raises:
+            ValueError: If the override has the wrong shape or type, or is not finite.
+        """
         if values is None:
             return None
         try:

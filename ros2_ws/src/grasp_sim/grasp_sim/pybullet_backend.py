@@ -1,7 +1,12 @@
-"""The simulated Franka Panda: :class:`grasp_sim.env.GoalEnvCore` with camera and tactile."""
+"""The simulated Franka Panda: :class:`grasp_sim.env.GoalEnvCore` with camera and tactile.
+
+The core works in the simulator's world frame; everything this backend returns or accepts is in
+the robot base frame, converted here once per value (:mod:`grasp_sim.frames`).
+"""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
@@ -16,27 +21,37 @@ from grasp_interface.backend import (
     RobotBackend,
     StepResult,
 )
-from grasp_interface.spec import TaskSpec
+from grasp_interface.frames import BASE_FRAME
+from grasp_interface.spec import ObservationField, TaskSpec
 from grasp_sim.camera import Camera
 from grasp_sim.camera_model import CameraConfig
 from grasp_sim.env import GoalEnvCore
+from grasp_sim.frames import WorldToBase
 from grasp_sim.tactile import TactileSensor
 
 
 class PyBulletBackend(RobotBackend):
-    """One PyBullet world serving one task."""
+    """One PyBullet world serving one task, in the robot base frame."""
 
     def __init__(self, task: str, reward_type: str, control_mode: str = "ee") -> None:
         self._env = GoalEnvCore(task=task, reward_type=reward_type, control_mode=control_mode)
+        core_spec = self._env.spec
+        self._frames = WorldToBase(
+            self._env.base_position,
+            self._env.observation_layout(),
+            core_spec.goal_frame_id,
+            core_spec.goal_dim,
+        )
+        self._spec = dataclasses.replace(core_spec, goal_frame_id=BASE_FRAME)
         self._tactile = TactileSensor(self._env.sim)
         self._camera: Camera | None = None
 
     @property
     def spec(self) -> TaskSpec:
-        return self._env.spec
+        return self._spec
 
-    def observation_layout(self) -> list[tuple[str, int, int, str]]:
-        return self._env.observation_layout()
+    def observation_layout(self) -> list[ObservationField]:
+        return list(self._frames.layout)
 
     @property
     def step_count(self) -> int:
@@ -48,13 +63,27 @@ class PyBulletBackend(RobotBackend):
         goal: Sequence[float] | None = None,
         object_position: Sequence[float] | None = None,
     ) -> Observation:
-        return self._env.reset(seed=seed, goal=goal, object_position=object_position)
+        frames, goal_dim = self._frames, self._spec.goal_dim
+        goal_array = GoalEnvCore.validate_point("goal", goal, goal_dim)
+        object_array = GoalEnvCore.validate_point("object_position", object_position, 3)
+        obs = self._env.reset(
+            seed=seed,
+            goal=None if goal_array is None else frames.goal_to_world(goal_array),
+            object_position=None
+            if object_array is None
+            else frames.position_to_world(object_array),
+        )
+        return frames.observation(obs)
 
     def step(self, action: np.ndarray) -> StepResult:
-        return self._env.step(action)
+        return self._to_base(self._env.step(action))
 
     def step_joint_targets(self, positions: np.ndarray, finger_width: float | None) -> StepResult:
-        return self._env.step_joint_targets(positions, finger_width)
+        return self._to_base(self._env.step_joint_targets(positions, finger_width))
+
+    def _to_base(self, result: StepResult) -> StepResult:
+        obs, reward, terminated, truncated, info = result
+        return self._frames.observation(obs), reward, terminated, truncated, info
 
     def command_limits(self) -> tuple[np.ndarray, np.ndarray, float]:
         return self._env.command_limits()
@@ -74,10 +103,19 @@ class PyBulletBackend(RobotBackend):
         return self._env.joint_state()
 
     def poses(self) -> dict[str, Pose]:
-        return self._env.poses()
+        return {
+            name: (self._frames.position(position), orientation)
+            for name, (position, orientation) in self._env.poses().items()
+        }
 
     def tactile(self) -> Sequence[FingerReading]:
-        return self._tactile.read()
+        # Without contact the centroid is zeros, a "no position" that must stay zeros.
+        return tuple(
+            dataclasses.replace(reading, centroid=self._frames.position(reading.centroid))
+            if reading.contact_count
+            else reading
+            for reading in self._tactile.read()
+        )
 
     def configure_camera(
         self,
@@ -87,8 +125,13 @@ class PyBulletBackend(RobotBackend):
         eye: Sequence[float],
         target: Sequence[float],
     ) -> CameraModel:
+        frames = self._frames
         config = CameraConfig(
-            width=width, height=height, fov_deg=fov_deg, position=tuple(eye), target=tuple(target)
+            width=width,
+            height=height,
+            fov_deg=fov_deg,
+            position=tuple(frames.position_to_world(np.asarray(eye, dtype=np.float64))),
+            target=tuple(frames.position_to_world(np.asarray(target, dtype=np.float64))),
         )
         self._camera = Camera(self._env.sim, config)
         intrinsics = self._camera.intrinsics()
@@ -98,7 +141,7 @@ class PyBulletBackend(RobotBackend):
             height=height,
             k=tuple(float(v) for v in np.ravel(intrinsics.k)),
             p=tuple(float(v) for v in np.ravel(intrinsics.p)),
-            position=tuple(float(v) for v in position),
+            position=tuple(float(v) for v in frames.position(position)),
             orientation=tuple(float(v) for v in orientation),
         )
 

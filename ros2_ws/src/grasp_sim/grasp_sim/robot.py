@@ -7,7 +7,9 @@ from collections.abc import Sequence
 import numpy as np
 
 from grasp_interface.backend import JointState
+from grasp_interface.frames import NO_FRAME
 from grasp_interface.spec import ObservationField, build_layout, validate_control_mode
+from grasp_sim.frames import WORLD_FRAME
 from grasp_sim.physics import PyBullet
 
 
@@ -36,12 +38,13 @@ class Panda:
     observation, the achieved goal and the next action all share one physics query.
 
     All positions and velocities are in the world frame (REP-103: x forward, y left, z up), whose
-    origin lies on the table top surface; the robot base stands at ``base_position``.
+    origin lies on the table top surface; the robot base stands at ``base_position``, not rotated
+    (see :mod:`grasp_sim.frames` for the base frame the contract uses).
 
     Args:
         sim: Physics server to load the robot into.
         block_gripper: Whether the fingers stay closed and the action has no gripper component.
-        base_position: Position of the fixed base.
+        base_position: Position of the fixed base in the world frame.
         workspace_low: Lower corner of the box end-effector targets are clipped to.
         workspace_high: Upper corner of the box end-effector targets are clipped to.
         control_mode: ``"ee"`` or ``"joints"``.
@@ -67,12 +70,13 @@ class Panda:
     MAX_FINGER_WIDTH = 0.08
     WORKSPACE_LOW = (-0.3, -0.3, 0.0)
     WORKSPACE_HIGH = (0.3, 0.3, 0.4)
+    BASE_POSITION = (-0.6, 0.0, 0.0)
 
     def __init__(
         self,
         sim: PyBullet,
         block_gripper: bool = True,
-        base_position: Sequence[float] = (-0.6, 0.0, 0.0),
+        base_position: Sequence[float] = BASE_POSITION,
         workspace_low: Sequence[float] = WORKSPACE_LOW,
         workspace_high: Sequence[float] = WORKSPACE_HIGH,
         control_mode: str = "ee",
@@ -87,6 +91,7 @@ class Panda:
                 f"workspace bounds must be 3-vectors with low < high, got {workspace_low} and "
                 f"{workspace_high}"
             )
+        self.base_position = tuple(float(v) for v in base_position)
         self._controlled = self.ARM_JOINTS if block_gripper else self.JOINTS
         sim.load_urdf(
             self.BODY_NAME,
@@ -131,12 +136,12 @@ class Panda:
             block_gripper: Whether the gripper is blocked (no finger width in the observation).
 
         Returns:
-            ``ee_position`` (m) and ``ee_linear_velocity`` (m/s), world frame, then
+            ``ee_position`` (m, world frame) and ``ee_linear_velocity`` (m/s), then
             ``finger_width`` (m) when the gripper is not blocked.
         """
-        fields = [("ee_position", 3, "m"), ("ee_linear_velocity", 3, "m/s")]
+        fields = [("ee_position", 3, "m", WORLD_FRAME), ("ee_linear_velocity", 3, "m/s", NO_FRAME)]
         if not block_gripper:
-            fields.append(("finger_width", 1, "m"))
+            fields.append(("finger_width", 1, "m", NO_FRAME))
         return build_layout(fields)
 
     @property

@@ -81,7 +81,6 @@ class SimNode(Node):
         self._mode = param("mode")
         if self._mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got '{self._mode}'")
-        self._frame_id = param("frame_id")
         self._backend = backend or make_backend(
             param("task"), param("reward_type"), param("control_mode")
         )
@@ -376,7 +375,7 @@ class SimNode(Node):
     ) -> GoalObservation:
         msg = GoalObservation()
         msg.header.stamp = self.get_clock().now().to_msg()
-        msg.header.frame_id = self._frame_id
+        msg.header.frame_id = contract.BASE_FRAME
         msg.episode = self._episode
         msg.step = self._backend.step_count
         msg.command_seq = seq
@@ -414,7 +413,7 @@ class SimNode(Node):
     def _pose_msg(self, stamp, position, orientation) -> PoseStamped:
         msg = PoseStamped()
         msg.header.stamp = stamp
-        msg.header.frame_id = self._frame_id
+        msg.header.frame_id = contract.BASE_FRAME
         p, q = msg.pose.position, msg.pose.orientation
         p.x, p.y, p.z = (float(v) for v in position)
         q.x, q.y, q.z, q.w = (float(v) for v in orientation)
@@ -423,7 +422,7 @@ class SimNode(Node):
     def _publish_tactile(self, stamp) -> None:
         msg = TactileState()
         msg.header.stamp = stamp
-        msg.header.frame_id = self._frame_id
+        msg.header.frame_id = contract.BASE_FRAME
         for reading in self._backend.tactile():
             finger = FingerContact(
                 name=reading.name,

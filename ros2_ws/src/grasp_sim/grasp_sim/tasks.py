@@ -1,7 +1,9 @@
 """Goal-conditioned tasks: the scene, the goal and what counts as achieving it.
 
-All positions are in the world frame (REP-103: x forward, y left, z up) whose origin lies on the
-table top surface, 0.6 m in front of the robot base.
+Internally every position is in the simulator's world frame (REP-103: x forward, y left, z up)
+whose origin lies on the table top surface, 0.6 m in front of the robot base. What a backend
+publishes is in the robot base frame ``panda_link0``: base = world + (0.6, 0, 0), the axes being
+the same (see :mod:`grasp_sim.frames`). The ranges below give both.
 """
 
 from __future__ import annotations
@@ -15,7 +17,9 @@ import numpy as np
 
 from grasp_interface import rewards
 from grasp_interface.backend import Pose
+from grasp_interface.frames import NO_FRAME
 from grasp_interface.spec import ObservationField, build_layout
+from grasp_sim.frames import WORLD_FRAME
 from grasp_sim.physics import PyBullet
 from grasp_sim.robot import Panda
 
@@ -118,8 +122,8 @@ class Task(abc.ABC):
         return self._goal.copy()
 
     @classmethod
-    def task_observation_layout(cls) -> list[tuple[str, int, str]]:
-        """The task's own observation fields as ``(name, size, unit)``, in order."""
+    def task_observation_layout(cls) -> list[tuple[str, int, str, str]]:
+        """The task's own observation fields as ``(name, size, unit, frame)``, in order."""
         return []
 
     @classmethod
@@ -127,8 +131,9 @@ class Task(abc.ABC):
         """Names the slices of the full observation (robot part, then task part).
 
         Returns:
-            ``(name, start, stop, unit)`` entries covering the whole observation (the robot's
-            part and then :attr:`observation_dim` task values) without gaps, world frame.
+            ``(name, start, stop, unit, frame)`` entries covering the whole observation (the
+            robot's part and then :attr:`observation_dim` task values) without gaps; positions
+            have the frame :data:`~grasp_sim.frames.WORLD_FRAME`.
         """
         robot = Panda.observation_layout(cls.block_gripper)
         return robot + build_layout(cls.task_observation_layout(), start=robot[-1].stop)
@@ -179,13 +184,14 @@ class Task(abc.ABC):
 class Reach(Task):
     """Move the end effector to a goal position shown by a green ghost sphere.
 
-    Observation (6 values, world frame)::
+    Observation (6 values)::
 
-        [0:3]  ee_position          m
+        [0:3]  ee_position          m     position
         [3:6]  ee_linear_velocity   m/s
 
     The achieved goal is the end-effector position. The goal is sampled uniformly in a 0.3 m
-    cube centred 0.15 m above the table centre: x, y in [-0.15, 0.15], z in [0, 0.3].
+    cube centred 0.15 m above the table centre: x, y in [-0.15, 0.15], z in [0, 0.3] in the world
+    frame; published in the base frame, x in [0.45, 0.75], y in [-0.15, 0.15], z in [0, 0.3].
 
     Args:
         sim: Physics server to build the scene in.
@@ -230,11 +236,12 @@ class Reach(Task):
 class ObjectTask(Task):
     """A task about moving one rigid object (the ``"object"`` body) to a goal position.
 
-    The task observation is the object's state, world frame::
+    The task observation is the object's state::
 
-        object_position          3   m
-        object_euler_xyz         3   rad   roll, pitch, yaw: rotations about the world x, y and
-                                           z axes applied in that order (R = Rz Ry Rx)
+        object_position          3   m     position
+        object_euler_xyz         3   rad   roll, pitch, yaw: rotations about the x, y and z axes
+                                           (the world's and the base's) in that order
+                                           (R = Rz Ry Rx)
         object_linear_velocity   3   m/s
         object_angular_velocity  3   rad/s
 
@@ -268,12 +275,12 @@ class ObjectTask(Task):
         self._object_obs = np.zeros(self.observation_dim)
 
     @classmethod
-    def task_observation_layout(cls) -> list[tuple[str, int, str]]:
+    def task_observation_layout(cls) -> list[tuple[str, int, str, str]]:
         return [
-            ("object_position", 3, "m"),
-            ("object_euler_xyz", 3, "rad"),
-            ("object_linear_velocity", 3, "m/s"),
-            ("object_angular_velocity", 3, "rad/s"),
+            ("object_position", 3, "m", WORLD_FRAME),
+            ("object_euler_xyz", 3, "rad", NO_FRAME),
+            ("object_linear_velocity", 3, "m/s", NO_FRAME),
+            ("object_angular_velocity", 3, "rad/s", NO_FRAME),
         ]
 
     @abc.abstractmethod
@@ -341,17 +348,17 @@ class ObjectTask(Task):
 class Push(ObjectTask):
     """Push a 40 mm cube across the table to a goal on the table; the gripper stays closed.
 
-    Observation (18 values, world frame)::
+    Observation (18 values)::
 
-        [0:3]    ee_position              m
+        [0:3]    ee_position              m      position
         [3:6]    ee_linear_velocity       m/s
-        [6:9]    object_position          m
+        [6:9]    object_position          m      position
         [9:12]   object_euler_xyz         rad
         [12:15]  object_linear_velocity   m/s
         [15:18]  object_angular_velocity  rad/s
 
-    The cube (1 kg) starts at x, y in [-0.15, 0.15] resting on the table (z = 0.02); the goal is
-    sampled from the same square at the same height.
+    The cube (1 kg) starts at x, y in [-0.15, 0.15] (world frame; base frame x in [0.45, 0.75])
+    resting on the table (z = 0.02); the goal is sampled from the same square at the same height.
 
     Args:
         sim: Physics server to build the scene in.
@@ -373,11 +380,11 @@ class Push(ObjectTask):
 class Slide(ObjectTask):
     """Slide a low-friction puck along a long table to a goal beyond the robot's reach.
 
-    Observation (18 values, world frame)::
+    Observation (18 values)::
 
-        [0:3]    ee_position              m
+        [0:3]    ee_position              m      position
         [3:6]    ee_linear_velocity       m/s
-        [6:9]    object_position          m
+        [6:9]    object_position          m      position
         [9:12]   object_euler_xyz         rad
         [12:15]  object_linear_velocity   m/s
         [15:18]  object_angular_velocity  rad/s
@@ -385,7 +392,9 @@ class Slide(ObjectTask):
     The puck is a 1 kg cylinder of 60 mm diameter and 30 mm height with a lateral friction
     coefficient of 0.04; the table is 1.9 m long. The puck starts at x, y in [-0.05, 0.05]
     resting on the table (z = 0.015); the goal lies on the table at x in [0.25, 0.55] and y in
-    [-0.15, 0.15], 0.2 m to 0.6 m ahead of the puck. The gripper stays closed.
+    [-0.15, 0.15], 0.2 m to 0.6 m ahead of the puck. These are world-frame numbers; published in
+    the base frame, the puck starts at x in [0.55, 0.65] and the goal has x in [0.85, 1.15]. The
+    gripper stays closed.
 
     Args:
         sim: Physics server to build the scene in.
@@ -421,12 +430,12 @@ class Slide(ObjectTask):
 class PickAndPlace(Push):
     """Pick up a 40 mm cube and place it at a goal that may be in the air.
 
-    Observation (19 values, world frame)::
+    Observation (19 values)::
 
-        [0:3]    ee_position              m
+        [0:3]    ee_position              m      position
         [3:6]    ee_linear_velocity       m/s
         [6:7]    finger_width             m
-        [7:10]   object_position          m
+        [7:10]   object_position          m      position
         [10:13]  object_euler_xyz         rad
         [13:16]  object_linear_velocity   m/s
         [16:19]  object_angular_velocity  rad/s
@@ -434,7 +443,8 @@ class PickAndPlace(Push):
     The action has a fourth component that opens (+) or closes (-) the fingers. The cube (1 kg)
     starts at x, y in [-0.15, 0.15] on the table; the goal has x, y in [-0.15, 0.15] and its
     centre z in [0.02, 0.22] m, except that with probability :attr:`TABLE_GOAL_PROBABILITY` it
-    lies on the table (z = 0.02).
+    lies on the table (z = 0.02). These are world-frame numbers; published in the base frame, x
+    lies in [0.45, 0.75] for both (y and z are the same).
 
     Args:
         sim: Physics server to build the scene in.
