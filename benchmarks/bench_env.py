@@ -1,12 +1,13 @@
 """Environment steps per second with random actions: grasp_sim against panda-gym.
 
-Measures the in-process :class:`grasp_sim.env.GoalEnvCore` (and its gymnasium wrapper, when
-gymnasium is installed) for every task and, when ``panda_gym`` is importable, the matching
-panda-gym 3 environment (``PandaReach-v3`` ...) in the same process. The environments take turns
-one episode (a reset and 50 steps) at a time, in an order that flips every round, so that other
-load on the machine affects them alike; the table gives the median over rounds of the steps per
-second (reset time included) and the median over rounds of the per-round speed ratio. Both
-simulators advance 20 physics steps of 2 ms per control step and use the same random actions.
+Measures the in-process :class:`grasp_sim.env.GoalEnvCore` (and its gymnasium wrapper, which
+adds the conversion to the robot base frame, when gymnasium is installed) for every task and,
+when ``panda_gym`` is importable, the matching panda-gym 3 environment (``PandaReach-v3`` ...)
+in the same process. The environments take turns one episode (a reset and 50 steps) at a time,
+in an order that flips every round, so that other load on the machine affects them alike; the
+table gives the median over rounds of the steps per second (reset time included) and the median
+over rounds of the per-round speed ratio. Both simulators advance 20 physics steps of 2 ms per
+control step and use the same random actions.
 
 Usage::
 

@@ -3,6 +3,8 @@
 Run with ``./grasp bench ros [--tasks reach push] [--steps 1000] [--rounds 3]``. Both sides
 step the same task with the same random actions; rounds alternate between them so that load
 from elsewhere on the machine hits both alike. Prints steps/s and the ratio ROS / in-process.
+In-process is the backend the node serves (:class:`grasp_sim.pybullet_backend.PyBulletBackend`,
+base-frame observations), so the ratio is what ROS adds.
 """
 
 from __future__ import annotations
@@ -19,13 +21,13 @@ import rclpy
 from ament_index_python.packages import get_package_prefix
 
 from grasp_learner.ros_env import RosVecEnv
-from grasp_sim.env import GoalEnvCore
+from grasp_sim.pybullet_backend import PyBulletBackend
 
 EPISODE = 50
 
 
 def _in_process(task: str, actions: np.ndarray) -> float:
-    env = GoalEnvCore(task=task)
+    env = PyBulletBackend(task=task, reward_type="sparse")
     env.reset(seed=0)
     start = time.perf_counter()
     for i, action in enumerate(actions):

@@ -10,8 +10,10 @@ gymnasium = pytest.importorskip("gymnasium")
 from gymnasium.utils.env_checker import check_env  # noqa: E402
 
 from grasp_interface import rewards  # noqa: E402
+from grasp_interface.frames import BASE_FRAME  # noqa: E402
 from grasp_sim.env import TASKS  # noqa: E402
 from grasp_sim.gym_env import GraspGoalEnv, env_ids, register_envs  # noqa: E402
+from grasp_sim.pybullet_backend import PyBulletBackend  # noqa: E402
 
 ENV_IDS = sorted(env_ids())
 
@@ -104,8 +106,30 @@ def test_episodes_are_truncated_after_50_steps_and_seeded() -> None:
 
 
 def test_reset_options_override_the_goal(push_env: GraspGoalEnv) -> None:
-    obs, _ = push_env.reset(seed=0, options={"goal": [0.1, 0.0, 0.02]})
-    np.testing.assert_array_equal(obs["desired_goal"], [0.1, 0.0, 0.02])
+    # Base-frame numbers, converted to the simulator's world frame and back.
+    obs, _ = push_env.reset(seed=0, options={"goal": [0.7, 0.0, 0.02]})
+    np.testing.assert_allclose(obs["desired_goal"], [0.7, 0.0, 0.02], rtol=0.0, atol=1e-12)
+
+
+def test_observations_are_those_of_the_ros_contract(push_env: GraspGoalEnv) -> None:
+    backend = PyBulletBackend("push", "sparse")
+    try:
+        assert push_env.task_spec == backend.spec
+        assert push_env.task_spec.goal_frame_id == BASE_FRAME
+        results = [(push_env.reset(seed=4)[0], backend.reset(seed=4))]
+        for action in np.random.default_rng(0).uniform(-1.0, 1.0, (5, 3)):
+            gym_step, backend_step = push_env.step(action), backend.step(action)
+            assert gym_step[1:] == backend_step[1:]
+            results.append((gym_step[0], backend_step[0]))
+        for gym_obs, backend_obs in results:
+            for key in gym_obs:
+                np.testing.assert_array_equal(gym_obs[key], backend_obs[key])
+    finally:
+        backend.close()
+    # In the base frame the end effector hovers about 0.64 m in front of the robot, over the
+    # table (the simulator's world origin lies 0.6 m in front of the base).
+    ee = results[0][0]["observation"][:3]
+    assert ee[0] == pytest.approx(0.64, abs=0.01) and ee[2] == pytest.approx(0.2, abs=0.01)
 
 
 def test_render_modes_other_than_none_are_refused() -> None:

@@ -102,6 +102,18 @@ def test_non_finite_distance_is_never_success() -> None:
     assert float(reward) == -1.0
 
 
+def test_success_is_decided_in_one_place(env: GoalEnvCore, monkeypatch: pytest.MonkeyPatch) -> None:
+    # Everything that decides success (the core's step, is_success, the sparse reward that HER
+    # relabels with) goes through rewards.success_from_distance: replacing it changes them all.
+    monkeypatch.setattr(rewards, "success_from_distance", lambda distance, _: distance >= 0.0)
+    far = np.full(3, 10.0)
+    assert rewards.is_success(np.zeros(3), far, 0.05)
+    assert rewards.make_reward_fn("sparse", 0.05)(np.zeros(3), far) == 0.0
+    env.reset(seed=0, goal=far)
+    _, reward, _, _, info = env.step(np.zeros(3))
+    assert info["is_success"] and reward == 0.0
+
+
 def test_make_reward_fn_matches_compute_reward() -> None:
     for reward_type in rewards.REWARD_TYPES:
         reward_fn = rewards.make_reward_fn(reward_type, 0.06)

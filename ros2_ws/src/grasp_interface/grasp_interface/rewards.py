@@ -1,8 +1,10 @@
-"""Goal-conditioned rewards, batched over leading axes.
+"""Goal-conditioned rewards and success, batched over leading axes.
 
 Pure NumPy so that learners can recompute rewards for relabelled goals (hindsight experience
 replay) without a physics engine. Goals are arrays whose last axis holds the goal coordinates;
-any leading axes are batch axes.
+any leading axes are batch axes. The success rule, :func:`success_from_distance`, is written
+here only: the simulator's step, the gymnasium environment and the sparse reward of HER's
+relabelling all use it.
 """
 
 from __future__ import annotations
@@ -65,6 +67,21 @@ def goal_distance(goal_a: ArrayLike, goal_b: ArrayLike) -> np.ndarray:
     return np.asarray(np.linalg.norm(a - b, axis=-1))
 
 
+def success_from_distance(distance: ArrayLike, distance_threshold: float) -> np.ndarray:
+    """Whether goals ``distance`` apart count as reached: within ``distance_threshold``.
+
+    A non-finite distance is never a success.
+
+    Args:
+        distance: Goal distances of any shape.
+        distance_threshold: Success radius in goal units (metres for positions).
+
+    Returns:
+        Booleans of the shape of ``distance``.
+    """
+    return np.asarray(distance) <= distance_threshold
+
+
 def is_success(
     achieved_goal: ArrayLike, desired_goal: ArrayLike, distance_threshold: float
 ) -> np.ndarray:
@@ -80,7 +97,7 @@ def is_success(
     Returns:
         Booleans of the batch shape.
     """
-    return goal_distance(achieved_goal, desired_goal) <= distance_threshold
+    return success_from_distance(goal_distance(achieved_goal, desired_goal), distance_threshold)
 
 
 def compute_reward(
@@ -138,7 +155,7 @@ def reward_from_distance(
 
 def _reward(distance: np.ndarray, reward_type: str, distance_threshold: float) -> np.ndarray:
     if reward_type == "sparse":
-        return np.where(distance <= distance_threshold, 0.0, -1.0)
+        return np.where(success_from_distance(distance, distance_threshold), 0.0, -1.0)
     return -distance
 
 

@@ -406,7 +406,9 @@ class GoalEnvCore:
                 distance_threshold=self._spec.distance_threshold,
             )
         )
-        info["is_success"] = bool(distance <= self._spec.distance_threshold)
+        info["is_success"] = bool(
+            rewards.success_from_distance(distance, self._spec.distance_threshold)
+        )
         return obs, reward, False, truncated, info
 
     def _run_gripper(self, target: float, speed: float, force: float) -> float | None:

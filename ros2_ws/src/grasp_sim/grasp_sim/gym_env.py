@@ -1,4 +1,7 @@
-"""Gymnasium goal-conditioned environments around :class:`grasp_sim.env.GoalEnvCore`.
+"""Gymnasium goal-conditioned environments around the simulated robot.
+
+They run the same :class:`~grasp_sim.pybullet_backend.PyBulletBackend` as the sim node, so their
+observations are those of the ROS contract: positions in the robot base frame ``panda_link0``.
 
 Importing this module registers the environments (see :func:`register_envs`), so that::
 
@@ -22,8 +25,10 @@ from gymnasium import spaces
 from numpy.typing import ArrayLike
 
 from grasp_interface import rewards
+from grasp_interface.backend import Observation
 from grasp_interface.spec import MAX_EPISODE_STEPS
-from grasp_sim.env import TASKS, GoalEnvCore, Observation
+from grasp_sim.env import TASKS
+from grasp_sim.pybullet_backend import PyBulletBackend
 
 ENV_VERSION = "v0"
 TASK_IDS = {
@@ -46,11 +51,11 @@ class GraspGoalEnv(gymnasium.Env):
     """A goal-conditioned gymnasium environment (the ``GoalEnv`` dictionary convention).
 
     Observations are dictionaries of float64 vectors: ``"observation"`` (laid out as
-    :meth:`GoalEnvCore.observation_layout` says), ``"achieved_goal"`` and ``"desired_goal"``.
-    Actions are float32 vectors in [-1, 1]. :meth:`compute_reward` recomputes rewards for any
-    batch of goals, for hindsight relabelling. Episodes are truncated after
-    ``spec.max_episode_steps`` steps (also on a physics failure, with ``info["physics_error"]``)
-    and never terminate.
+    ``backend.observation_layout()`` says), ``"achieved_goal"`` and ``"desired_goal"``, positions
+    in the robot base frame as on the ROS contract. Actions are float32 vectors in [-1, 1].
+    :meth:`compute_reward` recomputes rewards for any batch of goals, for hindsight relabelling.
+    Episodes are truncated after ``spec.max_episode_steps`` steps (also on a physics failure,
+    with ``info["physics_error"]``) and never terminate.
 
     Args:
         task: Task name, a key of :data:`grasp_sim.env.TASKS`.
@@ -59,8 +64,9 @@ class GraspGoalEnv(gymnasium.Env):
         render_mode: Only ``None``: the environment does not render.
 
     Attributes:
-        core: The wrapped environment core, for the driver-style commands and poses.
-        task_spec: The core's interface description (gymnasium's ``spec`` is the registration).
+        backend: The simulated robot, for the driver-style commands, poses and sensors.
+        task_spec: The backend's interface description (gymnasium's ``spec`` is the
+            registration).
 
     Raises:
         ValueError: If an argument is unknown.
@@ -78,8 +84,10 @@ class GraspGoalEnv(gymnasium.Env):
         if render_mode is not None:
             raise ValueError(f"render_mode must be None, got {render_mode!r}")
         self.render_mode = render_mode
-        self.core = GoalEnvCore(task=task, reward_type=reward_type, control_mode=control_mode)
-        self.task_spec = self.core.spec
+        self.backend = PyBulletBackend(
+            task=task, reward_type=reward_type, control_mode=control_mode
+        )
+        self.task_spec = self.backend.spec
         vector = {
             "observation": self.task_spec.observation_dim,
             "achieved_goal": self.task_spec.goal_dim,
@@ -108,18 +116,17 @@ class GraspGoalEnv(gymnasium.Env):
 
         Args:
             seed: Seeds the episode sampling; the same seed and actions reproduce an episode.
-            options: Optional ``"goal"`` and ``"object_position"`` overrides, as for
-                :meth:`GoalEnvCore.reset`.
+            options: Optional ``"goal"`` and ``"object_position"`` overrides in the base frame,
+                as for the ROS ``reset`` service.
 
         Returns:
             The first observation and an info dictionary with ``"is_success"``.
         """
         super().reset(seed=seed)
         options = options or {}
-        obs = self.core.reset(
+        obs = self.backend.reset(
             seed=seed, goal=options.get("goal"), object_position=options.get("object_position")
         )
-        obs = {key: value.copy() for key, value in obs.items()}
         success = bool(
             rewards.is_success(
                 obs["achieved_goal"], obs["desired_goal"], self.task_spec.distance_threshold
@@ -128,15 +135,8 @@ class GraspGoalEnv(gymnasium.Env):
         return obs, {"is_success": success}
 
     def step(self, action: ArrayLike) -> tuple[Observation, float, bool, bool, dict[str, Any]]:
-        """Applies an action for one control step; see :meth:`GoalEnvCore.step`."""
-        obs, reward, terminated, truncated, info = self.core.step(action)
-        return (
-            {key: value.copy() for key, value in obs.items()},
-            reward,
-            terminated,
-            truncated,
-            info,
-        )
+        """Applies an action for one control step; see :meth:`grasp_sim.env.GoalEnvCore.step`."""
+        return self.backend.step(action)
 
     def compute_reward(
         self, achieved_goal: ArrayLike, desired_goal: ArrayLike, info: Any = None
@@ -146,7 +146,7 @@ class GraspGoalEnv(gymnasium.Env):
 
     def close(self) -> None:
         """Releases the physics server."""
-        self.core.close()
+        self.backend.close()
 
 
 def env_ids() -> dict[str, dict[str, str]]:

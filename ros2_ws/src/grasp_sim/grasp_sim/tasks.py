@@ -15,7 +15,6 @@ from typing import ClassVar
 
 import numpy as np
 
-from grasp_interface import rewards
 from grasp_interface.backend import Pose
 from grasp_interface.frames import NO_FRAME
 from grasp_interface.spec import ObservationField, build_layout
@@ -175,10 +174,6 @@ class Task(abc.ABC):
     def poses(self) -> dict[str, Pose]:
         """Poses of the task's named things: always ``"goal"``, ``"object"`` if there is one."""
         return {"goal": (self._goal.copy(), _IDENTITY_QUATERNION.copy())}
-
-    def is_success(self, achieved_goal: np.ndarray, desired_goal: np.ndarray) -> bool:
-        """Whether ``achieved_goal`` is within :attr:`distance_threshold` of ``desired_goal``."""
-        return bool(rewards.is_success(achieved_goal, desired_goal, self.distance_threshold))
 
 
 class Reach(Task):
