@@ -1,5 +1,6 @@
 """`ros2 run grasp_sim sim_node` and `ros2 run grasp_learner train` resolve and start."""
 
+import importlib.util
 import os
 import time
 from pathlib import Path
@@ -7,6 +8,7 @@ from pathlib import Path
 import pytest
 from ament_index_python.packages import get_package_prefix, get_resource
 
+from grasp_interface import contract
 from grasp_msgs.srv import GetTaskSpec
 from tests.conftest import executable
 
@@ -43,8 +45,30 @@ def test_sim_node_starts_and_serves(start_node, rclpy_node):
     rclpy.spin_until_future_complete(rclpy_node, future, timeout_sec=10.0)
     spec = future.result().spec
     assert (spec.task, spec.observation_dim, spec.goal_dim, spec.action_dim) == ("reach", 6, 3, 3)
+    if importlib.util.find_spec("tf2_msgs") is not None:
+        _assert_tf_static_places_the_world(rclpy_node)
     assert sim.stop() == 0
-    assert "serving task 'reach'" in sim.output()
+    output = sim.output()
+    assert "serving task 'reach'" in output
+    # Without tf2 (the pip install) the node says so once, at start-up; with it, not at all.
+    tf_lines = output.count("TF unavailable (tf2_msgs not installed)")
+    assert tf_lines == (0 if importlib.util.find_spec("tf2_msgs") else 1), output
+
+
+def _assert_tf_static_places_the_world(node) -> None:
+    import rclpy
+    from tf2_msgs.msg import TFMessage
+
+    received = []
+    node.create_subscription(TFMessage, "/tf_static", received.append, contract.LATCHED_QOS)
+    deadline = time.monotonic() + 10.0
+    while not received and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    assert received, "nothing on /tf_static"
+    (world,) = [t for t in received[0].transforms if t.child_frame_id == "world"]
+    assert world.header.frame_id == contract.BASE_FRAME
+    translation = world.transform.translation
+    assert (translation.x, translation.y, translation.z) == (0.6, 0.0, 0.0)
 
 
 def test_train_starts_and_says_when_no_sim_answers(start_node):

@@ -1,4 +1,5 @@
-"""Behaviour of the plain-Python simulator core: rewards, task spec, tasks and command paths."""
+"""Behaviour of the plain-Python simulator core: rewards, task spec, tasks and command paths;
+and of its backend, which serves it in the robot base frame."""
 
 from __future__ import annotations
 
@@ -8,8 +9,9 @@ from collections.abc import Iterator
 
 import numpy as np
 import pytest
+from builtin_interfaces.msg import Time
 
-from grasp_interface import rewards
+from grasp_interface import messages, rewards
 from grasp_interface.backend import InvalidActionError, ResetNeededError
 from grasp_interface.frames import BASE_FRAME
 from grasp_interface.spec import TaskSpec
@@ -18,6 +20,7 @@ from grasp_sim.frames import WORLD_FRAME, WorldToBase
 from grasp_sim.physics import PyBullet
 from grasp_sim.pybullet_backend import PyBulletBackend
 from grasp_sim.robot import Panda
+from grasp_sim.rotations import quaternion_to_matrix
 from grasp_sim.tactile import TactileSensor
 from grasp_sim.tasks import ObjectTask, PickAndPlace, Push, Reach, Slide
 
@@ -1040,3 +1043,40 @@ def test_backend_tactile_centroids_are_in_the_base_frame() -> None:
             assert np.linalg.norm(reading.centroid - cube) < 0.04
     finally:
         backend.close()
+
+
+def _apply(transform, point: np.ndarray) -> np.ndarray:
+    """A point given in a transform's child frame, expressed in its parent frame."""
+    t, q = transform.transform.translation, transform.transform.rotation
+    rotation = quaternion_to_matrix((q.x, q.y, q.z, q.w))
+    return rotation @ point + (t.x, t.y, t.z)
+
+
+def test_static_transforms_place_the_world_and_the_camera_in_the_base_frame() -> None:
+    eye, target = np.array([1.5, 0.0, 0.6]), np.array([0.6, 0.0, 0.1])
+    backend = PyBulletBackend("push", "sparse")
+    try:
+        obs = backend.reset(seed=1)
+        world_goal = backend._env.poses()["goal"][0]
+        model = backend.configure_camera(8, 6, 60.0, eye, target)
+        frames = backend.static_frames()
+        frames["camera_color_optical_frame"] = (model.position, model.orientation)
+    finally:
+        backend.close()
+    stamp = Time(sec=3, nanosec=4)
+    world, camera = messages.static_transforms(stamp, frames)
+    assert (world.header.frame_id, world.child_frame_id) == (BASE_FRAME, "world")
+    assert (camera.header.frame_id, camera.child_frame_id) == (
+        BASE_FRAME,
+        "camera_color_optical_frame",
+    )
+    assert world.header.stamp == camera.header.stamp == stamp
+    translation, rotation = world.transform.translation, world.transform.rotation
+    assert (translation.x, translation.y, translation.z) == (0.6, 0.0, 0.0)
+    assert (rotation.x, rotation.y, rotation.z, rotation.w) == (0.0, 0.0, 0.0, 1.0)
+    # The world transform carries the core's goal onto the published one.
+    np.testing.assert_allclose(_apply(world, world_goal), obs["desired_goal"])
+    # The camera sits at its eye, and its optical axis (z) passes through the target.
+    np.testing.assert_allclose(_apply(camera, np.zeros(3)), eye)
+    distance = float(np.linalg.norm(target - eye))
+    np.testing.assert_allclose(_apply(camera, np.array([0.0, 0.0, distance])), target, atol=1e-12)

@@ -189,6 +189,12 @@ class RobotBackend(abc.ABC):
     def capture(self) -> CameraImages:
         """One RGB-D frame from the configured camera."""
 
+    def static_frames(self) -> dict[str, Pose]:
+        """Frames fixed to the base that the backend defines, by name: origin and orientation
+        in the base frame, for ``/tf_static``. A robot usually has none beyond its URDF's.
+        """
+        return {}
+
     @abc.abstractmethod
     def close(self) -> None:
         """Release the robot or simulator."""

@@ -7,12 +7,16 @@ message layout is spelled out once.
 from __future__ import annotations
 
 import array
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import TransformStamped
 from sensor_msgs.msg import Image
 
+from grasp_interface.backend import Pose
+from grasp_interface.frames import BASE_FRAME
 from grasp_interface.spec import ObservationField, TaskSpec
 from grasp_msgs.msg import GoalObservation
 from grasp_msgs.msg import TaskSpec as TaskSpecMsg
@@ -115,6 +119,34 @@ def layout_from_msg(msg: TaskSpecMsg) -> list[ObservationField]:
         ObservationField(name, int(start), int(stop), unit, frame)
         for name, start, stop, unit, frame in zip(*columns, strict=True)
     ]
+
+
+def static_transforms(
+    stamp: Time, poses: Mapping[str, Pose], parent: str = BASE_FRAME
+) -> list[TransformStamped]:
+    """Transforms from ``parent`` to named frames, for ``/tf_static``.
+
+    Args:
+        stamp: Time of the transforms.
+        poses: By child frame name, the child's origin (3,) in metres and orientation quaternion
+            (x, y, z, w) in ``parent``: a point ``p`` in the child frame lies at ``R p + t`` in
+            ``parent``.
+        parent: The frame the poses are given in.
+
+    Returns:
+        One ``TransformStamped`` per child, in the order of ``poses``.
+    """
+    transforms = []
+    for child, (position, orientation) in poses.items():
+        msg = TransformStamped()
+        msg.header.stamp = stamp
+        msg.header.frame_id = parent
+        msg.child_frame_id = child
+        t, q = msg.transform.translation, msg.transform.rotation
+        t.x, t.y, t.z = (float(v) for v in position)
+        q.x, q.y, q.z, q.w = (float(v) for v in orientation)
+        transforms.append(msg)
+    return transforms
 
 
 def rgb_from_image(msg: Image) -> np.ndarray:

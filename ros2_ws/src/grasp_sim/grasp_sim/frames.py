@@ -49,7 +49,8 @@ class WorldToBase:
         goal_frame_id: str,
         goal_dim: int,
     ) -> None:
-        self.world_origin = -np.asarray(base_position, dtype=np.float64)
+        # 0 - x rather than -x: no negative zeros in the published numbers.
+        self.world_origin = 0.0 - np.asarray(base_position, dtype=np.float64)
         """Position (3,) of the world origin in the base frame: ``(0.6, 0, 0)`` for the Panda."""
         self.world_origin.flags.writeable = False
         dim = layout[-1].stop if layout else 0

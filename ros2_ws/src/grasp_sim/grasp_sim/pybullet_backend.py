@@ -26,7 +26,7 @@ from grasp_interface.spec import ObservationField, TaskSpec
 from grasp_sim.camera import Camera
 from grasp_sim.camera_model import CameraConfig
 from grasp_sim.env import GoalEnvCore
-from grasp_sim.frames import WorldToBase
+from grasp_sim.frames import WORLD_FRAME, WorldToBase
 from grasp_sim.tactile import TactileSensor
 
 
@@ -144,6 +144,10 @@ class PyBulletBackend(RobotBackend):
             position=tuple(float(v) for v in frames.position(position)),
             orientation=tuple(float(v) for v in orientation),
         )
+
+    def static_frames(self) -> dict[str, Pose]:
+        """The simulator's world frame, its origin on the table top 0.6 m in front of the base."""
+        return {WORLD_FRAME: (self._frames.world_origin.copy(), np.array([0.0, 0.0, 0.0, 1.0]))}
 
     def capture(self) -> CameraImages:
         if self._camera is None:

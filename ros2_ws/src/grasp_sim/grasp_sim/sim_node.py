@@ -11,6 +11,11 @@ topics, services and actions of :mod:`grasp_interface.contract`.
   position.
 
 Bad commands are answered with ``STATUS_REJECTED`` and counted; the node keeps serving.
+
+Every position it publishes is in :data:`grasp_interface.contract.BASE_FRAME`. Where ``tf2_msgs``
+is installed it also publishes ``/tf_static`` (latched, as tf2's static broadcaster does): the
+backend's fixed frames (the simulator's ``world``) and, with the camera on, the camera's optical
+frame, all from the base frame.
 """
 
 from __future__ import annotations
@@ -118,6 +123,7 @@ class SimNode(Node):
         self._camera = None
         if self._camera_every.period:
             self._setup_camera()
+        self._tf_static_pub = self._publish_static_frames()
         self.command_subscription = self.create_subscription(
             ArmCommand, contract.COMMAND.name, self._on_command, contract.CONTROL_QOS
         )
@@ -184,6 +190,22 @@ class SimNode(Node):
             self.create_publisher(Image, contract.DEPTH_IMAGE.name, sensor),
             self.create_publisher(CameraInfo, contract.DEPTH_INFO.name, sensor),
         )
+
+    def _publish_static_frames(self):
+        """Publish ``/tf_static`` once, latched; without tf2_msgs say so, once."""
+        try:
+            from tf2_msgs.msg import TFMessage
+        except ImportError:
+            self.get_logger().info("TF unavailable (tf2_msgs not installed): no /tf_static")
+            return None
+        frames = dict(self._backend.static_frames())
+        if self._camera is not None:
+            model = self._camera[0]
+            frames[self._param("camera_frame_id")] = (model.position, model.orientation)
+        stamp = self.get_clock().now().to_msg()
+        publisher = self.create_publisher(TFMessage, "/tf_static", contract.LATCHED_QOS)
+        publisher.publish(TFMessage(transforms=messages.static_transforms(stamp, frames)))
+        return publisher
 
     # -- services -------------------------------------------------------------------------------
 
