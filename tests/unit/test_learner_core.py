@@ -9,6 +9,7 @@ from __future__ import annotations
 import dataclasses
 import io
 import threading
+import typing
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +18,8 @@ import pytest
 import torch
 
 from grasp_learner.config import (
+    FIELD_BOUNDS,
+    FIELD_DESCRIPTIONS,
     DDPGHERConfig,
     default_presets_path,
     load_presets,
@@ -173,6 +176,33 @@ def test_wrong_types_are_rejected(overrides: dict[str, Any]) -> None:
 def test_validation_rejects_out_of_range(field: str, value: Any) -> None:
     with pytest.raises(ValueError, match=field):
         validate(dataclasses.replace(DDPGHERConfig(), **{field: value}))
+
+
+def test_every_field_is_described_and_every_number_bounded() -> None:
+    hints = typing.get_type_hints(DDPGHERConfig)
+    for field in dataclasses.fields(DDPGHERConfig):
+        description = FIELD_DESCRIPTIONS[field.name]
+        assert description and "``" not in description and ":meth:" not in description
+        numeric = hints[field.name] in (int, float, float | None)
+        assert (field.name in FIELD_BOUNDS) == numeric, field.name
+    assert FIELD_DESCRIPTIONS["max_u"] == "Action bound; the actor outputs max_u * tanh(.)."
+    assert FIELD_DESCRIPTIONS["n_rollouts_per_cycle"].endswith(
+        "0 trains offline, from a buffer prefilled from bags (Trainer.prefill)."
+    )
+
+
+def test_bounds_state_and_check_the_range() -> None:
+    gamma, batch, polyak = FIELD_BOUNDS["gamma"], FIELD_BOUNDS["batch_size"], FIELD_BOUNDS["polyak"]
+    assert (str(gamma), str(batch), str(polyak)) == ("in (0, 1)", "> 0", "in [0, 1]")
+    assert 0.5 in gamma and 0.0 not in gamma and 1.0 not in gamma and 1.0 in polyak
+    assert float("nan") not in polyak and float("inf") not in FIELD_BOUNDS["noise_eps"]
+    # As closed ranges (a ROS parameter range): exact for integers, the closure for floats.
+    assert batch.closed(integer=True) == (1, None) and batch.is_closed(integer=True)
+    assert gamma.closed(integer=False) == (0.0, 1.0) and not gamma.is_closed(integer=False)
+    assert polyak.is_closed(integer=False)
+    with pytest.raises(ValueError, match="success_target must be in \\(0, 1\\], got 1.5"):
+        validate(dataclasses.replace(DDPGHERConfig(), success_target=1.5))
+    validate(dataclasses.replace(DDPGHERConfig(), success_target=None))
 
 
 def test_load_presets_from_explicit_path(tmp_path: Path) -> None:

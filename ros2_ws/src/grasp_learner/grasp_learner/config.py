@@ -4,12 +4,18 @@ The defaults of :class:`DDPGHERConfig` are the reference values of Plappert et a
 "Multi-Goal Reinforcement Learning", Table 11. Presets are data: they live in
 ``config/presets.yaml`` of this package and are turned into a validated config by
 :func:`make_config`.
+
+Each field is described once, in the class docstring's ``Attributes:`` section
+(:data:`FIELD_DESCRIPTIONS` reads it, e.g. for ``ros2 param describe``), and the range of each
+numeric field is stated once, in :data:`FIELD_BOUNDS`, which :func:`validate` checks.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import math
+import re
 import types
 import typing
 from dataclasses import dataclass
@@ -99,6 +105,117 @@ class DDPGHERConfig:
         if self.replay_strategy == "none":
             return 0.0
         return 1.0 - 1.0 / (1.0 + self.replay_k)
+
+
+def _attribute_descriptions(cls: type) -> dict[str, str]:
+    """Each entry of the ``Attributes:`` section of a Google-style class docstring, as plain text.
+
+    Inline markup goes: ````x```` becomes ``x`` and ``:meth:`f``` becomes ``f``.
+    """
+    _, _, section = (inspect.getdoc(cls) or "").partition("\nAttributes:\n")
+    entries: dict[str, list[str]] = {}
+    for line in section.splitlines():
+        entry = re.match(r"^    (\w+): (.*)$", line)
+        if entry:
+            entries[entry[1]] = [entry[2]]
+        elif line.startswith("        ") and entries:
+            entries[next(reversed(entries))].append(line.strip())
+        elif line.strip():
+            break  # the section ends at the first line that is not indented as one
+    return {
+        name: re.sub(r":\w+:`([^`]*)`", r"\1", " ".join(text)).replace("``", "")
+        for name, text in entries.items()
+    }
+
+
+FIELD_DESCRIPTIONS: dict[str, str] = _attribute_descriptions(DDPGHERConfig)
+"""Every field's description, from the :class:`DDPGHERConfig` docstring."""
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """The values a numeric config field may take: finite, and between ``low`` and ``high``.
+
+    Attributes:
+        low: Smallest value, or None for no lower bound.
+        high: Largest value, or None for no upper bound.
+        low_open: ``low`` itself is excluded.
+        high_open: ``high`` itself is excluded.
+    """
+
+    low: float | None = None
+    high: float | None = None
+    low_open: bool = False
+    high_open: bool = False
+
+    def __contains__(self, value: float) -> bool:
+        if not math.isfinite(value):
+            return False
+        if self.low is not None and (value < self.low or (self.low_open and value == self.low)):
+            return False
+        return self.high is None or (
+            value < self.high or (not self.high_open and value == self.high)
+        )
+
+    def __str__(self) -> str:
+        """The bounds as the error messages state them: ``> 0``, ``in [0, 1]``, ``in (0, 1)``."""
+        if self.high is None:
+            return f"{'>' if self.low_open else '>='} {self.low:g}"
+        if self.low is None:
+            return f"{'<' if self.high_open else '<='} {self.high:g}"
+        opening, closing = "(" if self.low_open else "[", ")" if self.high_open else "]"
+        return f"in {opening}{self.low:g}, {self.high:g}{closing}"
+
+    def closed(self, integer: bool) -> tuple[float | None, float | None]:
+        """The smallest closed range that holds these bounds (exact for integers).
+
+        Args:
+            integer: The field is an integer, so an open bound moves to the next integer.
+        """
+        low, high = self.low, self.high
+        if integer:
+            if low is not None:
+                low = math.floor(low) + 1 if self.low_open else math.ceil(low)
+            if high is not None:
+                high = math.ceil(high) - 1 if self.high_open else math.floor(high)
+        return low, high
+
+    def is_closed(self, integer: bool) -> bool:
+        """Whether :meth:`closed` states these bounds exactly."""
+        return integer or not (self.low_open or self.high_open)
+
+
+_POSITIVE = Bounds(0.0, low_open=True)
+_NON_NEGATIVE = Bounds(0.0)
+_FRACTION = Bounds(0.0, 1.0)
+
+FIELD_BOUNDS: dict[str, Bounds] = {
+    "max_u": _POSITIVE,
+    "actor_lr": _POSITIVE,
+    "critic_lr": _POSITIVE,
+    "buffer_size": _POSITIVE,
+    "polyak": _FRACTION,
+    "action_l2": _NON_NEGATIVE,
+    "clip_obs": _POSITIVE,
+    "norm_clip": _POSITIVE,
+    "norm_eps": _POSITIVE,
+    "gamma": Bounds(0.0, 1.0, low_open=True, high_open=True),
+    "batch_size": _POSITIVE,
+    # 0 rollouts per cycle trains offline, from a replay buffer prefilled from bags.
+    "n_rollouts_per_cycle": _NON_NEGATIVE,
+    "n_cycles": _POSITIVE,
+    "n_batches": _POSITIVE,
+    "n_test_rollouts": _POSITIVE,
+    "random_eps": _FRACTION,
+    "noise_eps": _NON_NEGATIVE,
+    "replay_k": _NON_NEGATIVE,
+    "n_epochs": _POSITIVE,
+    "n_workers": _POSITIVE,
+    "torch_threads": _POSITIVE,
+    "seed": _NON_NEGATIVE,
+    "success_target": Bounds(0.0, 1.0, low_open=True),
+}
+"""The allowed values of every numeric field (None is valid too where the field's type has it)."""
 
 
 def default_presets_path() -> Path:
@@ -219,42 +336,15 @@ def validate(config: DDPGHERConfig) -> None:
 
     require(len(config.hidden_sizes) > 0, "hidden_sizes must not be empty")
     require(all(size > 0 for size in config.hidden_sizes), "hidden_sizes must be positive")
-    for name in ("max_u", "actor_lr", "critic_lr", "clip_obs", "norm_clip", "norm_eps"):
+    hints = typing.get_type_hints(DDPGHERConfig)
+    for name, bounds in FIELD_BOUNDS.items():
         value = getattr(config, name)
-        require(math.isfinite(value) and value > 0, f"{name} must be > 0, got {value}")
-    # 0 rollouts per cycle trains offline, from a replay buffer prefilled from bags.
-    require(
-        config.n_rollouts_per_cycle >= 0,
-        f"n_rollouts_per_cycle must be >= 0, got {config.n_rollouts_per_cycle}",
-    )
-    for name in (
-        "buffer_size",
-        "batch_size",
-        "n_cycles",
-        "n_batches",
-        "n_test_rollouts",
-        "n_epochs",
-        "n_workers",
-        "torch_threads",
-    ):
-        value = getattr(config, name)
-        require(value > 0, f"{name} must be > 0, got {value}")
-    require(0.0 <= config.polyak <= 1.0, f"polyak must be in [0, 1], got {config.polyak}")
-    require(0.0 < config.gamma < 1.0, f"gamma must be in (0, 1), got {config.gamma}")
-    require(
-        0.0 <= config.random_eps <= 1.0, f"random_eps must be in [0, 1], got {config.random_eps}"
-    )
-    require(config.noise_eps >= 0.0, f"noise_eps must be >= 0, got {config.noise_eps}")
-    require(config.action_l2 >= 0.0, f"action_l2 must be >= 0, got {config.action_l2}")
+        if value is None and type(None) in typing.get_args(hints[name]):
+            continue
+        require(value in bounds, f"{name} must be {bounds}, got {value}")
     require(
         config.replay_strategy in REPLAY_STRATEGIES,
         f"replay_strategy must be one of {list(REPLAY_STRATEGIES)}, got {config.replay_strategy!r}",
-    )
-    require(config.replay_k >= 0, f"replay_k must be >= 0, got {config.replay_k}")
-    require(config.seed >= 0, f"seed must be >= 0, got {config.seed}")
-    require(
-        config.success_target is None or 0.0 < config.success_target <= 1.0,
-        f"success_target must be None or in (0, 1], got {config.success_target}",
     )
     if problems:
         raise ValueError("invalid config: " + "; ".join(problems))

@@ -8,7 +8,8 @@ deterministic episodes whose reset seeds come from ``seed``, and prints the succ
 
 With ``-p frames_png:=strip.png`` it also records the first episode from the first
 environment's RGB camera (the sim node must publish it: ``-p camera_rate:=25.0``) and saves every
-``frame_every``-th frame side by side as one PNG.
+``frame_every``-th frame side by side as one PNG. The parameters' defaults, descriptions and
+ranges are in ``config/evaluate.yaml`` (and, for the environment connection, ``learner.yaml``).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import rclpy
 import torch
-from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile
@@ -30,7 +31,7 @@ from sensor_msgs.msg import Image
 
 from grasp_bag.images import hstack_frames, write_png
 from grasp_interface import contract, messages
-from grasp_interface.params import load_defaults
+from grasp_interface.params import ParameterInfo, load_parameters
 from grasp_interface.process import init_ros
 from grasp_learner.checkpoint import CheckpointError
 from grasp_learner.config import make_config
@@ -41,17 +42,9 @@ from grasp_learner.run_dir import AGENT_FILE, CONFIG_FILE, MANIFEST_FILE, read_j
 from grasp_learner.trainer import SEED_BOUND
 
 PACKAGE = "grasp_learner"
+PARAMETER_FILE = "evaluate.yaml"
 # learner.yaml parameters that mean the same here as for `train`.
 _SHARED = ("env_namespaces", "connect_timeout", "step_timeout", "lockstep_poll")
-_OWN = {
-    "episodes": 20,
-    "seed": 0,
-    # PNG file for a strip of the first episode's camera frames ("" records none).
-    "frames_png": "",
-    "frame_every": 4,
-    # Seconds to wait for the camera before giving up (at start, and for the first frame).
-    "camera_timeout": 5.0,
-}
 _CAMERA_HINT = "start sim_node with -p camera_rate:=25.0"
 # Seconds without a new frame after the recorded episode before the recording is closed.
 _FRAMES_SETTLE = 0.3
@@ -62,13 +55,16 @@ class EvaluateNode(Node):
 
     def __init__(self) -> None:
         super().__init__("evaluator")
-        defaults = load_defaults(PACKAGE, "learner.yaml")
+        shared = load_parameters(PACKAGE, "learner.yaml")
         for name in _SHARED:
-            self.declare_parameter(name, defaults[name])
-        # Numbers accept ints for floats and the like; they are checked and converted below.
-        dynamic = ParameterDescriptor(dynamic_typing=True)
-        for name, value in _OWN.items():
-            self.declare_parameter(name, value, dynamic)
+            self.declare_parameter(name, shared[name].default, shared[name].descriptor())
+        # Numbers accept ints for floats and the like: rclpy checks a value of the default's
+        # type against the range, _number converts and checks the others.
+        self._own = load_parameters(PACKAGE, PARAMETER_FILE)
+        for info in self._own.values():
+            descriptor = info.descriptor()
+            descriptor.dynamic_typing = True
+            self.declare_parameter(info.name, info.default, descriptor)
         self.namespaces = list(self.get_parameter("env_namespaces").value)
         self.connect_timeout = float(self.get_parameter("connect_timeout").value)
         self.step_timeout = float(self.get_parameter("step_timeout").value)
@@ -79,19 +75,20 @@ class EvaluateNode(Node):
         self.frames_png = Path(str(frames_png)) if frames_png else None
         self.frame_every = self._number("frame_every", int)
         self.camera_timeout = self._number("camera_timeout", float)
-        if self.episodes < 1:
-            raise ValueError(f"episodes must be >= 1, got {self.episodes}")
-        if self.frame_every < 1:
-            raise ValueError(f"frame_every must be >= 1, got {self.frame_every}")
-        if self.seed < 0:
-            raise ValueError(f"seed must be >= 0, got {self.seed}")
 
     def _number(self, name: str, kind: type) -> int | float:
+        """A numeric parameter as ``kind``, within its range from the parameter file."""
         value = self.get_parameter(name).value
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ValueError(f"parameter '{name}' must be a number, got {value!r}")
         if kind is int and value != int(value):
             raise ValueError(f"parameter '{name}' must be a whole number, got {value!r}")
+        info: ParameterInfo = self._own[name]
+        if (info.low is not None and value < info.low) or (
+            info.high is not None and value > info.high
+        ):
+            low, high = ("" if bound is None else f"{bound:g}" for bound in (info.low, info.high))
+            raise ValueError(f"parameter '{name}' must be in {low}..{high}, got {value!r}")
         return kind(value)
 
 
@@ -330,8 +327,8 @@ def main(args: list[str] | None = None) -> int:
         else:
             print(f"evaluate: {error}", file=sys.stderr)
         return 1
-    except (ValueError, CheckpointError) as error:  # bad parameters, run directory or weights
-        print(f"evaluate: {error}", file=sys.stderr)
+    except (ValueError, ParameterException, CheckpointError) as error:
+        print(f"evaluate: {error}", file=sys.stderr)  # bad parameters, run directory or weights
         return 2
     except OSError as error:  # the PNG could not be written
         print(f"evaluate: {error}", file=sys.stderr)

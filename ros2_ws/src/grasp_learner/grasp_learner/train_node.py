@@ -3,7 +3,9 @@
 Drives one or more grasp environments (sim nodes or robot drivers, one namespace each) through
 :class:`grasp_learner.ros_env.RosVecEnv`, trains with :class:`grasp_learner.trainer.Trainer`, and
 writes a run directory (config, progress CSV, policy). Every hyperparameter is a ROS parameter
-whose default comes from the chosen preset.
+whose default comes from the chosen preset. Every parameter is described (``ros2 param
+describe``): the node's own from ``config/learner.yaml``, the hyperparameters from
+:class:`grasp_learner.config.DDPGHERConfig`; numeric ones carry their allowed range.
 """
 
 from __future__ import annotations
@@ -17,23 +19,25 @@ import platform
 import subprocess
 import sys
 import time
+import typing
 from pathlib import Path
 
 import rclpy
 import torch
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.utilities import remove_ros_args
 
 from grasp_bag import BagError
 from grasp_bag.episodes import load_episodes
-from grasp_interface.params import load_defaults
+from grasp_interface.params import load_parameters
 from grasp_interface.process import init_ros
 from grasp_interface.rewards import make_reward_fn
 from grasp_learner import distributed
 from grasp_learner.checkpoint import CheckpointError
-from grasp_learner.config import DDPGHERConfig, make_config
+from grasp_learner.config import FIELD_BOUNDS, FIELD_DESCRIPTIONS, DDPGHERConfig, make_config
 from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecEnv
 from grasp_learner.run_dir import (
@@ -49,6 +53,7 @@ from grasp_learner.run_dir import (
 from grasp_learner.trainer import RESUME_MAY_CHANGE, Trainer
 
 PACKAGE = "grasp_learner"
+PARAMETER_FILE = "learner.yaml"
 _PROGRESS_FIELDS = (
     "epoch",
     "test_success_rate",
@@ -68,6 +73,43 @@ def _ros_value(value):
     return list(value) if isinstance(value, tuple) else value
 
 
+def hyperparameter_descriptor(name: str) -> ParameterDescriptor:
+    """A hyperparameter's descriptor: its config docstring entry, and the range it is checked in.
+
+    Hyperparameters are dynamically typed (make_config accepts ints for floats, ``none`` for no
+    success target, and coerces), so the range is given for the field's own type; a value of
+    another type is left to make_config's validation, which checks the same bounds. What a
+    closed range cannot say (an open bound, a None) is in ``additional_constraints``.
+    """
+    descriptor = ParameterDescriptor(description=FIELD_DESCRIPTIONS[name], dynamic_typing=True)
+    bounds = FIELD_BOUNDS.get(name)
+    if bounds is None:
+        return descriptor
+    hint = typing.get_type_hints(DDPGHERConfig)[name]
+    integer = hint is int
+    low, high = bounds.closed(integer)
+    if integer:
+        descriptor.integer_range = [
+            IntegerRange(
+                from_value=-(2**63) if low is None else int(low),
+                to_value=2**63 - 1 if high is None else int(high),
+                step=0,
+            )
+        ]
+    else:
+        descriptor.floating_point_range = [
+            FloatingPointRange(
+                from_value=-sys.float_info.max if low is None else float(low),
+                to_value=sys.float_info.max if high is None else float(high),
+                step=0.0,
+            )
+        ]
+    optional = type(None) in typing.get_args(hint)
+    if optional or not bounds.is_closed(integer):
+        descriptor.additional_constraints = ("none, or " if optional else "") + str(bounds)
+    return descriptor
+
+
 class TrainNode(Node):
     """Holds the learner's parameters; the training loop runs in :func:`main`."""
 
@@ -77,9 +119,8 @@ class TrainNode(Node):
 
     def __init__(self, resume: str | None = None) -> None:
         super().__init__("learner")
-        defaults = load_defaults(PACKAGE, "learner.yaml")
-        for name, value in defaults.items():
-            self.declare_parameter(name, value)
+        for info in load_parameters(PACKAGE, PARAMETER_FILE).values():
+            self.declare_parameter(info.name, info.default, info.descriptor())
         resume = resume or self.get_parameter("resume").value
         self.resume_dir = Path(resume) if resume else None
         preset = self.get_parameter("preset").value
@@ -92,8 +133,6 @@ class TrainNode(Node):
                 raise ValueError(f"cannot resume {self.resume_dir}: {error}") from None
             preset, saved = run["preset"], run["hyperparameters"]
         preset_config = make_config(preset, saved)
-        # Hyperparameters accept ints for floats and the like; make_config checks and coerces.
-        dynamic = ParameterDescriptor(dynamic_typing=True)
         self.namespaces = list(self.get_parameter("env_namespaces").value)
         # One worker per environment: the namespaces are the one place their number is set.
         overrides = {"n_workers": len(self.namespaces)}
@@ -101,7 +140,7 @@ class TrainNode(Node):
             if f.name in overrides:
                 continue
             default = _ros_value(getattr(preset_config, f.name))
-            value = self.declare_parameter(f.name, default, dynamic).value
+            value = self.declare_parameter(f.name, default, hyperparameter_descriptor(f.name)).value
             if value != default and (not saved or f.name in RESUME_MAY_CHANGE):
                 overrides[f.name] = value
         self.config = make_config(preset, {**saved, **overrides})
@@ -339,8 +378,8 @@ def main(args: list[str] | None = None) -> int:
     except distributed.DistributedError as error:
         print(f"train: {error}", file=sys.stderr)
         return 1
-    except (ValueError, CheckpointError, BagError) as error:  # bad parameters or files
-        print(f"train: {error}", file=sys.stderr)
+    except (ValueError, ParameterException, CheckpointError, BagError) as error:
+        print(f"train: {error}", file=sys.stderr)  # bad parameters or files, in one line
         return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         if node is not None:
