@@ -93,10 +93,30 @@ def test_parameters_come_from_ros_args(start_node, rclpy_node):
     assert future.result().spec.reward_type == "dense"
 
 
+def test_sim_node_parameters_are_described_with_ranges(start_node, rclpy_node):
+    import rclpy
+    from rcl_interfaces.srv import DescribeParameters
+
+    start_node("grasp_sim", "sim_node")
+    client = rclpy_node.create_client(DescribeParameters, "/sim/describe_parameters")
+    assert client.wait_for_service(timeout_sec=30.0)
+    names = ["camera_width", "camera_fov", "joint_state_rate", "command_timeout", "task"]
+    future = client.call_async(DescribeParameters.Request(names=names))
+    rclpy.spin_until_future_complete(rclpy_node, future, timeout_sec=10.0)
+    described = {d.name: d for d in future.result().descriptors}
+    assert all(d.read_only and d.description for d in described.values())
+    assert described["camera_width"].integer_range[0].from_value == 1
+    rate = described["joint_state_rate"].floating_point_range[0]
+    assert (rate.from_value, rate.to_value) == (0.0, 25.0)
+    assert described["command_timeout"].floating_point_range[0].from_value == 0.0
+    assert not described["task"].floating_point_range and not described["task"].integer_range
+
+
 @pytest.mark.parametrize(
     "package,name,param,message",
     [
         ("grasp_sim", "sim_node", "task:=juggle", "juggle"),
+        ("grasp_sim", "sim_node", "pose_rate:=30.0", "pose_rate"),
         ("grasp_learner", "train", "preset:=nonsense", "nonsense"),
         ("grasp_learner", "train", "gamma:=1.5", "gamma"),
         ("grasp_bag", "record", "episodes:=sometimes", "sometimes"),

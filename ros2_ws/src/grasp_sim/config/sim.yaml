@@ -1,5 +1,6 @@
-# Defaults of sim_node's parameters. The node declares exactly these; override them with
-# `--ros-args -p name:=value` or a file of your own passed with `--params-file`.
+# Defaults of sim_node's parameters. The node declares exactly these, read-only, each with the
+# comment above it as its description and a `range:` line as its allowed range; override them
+# with `--ros-args -p name:=value` or a file of your own passed with `--params-file`.
 /**:
   ros__parameters:
     # Task to serve: reach, push, slide or pick_and_place.
@@ -13,22 +14,37 @@
     mode: lockstep
     # lockstep only: poll this long (seconds) for the next command before sleeping; the next
     # command usually follows within a millisecond. 0 never polls (many sim nodes per core).
+    # range: 0.0..
     lockstep_poll: 0.002
     # free_running only: hold position when no command arrived for this long, seconds.
+    # range: 0.0..
     command_timeout: 0.5
     # Seed of the episode the node starts in (later episodes are seeded by reset requests).
+    # range: 0..
     seed: 0
     # Publication rates in Hz of simulated time (at most the 25 Hz control rate; 0 = off).
+    # range: 0.0..25.0
     joint_state_rate: 25.0
+    # range: 0.0..25.0
     pose_rate: 25.0
+    # range: 0.0..25.0
     tactile_rate: 25.0
-    # RGB-D camera: rate (0 = off), resolution in pixels, vertical field of view in degrees,
-    # eye and target points in the robot base frame panda_link0 (metres), frame of the images
-    # (the optical frame, placed in the base frame on /tf_static where tf2 is installed).
+    # RGB-D camera frame rate in Hz of simulated time (0 = off, the default).
+    # range: 0.0..25.0
     camera_rate: 0.0
+    # Image width in pixels.
+    # range: 1..
     camera_width: 128
+    # Image height in pixels.
+    # range: 1..
     camera_height: 128
+    # Vertical field of view in degrees.
+    # range: 1.0..179.0
     camera_fov: 60.0
+    # Camera position (x, y, z) in the robot base frame panda_link0, metres.
     camera_eye: [1.5, 0.0, 0.6]
+    # Point (x, y, z) the camera looks at, in the robot base frame, metres.
     camera_target: [0.6, 0.0, 0.1]
+    # Frame of the images: the camera's optical frame (z forward, x right, y down), placed in
+    # the base frame on /tf_static where tf2 is installed.
     camera_frame_id: camera_color_optical_frame

@@ -27,8 +27,8 @@ import time
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.action import ActionServer
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from sensor_msgs.msg import CameraInfo, Image, JointState
@@ -41,7 +41,7 @@ from grasp_interface.backend import (
     RobotBackend,
 )
 from grasp_interface.lockstep import SubscriptionWaiter
-from grasp_interface.params import load_defaults
+from grasp_interface.params import declare_parameters
 from grasp_interface.process import init_ros
 from grasp_msgs.action import Grasp, Move
 from grasp_msgs.msg import (
@@ -80,8 +80,8 @@ class SimNode(Node):
 
     def __init__(self, backend: RobotBackend | None = None) -> None:
         super().__init__("sim")
-        for name, value in load_defaults(PACKAGE, "sim.yaml").items():
-            self.declare_parameter(name, value, ParameterDescriptor(read_only=True))
+        # Read-only: the backend and the publishers are built from them once.
+        declare_parameters(self, PACKAGE, "sim.yaml", read_only=True)
         param = self._param
         self._mode = param("mode")
         if self._mode not in MODES:
@@ -111,28 +111,30 @@ class SimNode(Node):
         self.commands_received = 0
         self.commands_rejected = 0
 
-        qos = contract.STATE_QOS
-        self._obs_pub = self.create_publisher(
-            GoalObservation, contract.OBSERVATION.name, contract.CONTROL_QOS
-        )
-        self._joint_pub = self.create_publisher(JointState, contract.JOINT_STATES.name, qos)
-        self._episode_pub = self.create_publisher(EpisodeSummary, contract.EPISODE.name, qos)
-        self._tactile_pub = self.create_publisher(TactileState, contract.TACTILE.name, qos)
-        self._object_pub = self.create_publisher(PoseStamped, contract.OBJECT_POSE.name, qos)
-        self._goal_pub = self.create_publisher(PoseStamped, contract.GOAL_POSE.name, qos)
+        self._obs_pub = contract.create_publisher(self, contract.OBSERVATION)
+        self._joint_pub = contract.create_publisher(self, contract.JOINT_STATES)
+        self._episode_pub = contract.create_publisher(self, contract.EPISODE)
+        self._tactile_pub = contract.create_publisher(self, contract.TACTILE)
+        self._object_pub = contract.create_publisher(self, contract.OBJECT_POSE)
+        self._goal_pub = contract.create_publisher(self, contract.GOAL_POSE)
         self._camera = None
         if self._camera_every.period:
             self._setup_camera()
         self._tf_static_pub = self._publish_static_frames()
-        self.command_subscription = self.create_subscription(
-            ArmCommand, contract.COMMAND.name, self._on_command, contract.CONTROL_QOS
+        self.command_subscription = contract.create_subscription(
+            self, contract.COMMAND, self._on_command
         )
         self.lockstep_services = [
-            self.create_service(Reset, contract.RESET.name, self._on_reset),
-            self.create_service(GetTaskSpec, contract.TASK_SPEC.name, self._on_task_spec),
+            self.create_service(contract.RESET.type, contract.RESET.name, self._on_reset),
+            self.create_service(
+                contract.TASK_SPEC.type, contract.TASK_SPEC.name, self._on_task_spec
+            ),
         ]
-        ActionServer(self, Move, contract.GRIPPER_MOVE.name, self._on_gripper_move)
-        ActionServer(self, Grasp, contract.GRIPPER_GRASP.name, self._on_gripper_grasp)
+        for action, callback in (
+            (contract.GRIPPER_MOVE, self._on_gripper_move),
+            (contract.GRIPPER_GRASP, self._on_gripper_grasp),
+        ):
+            ActionServer(self, action.type, action.name, callback)
         if self._mode == "free_running":
             self.create_timer(spec.control_dt, self._on_tick)
         self._publish_sensors(self.get_clock().now().to_msg(), step=0)
@@ -181,14 +183,13 @@ class SimNode(Node):
             target=list(param("camera_target")),
         )
         frame = param("camera_frame_id")
-        sensor = contract.SENSOR_QOS
         self._camera = (
             model,
             _camera_info(model, frame),
-            self.create_publisher(Image, contract.RGB_IMAGE.name, sensor),
-            self.create_publisher(CameraInfo, contract.RGB_INFO.name, sensor),
-            self.create_publisher(Image, contract.DEPTH_IMAGE.name, sensor),
-            self.create_publisher(CameraInfo, contract.DEPTH_INFO.name, sensor),
+            contract.create_publisher(self, contract.RGB_IMAGE),
+            contract.create_publisher(self, contract.RGB_INFO),
+            contract.create_publisher(self, contract.DEPTH_IMAGE),
+            contract.create_publisher(self, contract.DEPTH_INFO),
         )
 
     def _publish_static_frames(self):
@@ -522,7 +523,7 @@ def main(args: list[str] | None = None) -> int:
         node.serve(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except ValueError as error:  # bad parameters: say so in one line
+    except (ValueError, ParameterException) as error:  # bad parameters: say so in one line
         print(f"sim_node: {error}", file=sys.stderr)
         return 2
     finally:
