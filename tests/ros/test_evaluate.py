@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import struct
+from dataclasses import asdict
 
 import pytest
 
@@ -68,3 +69,23 @@ def test_evaluate_refuses_a_missing_run(start_node, tmp_path):
     rc, out = _evaluate(start_node, str(tmp_path / "nowhere"), timeout=60)
     assert rc == 2
     assert "cannot evaluate" in out and "Traceback" not in out
+
+
+def test_evaluate_refuses_an_agent_from_the_old_frame(start_node, tmp_path):
+    from grasp_learner.checkpoint import save_checkpoint
+    from grasp_learner.run_dir import AGENT_FILE, CONFIG_FILE, write_json
+    from grasp_learner.trainer import Trainer
+    from grasp_learner.vec_env import InProcessVecEnv
+    from tests.unit.test_learner_core import PointGoalEnv, small_config, sparse_reward
+
+    config = small_config()
+    trainer = Trainer(InProcessVecEnv(PointGoalEnv, 1), config, sparse_reward)
+    run_dir = tmp_path / "old-run"
+    run_dir.mkdir()
+    write_json(run_dir, CONFIG_FILE, {"preset": "reach", "hyperparameters": asdict(config)})
+    save_checkpoint(run_dir / AGENT_FILE, trainer.agent.state_dict())  # as saved before frames
+    rc, out = _evaluate(start_node, str(run_dir), timeout=60)
+    assert rc == 2, out
+    lines = [line for line in out.splitlines() if line.strip()]
+    assert len(lines) == 1 and "Traceback" not in out, out
+    assert "old table-centred world frame" in out and "retrain it" in out

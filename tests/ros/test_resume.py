@@ -44,3 +44,26 @@ def test_resume_refuses_a_missing_checkpoint(start_node, tmp_path):
     learner = start_node("grasp_learner", "train", "--resume", str(tmp_path / "nowhere"))
     assert learner.popen.wait(timeout=60) == 2
     assert "cannot resume" in learner.output() and "Traceback" not in learner.output()
+
+
+def test_resume_refuses_a_checkpoint_from_the_old_frame(start_node, tmp_path):
+    from dataclasses import asdict
+
+    from grasp_learner.checkpoint import save_checkpoint
+    from grasp_learner.config import make_config
+    from grasp_learner.run_dir import CHECKPOINT_FILE, CONFIG_FILE, MANIFEST_FILE, write_json
+    from grasp_learner.trainer import CHECKPOINT_FORMAT
+
+    start_node("grasp_sim", "sim_node")
+    run_dir = tmp_path / "old-run"
+    run_dir.mkdir()
+    hyperparameters = asdict(make_config("reach"))
+    write_json(run_dir, CONFIG_FILE, {"preset": "reach", "hyperparameters": hyperparameters})
+    write_json(run_dir, MANIFEST_FILE, {})
+    # What a checkpoint of the previous version starts with: no observation frame.
+    save_checkpoint(run_dir / CHECKPOINT_FILE, {"format": CHECKPOINT_FORMAT, "version": 1})
+    learner = start_node("grasp_learner", "train", "--resume", str(run_dir))
+    assert learner.popen.wait(timeout=120) == 2, learner.output()
+    out = learner.output()
+    assert "old table-centred world frame" in out and "retrain it" in out
+    assert "Traceback" not in out

@@ -17,10 +17,12 @@ import numpy as np
 import pytest
 import torch
 
+from grasp_interface.contract import BASE_FRAME
+from grasp_learner.agent_file import OBSERVATION_FRAME, load_agent
 from grasp_learner.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from grasp_learner.her import EpisodeBatch
 from grasp_learner.run_dir import AGENT_FILE, CHECKPOINT_FILE
-from grasp_learner.trainer import Trainer
+from grasp_learner.trainer import CHECKPOINT_VERSION, Trainer
 from grasp_learner.vec_env import InProcessVecEnv
 from tests.unit.test_learner_core import PointGoalEnv, PointSpec, small_config, sparse_reward
 
@@ -256,7 +258,7 @@ def test_agent_file_loads_into_an_agent(tmp_path: Path) -> None:
     trainer = make_trainer(config, checkpoint_dir=tmp_path)
     trainer.run()
     fresh = make_trainer(resume_config(n_epochs=1, seed=99))
-    fresh.agent.load_state_dict(torch.load(tmp_path / AGENT_FILE, weights_only=True))
+    fresh.agent.load_state_dict(load_agent(tmp_path / AGENT_FILE))
     obs = np.random.default_rng(0).normal(size=(5, 2))
     np.testing.assert_array_equal(
         trainer.agent.act(obs, obs, True, np.random.default_rng(0)),
@@ -303,6 +305,48 @@ def test_resume_rejects_foreign_and_mismatched_checkpoints(tmp_path: Path) -> No
         make_trainer(resume_config(batch_size=16)).resume(tmp_path / CHECKPOINT_FILE)
     with pytest.raises(CheckpointError, match="no such file"):
         make_trainer(resume_config()).resume(tmp_path / "missing.pt")
+
+
+def test_agent_and_checkpoint_record_the_observation_frame(tmp_path: Path) -> None:
+    make_trainer(resume_config(n_epochs=1), checkpoint_dir=tmp_path).run()
+    assert OBSERVATION_FRAME == BASE_FRAME == "panda_link0"
+    for name in (AGENT_FILE, CHECKPOINT_FILE):
+        assert load_checkpoint(tmp_path / name)["observation_frame"] == "panda_link0"
+
+
+def test_agents_from_the_old_table_centred_frame_are_refused(tmp_path: Path) -> None:
+    trainer = make_trainer(resume_config(n_epochs=1), checkpoint_dir=tmp_path)
+    trainer.run()
+    # agent.pt as it was saved before frames were recorded: the bare agent state.
+    old_agent = tmp_path / "old-agent.pt"
+    save_checkpoint(old_agent, trainer.agent.state_dict())
+    with pytest.raises(CheckpointError, match="old table-centred world frame.*retrain it") as error:
+        load_agent(old_agent)
+    assert str(old_agent) in str(error.value) and "panda_link0" in str(error.value)
+    # A trainer checkpoint without a frame (version 1 had none) fails the same way on resume,
+    # before anything is restored.
+    state = load_checkpoint(tmp_path / CHECKPOINT_FILE)
+    for version in (1, CHECKPOINT_VERSION):
+        old_checkpoint = tmp_path / f"old-checkpoint-{version}.pt"
+        old_state = {k: v for k, v in state.items() if k != "observation_frame"}
+        save_checkpoint(old_checkpoint, {**old_state, "version": version})
+        with pytest.raises(CheckpointError, match="old table-centred world frame.*retrain it"):
+            make_trainer(resume_config()).resume(old_checkpoint)
+    # Another frame is named.
+    save_checkpoint(tmp_path / "other.pt", {**state, "observation_frame": "world"})
+    with pytest.raises(CheckpointError, match="frame 'world', not 'panda_link0'; retrain it"):
+        make_trainer(resume_config()).resume(tmp_path / "other.pt")
+    # Not an agent file at all: said so, not blamed on the frame.
+    with pytest.raises(CheckpointError, match="not an agent file"):
+        load_agent(tmp_path / CHECKPOINT_FILE)
+
+
+def test_resume_refuses_another_checkpoint_version(tmp_path: Path) -> None:
+    make_trainer(resume_config(n_epochs=1), checkpoint_dir=tmp_path).run()
+    state = load_checkpoint(tmp_path / CHECKPOINT_FILE)
+    save_checkpoint(tmp_path / "next.pt", {**state, "version": CHECKPOINT_VERSION + 1})
+    with pytest.raises(CheckpointError, match="start a new run"):
+        make_trainer(resume_config()).resume(tmp_path / "next.pt")
 
 
 def test_unknown_buffer_policy_is_rejected() -> None:

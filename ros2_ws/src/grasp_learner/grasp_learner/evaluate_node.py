@@ -33,6 +33,7 @@ from grasp_bag.images import hstack_frames, write_png
 from grasp_interface import contract, messages
 from grasp_interface.params import ParameterInfo, load_parameters
 from grasp_interface.process import init_ros
+from grasp_learner.agent_file import load_agent
 from grasp_learner.checkpoint import CheckpointError
 from grasp_learner.config import make_config
 from grasp_learner.ddpg import DDPGAgent
@@ -96,7 +97,8 @@ def _load_run(run_dir: Path) -> tuple[dict, dict]:
     """The run's config and its agent weights.
 
     Raises:
-        ValueError: If either is missing or unreadable.
+        ValueError: If either is missing or unreadable, or the agent was trained with
+            observations in another frame.
     """
     try:
         run = read_json(run_dir, CONFIG_FILE)
@@ -104,9 +106,9 @@ def _load_run(run_dir: Path) -> tuple[dict, dict]:
     except (OSError, ValueError, KeyError, TypeError) as error:
         raise ValueError(f"cannot evaluate {run_dir}: {CONFIG_FILE}: {error}") from None
     try:
-        state = torch.load(run_dir / AGENT_FILE, weights_only=True)
-    except Exception as error:  # torch raises many kinds for a missing or corrupt file
-        raise ValueError(f"cannot evaluate {run_dir}: {AGENT_FILE}: {error}") from None
+        state = load_agent(run_dir / AGENT_FILE)
+    except CheckpointError as error:
+        raise ValueError(f"cannot evaluate {run_dir}: {error}") from None
     return {**run, "preset": preset, "hyperparameters": hyperparameters}, state
 
 

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from grasp_learner.agent_file import OBSERVATION_FRAME, check_observation_frame, save_agent
 from grasp_learner.checkpoint import (
     CheckpointError,
     arrays_to_tensors,
@@ -60,7 +61,8 @@ class Trainer:
     random streams, the counters, the config and the epoch records. :meth:`resume` restores it,
     and :meth:`run` then continues with the next epoch exactly as the uninterrupted run would
     have, provided the environment is deterministic given its reset seeds. ``agent.pt`` beside
-    it holds ``DDPGAgent.state_dict()`` alone, for evaluation.
+    it holds ``DDPGAgent.state_dict()`` alone, for evaluation. Both record the frame the
+    observations were in (:mod:`grasp_learner.agent_file`).
 
     Checkpoint size: the buffer dominates. It keeps every stored episode as float32,
     ``4 * ((T + 1) * (obs_dim + goal_dim) + T * (goal_dim + action_dim))`` bytes per episode of
@@ -404,6 +406,7 @@ class Trainer:
         return {
             "format": CHECKPOINT_FORMAT,
             "version": CHECKPOINT_VERSION,
+            "observation_frame": OBSERVATION_FRAME,
             "config": _config_to_dict(self.config),
             "agent": self.agent.state_dict(),
             "buffer_policy": self.buffer_policy,
@@ -436,7 +439,7 @@ class Trainer:
         directory.mkdir(parents=True, exist_ok=True)
         save_checkpoint(directory / checkpoint_file(self.rank), self.state_dict())
         if self.rank == 0:
-            save_checkpoint(directory / AGENT_FILE, self.agent.state_dict())
+            save_agent(directory / AGENT_FILE, self.agent.state_dict())
 
     def resume(self, path: Path | str) -> None:
         """Restores a checkpoint written by this class, so that :meth:`run` continues it.
@@ -450,12 +453,14 @@ class Trainer:
 
         Raises:
             CheckpointError: If the file is missing or damaged, is not a trainer checkpoint,
-                was made with another config, or does not fit this environment. The trainer
+                was trained in another observation frame (see :mod:`grasp_learner.agent_file`)
+                or with another config, or does not fit this environment. The trainer
                 should then be discarded, as it may have been partly restored.
         """
         state = load_checkpoint(path)
         if state.get("format") != CHECKPOINT_FORMAT:
             raise CheckpointError(path, "not a trainer checkpoint (no format marker)")
+        check_observation_frame(path, state)
         if state.get("version") != CHECKPOINT_VERSION:
             raise CheckpointError(
                 path,
