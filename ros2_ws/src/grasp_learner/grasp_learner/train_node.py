@@ -157,7 +157,9 @@ class TrainNode(Node):
         self.pretrain_updates = int(self.get_parameter("pretrain_updates").value)
 
 
-MANIFEST_PACKAGES = ("torch", "numpy", "pybullet", "ros-jazzy-rclpy", "gymnasium", "mcap")
+# The learner's own stack: what serves its environments (a simulator, a robot driver) runs in
+# other processes, possibly on other machines, and is not known here.
+MANIFEST_PACKAGES = ("torch", "numpy", "ros-jazzy-rclpy", "mcap")
 
 
 def _manifest(node: TrainNode, spec) -> dict:
