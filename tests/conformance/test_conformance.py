@@ -7,11 +7,15 @@ check another backend, e.g. a real Panda driver, set::
     GRASP_CONFORMANCE_NODE="ros2 run my_driver panda_node"   # command starting the node
     GRASP_CONFORMANCE_ARGS="--ros-args -p ..."               # its arguments (optional)
 
-The backend must serve a task with an object and a free gripper, at 25 Hz.
+The backend must serve a task with an object and a free gripper, at 25 Hz, with every position
+in the robot base frame ``panda_link0``: the end-effector position it observes must be the
+forward kinematics of the joint states it publishes (see
+``test_end_effector_is_the_forward_kinematics_of_the_joint_states``).
 """
 
 from __future__ import annotations
 
+import math
 import os
 import shlex
 import subprocess
@@ -45,6 +49,20 @@ PANDA_JOINTS = [f"panda_joint{i}" for i in range(1, 8)] + [
 # Panda joint limits (rad), from Franka's datasheet (and pybullet_data's URDF).
 LOWER = np.array([-2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973])
 UPPER = np.array([2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973])
+NEUTRAL = np.array([0.0, 0.41, 0.0, -1.85, 0.0, 2.26, 0.79])  # the simulator's reset pose
+
+# Franka's published kinematics of the arm, in Craig's (modified) Denavit-Hartenberg convention:
+# T_i = RotX(alpha_i) TransX(a_i) RotZ(theta_i) TransZ(d_i), from panda_link0 to the flange.
+DH_A = (0.0, 0.0, 0.0, 0.0825, -0.0825, 0.0, 0.088)
+DH_D = (0.333, 0.0, 0.316, 0.0, 0.384, 0.0, 0.0)
+DH_ALPHA = (0.0, -math.pi / 2, math.pi / 2, math.pi / 2, -math.pi / 2, math.pi / 2, math.pi / 2)
+FLANGE_D = 0.107
+# The contract's end effector is the grasp point of the simulated model (pybullet_data's
+# franka_panda/panda.urdf, link panda_grasptarget): 0.105 m beyond the flange along its z axis.
+# The hand is turned -45 degrees about that axis, which moves no point on it. (Franka's own
+# default TCP lies 0.1034 m beyond the flange.)
+TCP_OFFSET = 0.105
+FK_TOLERANCE = 0.002  # metres
 
 
 def _node_command() -> list[str]:
@@ -70,6 +88,7 @@ class Robot:
         self.joint_states: list[JointState] = []
         self.tactile: list[TactileState] = []
         self.object_poses: list[PoseStamped] = []
+        self.goal_poses: list[PoseStamped] = []
         node.create_subscription(
             GoalObservation, contract.OBSERVATION.name, self.observations.append, deep
         )
@@ -80,6 +99,7 @@ class Robot:
         node.create_subscription(
             PoseStamped, contract.OBJECT_POSE.name, self.object_poses.append, deep
         )
+        node.create_subscription(PoseStamped, contract.GOAL_POSE.name, self.goal_poses.append, deep)
         self.command_pub = node.create_publisher(
             ArmCommand, contract.COMMAND.name, contract.CONTROL_QOS
         )
@@ -155,6 +175,50 @@ def robot(ros_domain, rclpy_node, tmp_path):
     log.close()
 
 
+def _transform(alpha: float, a: float, theta: float, d: float) -> np.ndarray:
+    """RotX(alpha) TransX(a) RotZ(theta) TransZ(d) as a 4x4 matrix."""
+    ca, sa, ct, st = math.cos(alpha), math.sin(alpha), math.cos(theta), math.sin(theta)
+    return np.array(
+        [
+            [ct, -st, 0.0, a],
+            [st * ca, ct * ca, -sa, -d * sa],
+            [st * sa, ct * sa, ca, d * ca],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def panda_tcp_position(joints: np.ndarray) -> np.ndarray:
+    """The end-effector position (3,) in panda_link0 for 7 arm joint angles, in plain numpy."""
+    pose = np.eye(4)
+    for alpha, a, theta, d in zip(DH_ALPHA, DH_A, joints, DH_D, strict=True):
+        pose = pose @ _transform(alpha, a, theta, d)
+    return (pose @ _transform(0.0, 0.0, 0.0, FLANGE_D + TCP_OFFSET))[:3, 3]
+
+
+def _stamp(msg) -> tuple[int, int]:
+    return msg.header.stamp.sec, msg.header.stamp.nanosec
+
+
+def _position(pose: PoseStamped) -> np.ndarray:
+    p = pose.pose.position
+    return np.array([p.x, p.y, p.z])
+
+
+def _reachable_configurations(count: int, seed: int) -> list[np.ndarray]:
+    """Joint targets around the neutral pose, within the limits, the hand well above the table
+    top (z = 0) and in front of the base.
+    """
+    rng = np.random.default_rng(seed)
+    found = []
+    while len(found) < count:
+        joints = np.clip(NEUTRAL + rng.uniform(-0.4, 0.4, 7), LOWER + 0.1, UPPER - 0.1)
+        tcp = panda_tcp_position(joints)
+        if tcp[2] > 0.15 and tcp[0] > 0.3:
+            found.append(joints)
+    return found
+
+
 def _rate(stamps: list[float]) -> float:
     return (len(stamps) - 1) / (stamps[-1] - stamps[0])
 
@@ -210,6 +274,45 @@ def test_joint_states_and_observations_arrive_at_the_control_rate(robot):
     assert np.all(np.isfinite(state.position)) and np.all(np.isfinite(state.effort))
     assert robot.tactile and len(robot.tactile[-1].fingers) == 2
     assert robot.object_poses and robot.object_poses[-1].header.frame_id
+
+
+def test_end_effector_is_the_forward_kinematics_of_the_joint_states(robot):
+    spec = robot.spec()
+    fields = {f.name: f for f in layout_from_msg(spec)}
+    ee, obj = fields["ee_position"], fields["object_position"]
+    for episode, target in enumerate([NEUTRAL, *_reachable_configurations(4, seed=21)]):
+        # One episode per configuration (50 steps, 2 s): drive there, let it settle, observe.
+        robot.reset(seed=21 + episode)
+        robot.stream(target, seconds=1.0, mode=ArmCommand.MODE_JOINT_POSITION)
+        robot.observations.clear()
+        robot.joint_states.clear()
+        robot.object_poses.clear()
+        robot.goal_poses.clear()
+        robot.stream(target, seconds=0.4, mode=ArmCommand.MODE_JOINT_POSITION)
+        assert not any(o.truncated for o in robot.observations), "episode over too soon"
+        reached = np.asarray(robot.joint_states[-1].position[:7])
+        assert np.max(np.abs(reached - target)) < 0.05, (target, reached)
+        # Messages of one control step carry the same stamp.
+        joints_at = {_stamp(m): m for m in robot.joint_states}
+        objects_at = {_stamp(m): m for m in robot.object_poses}
+        goals_at = {_stamp(m): m for m in robot.goal_poses}
+        matched = [o for o in robot.observations if _stamp(o) in joints_at]
+        assert matched, "no joint_states message shares a stamp with an observation"
+        for observation in matched:
+            assert observation.header.frame_id == contract.BASE_FRAME
+            joints = np.asarray(joints_at[_stamp(observation)].position[:7])
+            observed = np.asarray(observation.observation[ee.start : ee.stop])
+            expected = panda_tcp_position(joints)
+            assert np.linalg.norm(observed - expected) < FK_TOLERANCE, (joints, observed, expected)
+            stamp = _stamp(observation)
+            assert stamp in objects_at and stamp in goals_at, "poses of the same step missing"
+            object_pose, goal_pose = objects_at[stamp], goals_at[stamp]
+            assert object_pose.header.frame_id == goal_pose.header.frame_id == contract.BASE_FRAME
+            np.testing.assert_allclose(
+                _position(object_pose), observation.observation[obj.start : obj.stop], atol=1e-6
+            )
+            np.testing.assert_allclose(_position(object_pose), observation.achieved_goal, atol=1e-6)
+            np.testing.assert_allclose(_position(goal_pose), observation.desired_goal, atol=1e-6)
 
 
 def test_cartesian_commands_are_obeyed_within_tolerance(robot):
