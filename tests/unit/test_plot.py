@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import io
 import struct
 import zlib
 
 import numpy as np
+import PIL.Image
 import pytest
 
 from grasp_bag.images import PNG_SIGNATURE, encode_png, hstack_frames, write_png
@@ -13,7 +15,7 @@ from grasp_learner import plot
 
 
 def _decode_png(data: bytes) -> np.ndarray:
-    """Decode an 8-bit RGB, non-interlaced PNG whose scanlines all use filter 0."""
+    """Check the chunks of an 8-bit RGB, non-interlaced PNG, then decode it with Pillow."""
     assert data[:8] == PNG_SIGNATURE
     offset, chunks = 8, []
     while offset < len(data):
@@ -27,10 +29,10 @@ def _decode_png(data: bytes) -> np.ndarray:
     assert chunks[0][0] == b"IHDR" and chunks[-1] == (b"IEND", b"")
     width, height, depth, color, _, _, interlace = struct.unpack(">IIBBBBB", chunks[0][1])
     assert (depth, color, interlace) == (8, 2, 0)
-    raw = zlib.decompress(b"".join(body for kind, body in chunks if kind == b"IDAT"))
-    rows = np.frombuffer(raw, dtype=np.uint8).reshape(height, 1 + 3 * width)
-    assert not rows[:, 0].any()
-    return rows[:, 1:].reshape(height, width, 3)
+    # Scanline filters are the encoder's choice (Pillow picks adaptive ones): leave them to it.
+    pixels = np.asarray(PIL.Image.open(io.BytesIO(data)).convert("RGB"))
+    assert pixels.shape == (height, width, 3)
+    return pixels
 
 
 def _png_size(path) -> tuple[int, int]:
