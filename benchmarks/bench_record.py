@@ -88,7 +88,10 @@ def _bench(task: str, camera: bool, options, out: Path) -> dict:
         env = RosVecEnv(node, [NAMESPACE], connect_timeout=30.0)
         run_dir = out / f"{task}-camera{int(camera)}"
         run_dir.mkdir(parents=True)
-        manifest_publisher = publish_manifest(node, {"task": task, "run_dir": str(run_dir)})
+        manifest_publisher = publish_manifest(
+            node,
+            {"task": task, "run_dir": str(run_dir), "observation_frame": env.spec.goal_frame_id},
+        )
         events = EpisodeEvents(node, [NAMESPACE], task)
         rng = np.random.default_rng(0)
         _episodes(env, events, 2, rng)  # warm-up: discovery, first allocations

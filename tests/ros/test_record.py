@@ -130,7 +130,9 @@ def test_records_the_episodes_of_a_training_run(start_node, rclpy_node, tmp_path
 
 def test_a_killed_recorder_loses_at_most_a_second(start_node, rclpy_node, tmp_path):
     start_node("grasp_sim", "sim_node", "--ros-args", "-r", "__ns:=/env0")
-    manifest_publisher = publish_manifest(rclpy_node, {"task": "reach", "run_dir": str(tmp_path)})
+    manifest_publisher = publish_manifest(
+        rclpy_node, {"task": "reach", "run_dir": str(tmp_path), "observation_frame": "panda_link0"}
+    )
     recorder = _start_recorder(
         start_node, rclpy_node, "-p", "env_namespaces:=[env0]", "-p", "bag_name:=crash",
         prefix="/env0",

@@ -119,6 +119,27 @@ def test_no_loadable_episode_is_a_clear_error(tmp_path):
         load_episodes(tmp_path / "nowhere", SPEC)
 
 
+@pytest.mark.parametrize(
+    ("manifest", "problem"),
+    [
+        ({"task": "reach"}, "recorded before observations were published in panda_link0"),
+        ({"task": "reach", "observation_frame": "world"}, "recorded in frame 'world'"),
+    ],
+)
+def test_bags_in_another_frame_are_refused(tmp_path, manifest, problem):
+    with BagWriter(tmp_path / "bag", manifest=manifest) as bag:
+        record(bag, "env0", 0, episode_arrays(np.random.default_rng(3)), 1_000)
+    with pytest.raises(BagError, match=problem):
+        load_episodes(tmp_path / "bag", SPEC)
+
+
+def test_bags_in_the_base_frame_load(tmp_path):
+    manifest = {"task": "reach", "observation_frame": SPEC.goal_frame_id}
+    with BagWriter(tmp_path / "bag", manifest=manifest) as bag:
+        record(bag, "env0", 0, episode_arrays(np.random.default_rng(3)), 1_000)
+    assert load_episodes(tmp_path / "bag", SPEC)[1].loaded == 1
+
+
 def test_prefill_fills_buffer_and_normalisers_then_updates():
     from grasp_learner.vec_env import InProcessVecEnv
     from tests.unit.test_learner_core import PointGoalEnv, small_config, sparse_reward

@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from grasp_bag.storage.common import BagError, EpisodeInfo, Warn, warn_with
-from grasp_bag.storage.reader import read_episodes, read_messages
+from grasp_bag.storage.reader import read_episodes, read_manifest, read_messages
 from grasp_interface import contract
 from grasp_interface.episodes import EpisodeBatch
 from grasp_interface.spec import TaskSpec
@@ -79,12 +79,15 @@ def load_episodes(
         The episodes (float32 arrays, in recording order) and a report.
 
     Raises:
-        BagError: A path is missing or not a ROS 2 MCAP bag, or no episode of the task could be
-            loaded from it.
+        BagError: A path is missing or not a ROS 2 MCAP bag, its manifest names another frame of
+            the observations than ``spec`` (or none: recorded before positions were published in
+            the robot base frame), or no episode of the task could be loaded from it.
     """
     warn = warn_with(on_warning)
     started = time.perf_counter()
     paths = [paths] if isinstance(paths, (str, Path)) else list(paths)
+    for path in paths:
+        _check_frame(path, spec, warn)
     report = LoadReport(files=[str(path) for path in paths])
     wanted_phases = set(phases)
     horizon = spec.max_episode_steps
@@ -166,6 +169,28 @@ def load_episodes(
         }
     )
     return batch, report
+
+
+def _check_frame(path: str | Path, spec: TaskSpec, warn: Warn) -> None:
+    """Refuses a bag whose observations are in another frame than the environment's."""
+    manifest = read_manifest(path, on_warning=warn)
+    if manifest is None:
+        # Not recorded with a grasp learner (e.g. by `ros2 bag record`): the observations'
+        # frame is what the contract promises.
+        return
+    frame = manifest.get("observation_frame")
+    if frame is None:
+        raise BagError(
+            str(path),
+            f"recorded before observations were published in {spec.goal_frame_id} (its "
+            "manifest names no observation_frame): its positions are 0.6 m off; record it again",
+        )
+    if frame != spec.goal_frame_id:
+        raise BagError(
+            str(path),
+            f"observations recorded in frame '{frame}', the environment's are in "
+            f"'{spec.goal_frame_id}'",
+        )
 
 
 def _problem(episode: _Pending, horizon: int, action_dim: int) -> str | None:

@@ -308,6 +308,7 @@ def main(args: list[str] | None = None) -> int:
             {
                 **manifest,
                 "run_dir": str(run_dir.resolve()),
+                "observation_frame": spec.goal_frame_id,
                 "config": run["hyperparameters"],
                 "evaluation": {"episodes": node.episodes, "seed": node.seed},
             },

@@ -76,7 +76,14 @@ def publish_manifest(node: Node, manifest: dict[str, Any]) -> Any:
 
     The publisher is transient-local, so a recorder that starts later still receives it. Keep
     the returned publisher alive for as long as the manifest should be offered.
+
+    Raises:
+        ValueError: If the manifest does not name ``observation_frame``, the frame the
+            environments' positions are in (the task spec's ``goal_frame_id``): episodes loaded
+            back from a bag are checked against it.
     """
+    if not manifest.get("observation_frame"):
+        raise ValueError("a run manifest must name its observation_frame")
     publisher = contract.create_publisher(node, contract.RUN_MANIFEST)
     publisher.publish(String(data=json.dumps(manifest, sort_keys=True)))
     return publisher

@@ -178,6 +178,7 @@ def _manifest(node: TrainNode, spec) -> dict:
     return {
         "seed": node.config.seed,
         "task": spec.task,
+        "observation_frame": spec.goal_frame_id,
         "preset": node.preset,
         "env_namespaces": node.namespaces,
         "world_size": node.world_size,
