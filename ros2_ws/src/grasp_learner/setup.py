@@ -23,6 +23,7 @@ setup(
         "console_scripts": [
             "train = grasp_learner.train_node:main",
             "evaluate = grasp_learner.evaluate_node:main",
+            "demonstrate = grasp_learner.demonstrate_node:main",
             "plot = grasp_learner.plot:main",
         ],
     },

@@ -1,0 +1,316 @@
+"""A scripted expert: hand-written policies for the object tasks, for demonstrations.
+
+:class:`ScriptedExpert` maps one observation (the ``observation`` vector with its
+``achieved_goal`` and ``desired_goal``, as a sim node or a robot driver sends it) to a
+normalised end-effector action, with the fields found by name in the task's observation
+layout. It keeps no state between steps: the phase of the motion (approach, descend, grasp,
+carry; get behind, push) is read off the observation each time, so the expert can act on any
+observation stream, a recorded or a real robot's included, and resumes sensibly after being
+disturbed.
+
+Actions follow the contract of the ``ee`` control mode: components in [-1, 1], the first three
+an end-effector displacement of up to :data:`EE_STEP` metres per 25 Hz step along the base
+frame's axes; for PickAndPlace a fourth changes the finger width by up to :data:`FINGER_STEP`
+metres per step (``+`` opens, ``-`` closes).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from grasp_interface.spec import ObservationField, TaskSpec
+
+EE_STEP = 0.05
+"""Metres the end effector moves per step for an action component of 1 (``ee`` mode)."""
+FINGER_STEP = 0.2
+"""Metres the finger width changes per step for a gripper component of 1."""
+CUBE_SIZE = 0.04
+"""Edge of the Push and PickAndPlace cube, metres."""
+PUCK_RADIUS = 0.03
+"""Radius of the Slide puck, metres."""
+
+TASKS = ("reach", "push", "slide", "pick_and_place")
+"""The tasks the expert can do."""
+
+_NEEDED = {
+    "reach": ("ee_position",),
+    "push": ("ee_position", "object_position", "object_linear_velocity"),
+    "slide": ("ee_position", "object_position", "object_linear_velocity"),
+    "pick_and_place": ("ee_position", "finger_width", "object_position"),
+}
+_POSITIONS = ("ee_position", "object_position")
+
+
+def _horizontal(vector: np.ndarray) -> np.ndarray:
+    return np.array([vector[0], vector[1], 0.0])
+
+
+def _unit(vector: np.ndarray) -> tuple[np.ndarray, float]:
+    norm = float(np.linalg.norm(vector))
+    return (vector / norm if norm > 1e-9 else np.zeros_like(vector)), norm
+
+
+def _toward(ee: np.ndarray, target: np.ndarray) -> np.ndarray:
+    """The arm action that moves the end effector to ``target`` (as far as one step allows)."""
+    return np.clip((target - ee) / EE_STEP, -1.0, 1.0)
+
+
+def _funnel(ee: np.ndarray, target: np.ndarray, height: float) -> np.ndarray:
+    """A waypoint toward ``target``'s x, y at ``height`` that descends no faster than it closes
+    in sideways.
+
+    The arm lags behind large sideways moves more than behind vertical ones, so a straight
+    diagonal path would drop the fingers onto the object before they are above their target.
+    """
+    distance = float(np.linalg.norm(target[:2] - ee[:2]))
+    return np.array([target[0], target[1], max(height, min(float(ee[2]), height + distance))])
+
+
+class ScriptedExpert:
+    """A stateless scripted policy for one task in the ``ee`` control mode.
+
+    Args:
+        spec: The task's interface description (task name, action size, control mode, goal
+            frame).
+        layout: The observation layout the environment announces (``get_task_spec``).
+        noise: Standard deviation of Gaussian noise added to every action component before
+            clipping, in action units; 0 acts deterministically.
+        rng: Source of the noise; a fresh unseeded generator when omitted.
+
+    Raises:
+        ValueError: If the task or control mode is not one the expert handles, the layout lacks
+            a field it needs, a position is in another frame than the goals, or ``noise`` is
+            negative.
+    """
+
+    def __init__(
+        self,
+        spec: TaskSpec,
+        layout: Sequence[ObservationField],
+        noise: float = 0.0,
+        rng: np.random.Generator | None = None,
+    ) -> None:
+        if spec.task not in TASKS:
+            raise ValueError(f"the scripted expert has no policy for task {spec.task!r}")
+        if spec.control_mode != "ee":
+            raise ValueError(
+                f"the scripted expert acts in the 'ee' control mode, not {spec.control_mode!r}"
+            )
+        expected_dim = 4 if spec.task == "pick_and_place" else 3
+        if spec.action_dim != expected_dim:
+            raise ValueError(
+                f"task {spec.task!r} should take {expected_dim} action values, the spec says "
+                f"{spec.action_dim}"
+            )
+        if not (noise >= 0.0 and np.isfinite(noise)):
+            raise ValueError(f"noise must be a finite number >= 0, got {noise!r}")
+        fields = {field.name: field for field in layout}
+        missing = [name for name in _NEEDED[spec.task] if name not in fields]
+        if missing:
+            raise ValueError(f"the observation layout of {spec.task!r} lacks {missing}")
+        for name in _POSITIONS:
+            if name in fields and fields[name].frame != spec.goal_frame_id:
+                raise ValueError(
+                    f"observation field {name!r} is in frame {fields[name].frame!r}, the goals "
+                    f"in {spec.goal_frame_id!r}"
+                )
+        self.spec = spec
+        self.noise = float(noise)
+        self._rng = rng if rng is not None else np.random.default_rng()
+        self._slices = {name: slice(field.start, field.stop) for name, field in fields.items()}
+        self._policy = {
+            "reach": self._reach,
+            "push": self._push,
+            "slide": self._slide,
+            "pick_and_place": self._pick_and_place,
+        }[spec.task]
+
+    def act(self, obs: Mapping[str, np.ndarray]) -> np.ndarray:
+        """The expert's action for one observation, or for a batch of them.
+
+        Args:
+            obs: ``observation`` and ``desired_goal`` vectors, each ``(dim,)`` or ``(N, dim)``.
+
+        Returns:
+            The action, float64 in [-1, 1], shape ``(action_dim,)`` or ``(N, action_dim)``.
+        """
+        observation = np.asarray(obs["observation"], dtype=np.float64)
+        goal = np.asarray(obs["desired_goal"], dtype=np.float64)
+        if observation.ndim == 1:
+            return self._noisy(self._policy(observation, goal))
+        return np.stack(
+            [self._noisy(self._policy(o, g)) for o, g in zip(observation, goal, strict=True)]
+        )
+
+    def _noisy(self, action: np.ndarray) -> np.ndarray:
+        if self.noise > 0.0:
+            action = action + self._rng.normal(0.0, self.noise, size=action.shape)
+        return np.clip(action, -1.0, 1.0)
+
+    def _field(self, observation: np.ndarray, name: str) -> np.ndarray:
+        return observation[self._slices[name]]
+
+    # -- policies -------------------------------------------------------------------------------
+
+    def _reach(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        return _toward(self._field(observation, "ee_position"), goal)
+
+    # PickAndPlace: how close (m) the grasp point must be to the cube's centre, horizontally
+    # and vertically, to close the fingers; a held cube stays within the looser bound.
+    DESCEND_REACH = 0.012
+    GRASP_REACH = 0.02
+    HOLD_REACH = 0.03
+    # Height (m) above the cube's centre that the open fingers clear it at.
+    APPROACH_HEIGHT = 0.05
+    # Finger widths (m): closed on the cube lies between these; below, the fingers missed it.
+    HELD_WIDTH = (0.6 * CUBE_SIZE, 1.15 * CUBE_SIZE)
+
+    def _pick_and_place(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        ee = self._field(observation, "ee_position")
+        cube = self._field(observation, "object_position")
+        width = float(self._field(observation, "finger_width")[0])
+        offset = cube - ee
+        lateral = float(np.linalg.norm(offset[:2]))
+        vertical = abs(float(offset[2]))
+        low, high = self.HELD_WIDTH
+        if lateral < self.HOLD_REACH and vertical < self.HOLD_REACH and low <= width <= high:
+            # Held: carry the cube so that its centre reaches the goal, fingers kept closed.
+            return np.append(_toward(ee, goal + (ee - cube)), -1.0)
+        if lateral < self.GRASP_REACH and vertical < self.GRASP_REACH and width > low:
+            return np.append(_toward(ee, cube), -1.0)
+        if lateral < self.DESCEND_REACH or (
+            lateral < self.GRASP_REACH and ee[2] < cube[2] + 0.5 * self.APPROACH_HEIGHT
+        ):
+            # Above the cube: straight down onto it, fingers open.
+            return np.append(_toward(ee, cube), 1.0)
+        above = cube + np.array([0.0, 0.0, self.APPROACH_HEIGHT])
+        if ee[2] < cube[2] + 0.5 * self.APPROACH_HEIGHT and lateral < 2.0 * CUBE_SIZE:
+            # Low beside the cube (a missed grasp): rise first, so the fingers do not strike it.
+            return np.append(_toward(ee, np.array([ee[0], ee[1], above[2]])), 1.0)
+        return np.append(_toward(ee, above), 1.0)
+
+    # Push and Slide: half the footprint (m) of the closed fingers along the base frame's x and
+    # y axes (they close along y), and the clearance (m) kept from an object while getting
+    # behind it.
+    FINGER_HALF_EXTENT = (0.012, 0.03)
+    CLEARANCE = 0.01
+    # How far off its place behind the object (m) the end effector may be, sideways, to push,
+    # and how far closer to the object than its estimated contact offset.
+    LINE_TOLERANCE = 0.015
+    CONTACT_SLACK = 0.02
+    # Height (m) of the end effector when pushing and when passing over the object.
+    PUSH_HEIGHT = 0.02
+    SAFE_HEIGHT = 0.08
+    # Distance (m) from the goal at which the object is left where it is.
+    PUSH_DONE = 0.025
+    # Push: the most the end effector advances per step, and the cube's deceleration (m/s^2)
+    # when sliding freely on the table (measured), which says how far a pushed cube coasts.
+    PUSH_STEP = 0.018
+    CUBE_DECELERATION = 2.45
+
+    def _push(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        ee = self._field(observation, "ee_position")
+        cube = self._field(observation, "object_position")
+        velocity = self._field(observation, "object_linear_velocity")
+        direction, distance = _unit(_horizontal(goal - cube))
+        coast = _coast(velocity, direction, self.CUBE_DECELERATION)
+        if distance < self.PUSH_DONE or coast >= distance:
+            # Close enough, or moving fast enough to slide the rest of the way: let go.
+            return np.zeros(3)
+        # The cube's half diagonal (whatever its yaw, it reaches no farther) plus the fingers'
+        # reach along the push: where the end effector touches the cube.
+        footprint = float(np.abs(direction[:2]) @ self.FINGER_HALF_EXTENT)
+        contact = -(CUBE_SIZE / np.sqrt(2.0) + footprint) * direction
+        behind = self._behind(ee, cube, direction, contact)
+        if behind is not None:
+            return behind
+        # Behind the cube on its line to the goal: push, steering back onto the line.
+        relative = _horizontal(ee - cube) - contact
+        across = relative - float(relative @ direction) * direction
+        target = ee + self.PUSH_STEP * direction - across
+        target[2] = self.PUSH_HEIGHT
+        return _toward(ee, target)
+
+    def _behind(
+        self, ee: np.ndarray, thing: np.ndarray, direction: np.ndarray, contact: np.ndarray
+    ) -> np.ndarray | None:
+        """The action that brings the end effector to where it pushes ``thing`` along
+        ``direction``, or ``None`` when it is there: low, at most a little beyond the contact
+        offset ``contact`` (from the object's centre, horizontal) and close to its line.
+
+        The end effector passes over the object at a safe height, and rises before moving
+        sideways near the table, so that it never sweeps the object away.
+        """
+        relative = _horizontal(ee - thing) - contact
+        along = float(relative @ direction)
+        across = float(np.linalg.norm(relative - along * direction))
+        low = ee[2] < self.PUSH_HEIGHT + 0.015
+        if low and along < self.CONTACT_SLACK and across < 2.0 * self.LINE_TOLERANCE:
+            return None
+        start = thing + contact - self.CLEARANCE * direction
+        start[2] = self.PUSH_HEIGHT
+        if float(np.linalg.norm(_horizontal(start - ee))) < self.LINE_TOLERANCE:
+            return _toward(ee, start)
+        if low:
+            return _toward(ee, np.array([ee[0], ee[1], self.SAFE_HEIGHT]))
+        return _toward(ee, _funnel(ee, start, self.SAFE_HEIGHT))
+
+    # Slide: the puck's deceleration (m/s^2) when sliding freely (measured). The fingers' flat
+    # face pushes the low-friction puck along the face's normal whatever the direction of the
+    # push, so the end effector pushes with the corner of its footprint at this offset (m,
+    # along x and y; measured) toward the puck, whose push goes through the puck's centre.
+    PUCK_DECELERATION = 0.24
+    FINGER_CORNER = (0.01, 0.02)
+    # Directions closer to x than this (sine of the angle) are pushed with the face.
+    CORNER_MIN_SINE = 0.05
+    # The end effector's approach step (m) until it touches the puck; the share of the missing
+    # speed it gains each step after that; what share of a commanded step the arm makes in one
+    # control period at steady speed (measured).
+    SLIDE_TOUCH_STEP = 0.006
+    SLIDE_SPEED_GAIN = 0.6
+    ARM_TRACKING = 0.85
+    SLIDE_TIME = 1.4
+
+    def _slide(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
+        ee = self._field(observation, "ee_position")
+        puck = self._field(observation, "object_position")
+        velocity = self._field(observation, "object_linear_velocity")
+        direction, distance = _unit(_horizontal(goal - puck))
+        speed = float(_horizontal(velocity) @ direction)
+        # The speed at which the puck reaches the goal as it stops, or (for far goals) while
+        # still sliding at the end of the time it has left.
+        a, time_left = self.PUCK_DECELERATION, self.SLIDE_TIME
+        needed = max(np.sqrt(2.0 * a * distance), distance / time_left + 0.5 * a * time_left)
+        if distance < self.PUSH_DONE or speed >= needed:
+            # Fast enough to slide to the goal: stop and rise, so that the puck leaves the
+            # fingers and the arm stays out of its way.
+            return _toward(ee, np.array([ee[0], ee[1], self.SAFE_HEIGHT]))
+        side = float(np.clip(direction[1] / self.CORNER_MIN_SINE, -1.0, 1.0))
+        corner = np.array([self.FINGER_CORNER[0], side * self.FINGER_CORNER[1], 0.0])
+        contact = -PUCK_RADIUS * direction - corner
+        behind = self._behind(ee, puck, direction, contact)
+        if behind is not None:
+            return behind
+        relative = _horizontal(ee - puck) - contact
+        gap = -float(relative @ direction)
+        if gap > 0.005:
+            # Touch the puck gently, so that the corner does not knock it off its line.
+            target = ee + self.SLIDE_TOUCH_STEP * direction - (relative + gap * direction)
+        else:
+            # Then speed up with it, keeping the corner against it.
+            dt = self.spec.control_dt
+            speed = max(speed, 0.0)
+            step = (speed + self.SLIDE_SPEED_GAIN * (needed - speed)) * dt / self.ARM_TRACKING
+            target = puck + contact + min(step, EE_STEP) * direction
+        target[2] = self.PUSH_HEIGHT
+        return _toward(ee, target)
+
+
+def _coast(velocity: np.ndarray, direction: np.ndarray, deceleration: float) -> float:
+    """How far (m) an object sliding with ``velocity`` travels along ``direction`` until it
+    stops.
+    """
+    speed = float(_horizontal(velocity) @ direction)
+    return speed**2 / (2.0 * deceleration) if speed > 0.0 else 0.0

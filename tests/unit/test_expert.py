@@ -1,0 +1,146 @@
+"""The scripted expert: its success on seeded in-process episodes, and what it accepts.
+
+The success rates over more episodes (the numbers the documentation quotes)::
+
+    python -m tests.unit.test_expert --episodes 100
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+import pytest
+
+gymnasium = pytest.importorskip("gymnasium")
+
+import grasp_sim.gym_env  # noqa: E402, F401
+from grasp_interface.spec import ObservationField  # noqa: E402
+from grasp_learner import expert as expert_module  # noqa: E402
+from grasp_learner.expert import ScriptedExpert  # noqa: E402
+from grasp_sim.gym_env import TASK_IDS  # noqa: E402
+from grasp_sim.robot import Panda  # noqa: E402
+from grasp_sim.tasks import Push, Slide  # noqa: E402
+
+# Seeds of the episodes below: none of them was used to tune the expert's constants.
+FIRST_SEED = 500
+
+
+def _make(task: str, control: str = ""):
+    env = gymnasium.make(f"Grasp{TASK_IDS[task]}{control}-v0")
+    return env, env.unwrapped.task_spec, env.unwrapped.backend.observation_layout()
+
+
+def success_rate(task: str, seeds: range, noise: float = 0.0) -> float:
+    """The expert's success (at the last step) over one seeded episode per seed."""
+    env, spec, layout = _make(task)
+    expert = ScriptedExpert(spec, layout, noise=noise, rng=np.random.default_rng(0))
+    successes = []
+    try:
+        for seed in seeds:
+            obs, _ = env.reset(seed=seed)
+            for _ in range(spec.max_episode_steps):
+                obs, _, _, truncated, info = env.step(expert.act(obs))
+            assert truncated  # the episode ran its full length
+            successes.append(info["is_success"])
+    finally:
+        env.close()
+    return float(np.mean(successes))
+
+
+@pytest.mark.parametrize(
+    ("task", "episodes", "threshold"),
+    [("pick_and_place", 20, 0.9), ("push", 20, 0.85), ("slide", 20, 0.6), ("reach", 10, 1.0)],
+)
+def test_the_expert_succeeds_on_seeded_episodes(task, episodes, threshold) -> None:
+    rate = success_rate(task, range(FIRST_SEED, FIRST_SEED + episodes))
+    print(f"{task}: expert success {rate:.2f} over {episodes} episodes")
+    assert rate >= threshold
+
+
+def test_exploration_noise_perturbs_but_does_not_break_pick_and_place() -> None:
+    rate = success_rate("pick_and_place", range(FIRST_SEED, FIRST_SEED + 10), noise=0.1)
+    print(f"pick_and_place, noise 0.1: expert success {rate:.2f} over 10 episodes")
+    assert rate >= 0.7
+
+
+def test_its_scales_and_sizes_are_the_simulators() -> None:
+    assert expert_module.EE_STEP == Panda.EE_STEP
+    assert expert_module.FINGER_STEP == Panda.FINGER_STEP
+    assert expert_module.CUBE_SIZE == Push.OBJECT_SIZE
+    assert expert_module.PUCK_RADIUS == Slide.PUCK_RADIUS
+
+
+def test_actions_depend_on_the_observation_alone_and_batch_row_by_row() -> None:
+    env, spec, layout = _make("pick_and_place")
+    expert = ScriptedExpert(spec, layout)
+    observations = []
+    obs, _ = env.reset(seed=FIRST_SEED)
+    for _ in range(12):
+        observations.append(obs)
+        obs, *_ = env.step(expert.act(obs))
+    env.close()
+    batch = {key: np.stack([o[key] for o in observations]) for key in observations[0]}
+    actions = expert.act(batch)
+    assert actions.shape == (12, 4) and np.all(np.abs(actions) <= 1.0)
+    # A second expert, asked in reverse order, answers the same: nothing is carried over.
+    again = ScriptedExpert(spec, layout)
+    reversed_actions = [again.act(o) for o in reversed(observations)]
+    np.testing.assert_array_equal(np.stack(reversed_actions[::-1]), actions)
+    # The first steps open the fingers above the cube, later ones close them on it.
+    assert actions[0, 3] == 1.0 and actions[-1, 3] == -1.0
+
+
+def test_noise_is_seeded_and_keeps_actions_in_range() -> None:
+    env, spec, layout = _make("push")
+    obs, _ = env.reset(seed=FIRST_SEED)
+    env.close()
+    quiet = ScriptedExpert(spec, layout).act(obs)
+    noisy = [
+        ScriptedExpert(spec, layout, noise=0.5, rng=np.random.default_rng(7)).act(obs)
+        for _ in range(2)
+    ]
+    np.testing.assert_array_equal(noisy[0], noisy[1])
+    assert not np.array_equal(noisy[0], quiet)
+    assert np.all(np.abs(noisy[0]) <= 1.0)
+
+
+def test_it_refuses_what_it_cannot_drive() -> None:
+    env, spec, layout = _make("push", "Joints")
+    env.close()
+    with pytest.raises(ValueError, match="'ee' control mode"):
+        ScriptedExpert(spec, layout)
+    env, spec, layout = _make("push")
+    env.close()
+    without_object = [field for field in layout if field.name != "object_position"]
+    with pytest.raises(ValueError, match="lacks \\['object_position'\\]"):
+        ScriptedExpert(spec, without_object)
+    world = [
+        ObservationField(f.name, f.start, f.stop, f.unit, "world" if f.frame else "")
+        for f in layout
+    ]
+    with pytest.raises(ValueError, match="frame 'world'"):
+        ScriptedExpert(spec, world)
+    with pytest.raises(ValueError, match="noise"):
+        ScriptedExpert(spec, layout, noise=-0.1)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description="The scripted expert's success per task.")
+    parser.add_argument("--episodes", type=int, default=100)
+    parser.add_argument("--noise", type=float, default=0.0)
+    options = parser.parse_args()
+    for task in ("pick_and_place", "push", "slide", "reach"):
+        started = time.perf_counter()
+        rate = success_rate(task, range(FIRST_SEED, FIRST_SEED + options.episodes), options.noise)
+        print(
+            f"{task:<15} success {rate:.2f} over {options.episodes} episodes "
+            f"(seeds {FIRST_SEED}..{FIRST_SEED + options.episodes - 1}, noise {options.noise}; "
+            f"{time.perf_counter() - started:.0f} s)",
+            flush=True,
+        )
+
+
+if __name__ == "__main__":
+    main()
