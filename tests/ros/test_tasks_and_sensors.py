@@ -138,3 +138,55 @@ def test_free_running_sensors_keep_streaming_after_the_episode_ends(start_node, 
     assert len(joints) >= 25, len(joints)  # 25 Hz for 2 s, with slack for a loaded machine
     assert len(frames) >= 3, len(frames)  # 5 Hz
     assert len({tuple(j.position) for j in joints}) == 1  # held still
+
+
+def test_reset_with_grasp_start_holds_the_object_at_the_gripper(start_node, rclpy_node):
+    from grasp_learner.ros_env import EnvProtocolError, RosVecEnv
+
+    start_node("grasp_sim", "sim_node", "--ros-args", "-r", "__ns:=/env0",
+               "-p", "task:=pick_and_place")  # fmt: skip
+    start_node("grasp_sim", "sim_node", "--ros-args", "-r", "__ns:=/env1", "-p", "task:=push")
+    grasped = _call(
+        rclpy_node,
+        rclpy_node.create_client(Reset, "/env0/reset"),
+        Reset.Request(seed=5, grasp_start=True),
+    )
+    assert grasped.success, grasped.message
+    obs, cube = (
+        np.array(grasped.observation.observation),
+        np.array(grasped.observation.achieved_goal),
+    )
+    assert grasped.observation.header.frame_id == contract.BASE_FRAME
+    assert np.linalg.norm(cube - obs[:3]) < 0.003  # the cube's centre at the grasp point
+    assert 0.028 < obs[6] < 0.04  # the fingers closed on the 40 mm cube
+    assert cube[2] >= 0.029 and 0.45 <= cube[0] <= 0.75  # lifted, above the table
+    refused = _call(
+        rclpy_node,
+        rclpy_node.create_client(Reset, "/env1/reset"),
+        Reset.Request(seed=5, grasp_start=True),
+    )
+    assert not refused.success
+    assert (
+        refused.message
+        == "grasp_start refused: task 'push' blocks the gripper: its fingers stay closed"
+    )
+
+    # The learner's side: per-environment flags, a held cube that stays held.
+    env = RosVecEnv(rclpy_node, ["env0"], connect_timeout=30.0)
+    try:
+        first = env.reset(seeds=[5], grasp_start=[True])
+        np.testing.assert_array_equal(first["observation"][0], obs)  # seeded, as the call above
+        for _ in range(3):
+            batch, _, _ = env.step(np.zeros((1, 4)))
+        gap = np.linalg.norm(batch["achieved_goal"][0] - batch["observation"][0, :3])
+        assert gap < 0.003 and abs(batch["achieved_goal"][0, 2] - cube[2]) < 0.003
+        plain = env.reset(seeds=[5], grasp_start=[False])
+        assert np.linalg.norm(plain["achieved_goal"][0] - plain["observation"][0, :3]) > 0.05
+    finally:
+        env.close()
+    push = RosVecEnv(rclpy_node, ["env1"], connect_timeout=30.0)
+    try:
+        with pytest.raises(EnvProtocolError, match="refused reset: grasp_start refused"):
+            push.reset(seeds=[5], grasp_start=[True])
+    finally:
+        push.close()

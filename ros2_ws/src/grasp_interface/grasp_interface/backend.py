@@ -127,8 +127,29 @@ class RobotBackend(abc.ABC):
         seed: int | None,
         goal: Sequence[float] | None = None,
         object_position: Sequence[float] | None = None,
+        grasp_start: bool = False,
     ) -> Observation:
-        """Start an episode; ``goal``/``object_position`` (base frame) override the sampled ones."""
+        """Start an episode from the neutral pose.
+
+        Args:
+            seed: Seeds the episode's sampling; ``None`` continues the current generator.
+            goal: Replaces the sampled goal (base frame, metres).
+            object_position: Replaces the object's sampled start (base frame, metres), for
+                tasks with an object.
+            grasp_start: Start with the object already held between the closed fingers,
+                settled so that it stays there without commands (``Reset.grasp_start``): for
+                tasks with an object and a gripper that opens; the goal is sampled as usual.
+
+        Returns:
+            The first observation.
+
+        Raises:
+            ValueError: If an option is malformed or cannot be served: an override of the
+                wrong shape or out of reach, or ``grasp_start`` on a task without an object or
+                with a blocked gripper. A real robot's driver that cannot put the object into
+                the gripper by itself refuses ``grasp_start`` this way too. The reason reaches
+                the caller as the ``Reset`` response's message.
+        """
 
     @abc.abstractmethod
     def step(self, action: np.ndarray) -> StepResult:

@@ -61,6 +61,12 @@ class DDPGHERConfig:
         n_test_rollouts: Deterministic test episodes at the end of each epoch.
         random_eps: Probability that an exploration action is replaced by a uniform random one.
         noise_eps: Standard deviation of the Gaussian exploration noise, as a fraction of max_u.
+        grasp_start_fraction: Fraction of the training episodes that start with the object
+            already held in the closed gripper (``Reset.grasp_start``), each episode drawn
+            from the run's seeded generator; test episodes never do. Andrychowicz et al.
+            (2017) started half of their pick-and-place training episodes so. Only for tasks
+            with an object and a gripper that opens (PickAndPlace): the others refuse such a
+            reset. 0 draws nothing, so a run is what it would be without the field.
         replay_strategy: HER goal relabelling: ``"future"`` or ``"none"`` (plain replay).
         replay_k: Relabelled-to-original ratio; ``future_p = 1 - 1 / (1 + replay_k)``.
         n_epochs: Maximum number of epochs.
@@ -91,6 +97,7 @@ class DDPGHERConfig:
     n_test_rollouts: int = 10
     random_eps: float = 0.3
     noise_eps: float = 0.2
+    grasp_start_fraction: float = 0.0
     replay_strategy: str = "future"
     replay_k: int = 4
     n_epochs: int = 50
@@ -208,6 +215,7 @@ FIELD_BOUNDS: dict[str, Bounds] = {
     "n_test_rollouts": _POSITIVE,
     "random_eps": _FRACTION,
     "noise_eps": _NON_NEGATIVE,
+    "grasp_start_fraction": _FRACTION,
     "replay_k": _NON_NEGATIVE,
     "n_epochs": _POSITIVE,
     "n_workers": _POSITIVE,

@@ -171,12 +171,29 @@ class RosVecEnv:
 
     # -- VecGoalEnv -----------------------------------------------------------------------------
 
-    def reset(self, seeds: list[int | None] | None = None) -> dict[str, np.ndarray]:
-        """Start a new episode in every environment and return the batched first observation."""
+    def reset(
+        self, seeds: list[int | None] | None = None, grasp_start: list[bool] | None = None
+    ) -> dict[str, np.ndarray]:
+        """Start a new episode in every environment and return the batched first observation.
+
+        Args:
+            seeds: One seed per environment, or None for unseeded resets.
+            grasp_start: One flag per environment, sent as ``Reset.grasp_start``: start with the
+                object held in the closed gripper. None sends false to all.
+
+        Raises:
+            ValueError: If a list's length is not ``num_envs``.
+            EnvProtocolError: If an environment refuses the reset (e.g. a grasp start on a task
+                without an object or with a blocked gripper), with its message.
+        """
         seeds = seeds if seeds is not None else [None] * self.num_envs
+        grasp_start = grasp_start if grasp_start is not None else [False] * self.num_envs
+        for name, values in (("seeds", seeds), ("grasp_start flags", grasp_start)):
+            if len(values) != self.num_envs:
+                raise ValueError(f"got {len(values)} {name} for {self.num_envs} environments")
         futures = []
-        for remote, seed in zip(self._remotes, seeds, strict=True):
-            request = Reset.Request(seed=-1 if seed is None else int(seed))
+        for remote, seed, grasp in zip(self._remotes, seeds, grasp_start, strict=True):
+            request = Reset.Request(seed=-1 if seed is None else int(seed), grasp_start=bool(grasp))
             futures.append((remote, remote.reset_client.call_async(request)))
         answers = []
         for remote, future in futures:

@@ -529,7 +529,14 @@ class Trainer:
         spec = self.env.spec
         n, horizon = self.env.num_envs, spec.max_episode_steps
         seeds = self.env_rng.integers(0, SEED_BOUND, size=n).tolist()
-        obs_dict = self.env.reset(seeds=seeds)
+        grasp_fraction = 0.0 if deterministic else self.config.grasp_start_fraction
+        if grasp_fraction > 0.0:
+            # Drawn after the seeds and only when asked for, so that runs without grasp starts
+            # draw exactly what they always did; the generator's state is checkpointed.
+            grasp_start = (self.env_rng.random(n) < grasp_fraction).tolist()
+            obs_dict = self.env.reset(seeds=seeds, grasp_start=grasp_start)
+        else:
+            obs_dict = self.env.reset(seeds=seeds)
         obs = np.zeros((n, horizon + 1, spec.observation_dim), dtype=np.float32)
         ag = np.zeros((n, horizon + 1, spec.goal_dim), dtype=np.float32)
         goals = np.zeros((n, horizon, spec.goal_dim), dtype=np.float32)

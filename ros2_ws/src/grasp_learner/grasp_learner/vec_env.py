@@ -54,14 +54,23 @@ class VecGoalEnv(Protocol):
     num_envs: int
     spec: GoalEnvSpec
 
-    def reset(self, seeds: list[int | None] | None = None) -> ObsDict:
+    def reset(
+        self, seeds: list[int | None] | None = None, grasp_start: list[bool] | None = None
+    ) -> ObsDict:
         """Starts a new episode in every copy.
 
         Args:
             seeds: One seed per copy, or None for unseeded resets.
+            grasp_start: One flag per copy: start that copy's episode with the object held in
+                the closed gripper (the ``Reset`` service's ``grasp_start``); None for none.
 
         Returns:
             The first observations, (num_envs, dim) arrays.
+
+        Raises:
+            ValueError: If a list's length is not ``num_envs``. A copy that refuses a grasp
+                start (a task without an object, or with a blocked gripper) raises too: a
+                ``ValueError`` in this process, ``EnvProtocolError`` over ROS.
         """
         ...
 
@@ -83,7 +92,12 @@ class GoalEnv(Protocol):
     spec: GoalEnvSpec
 
     def reset(self, seed: int | None = None) -> dict[str, np.ndarray]:
-        """Starts an episode and returns the first observation dict."""
+        """Starts an episode and returns the first observation dict.
+
+        An environment that can start episodes with the object in the gripper (as
+        :class:`grasp_sim.env.GoalEnvCore` can) also takes ``grasp_start=True``; it is only
+        passed when asked for.
+        """
         ...
 
     def step(self, action: np.ndarray) -> StepResult:
@@ -112,14 +126,32 @@ class InProcessVecEnv:
         self.spec = self.envs[0].spec
         self._ended: list[StepResult | None] = [None] * num_envs
 
-    def reset(self, seeds: list[int | None] | None = None) -> ObsDict:
-        """Resets every copy, with its own seed if given (see :meth:`VecGoalEnv.reset`)."""
+    def reset(
+        self, seeds: list[int | None] | None = None, grasp_start: list[bool] | None = None
+    ) -> ObsDict:
+        """Resets every copy, with its own seed and grasp-start flag if given.
+
+        A copy flagged for a grasp start is reset with ``reset(seed=..., grasp_start=True)``,
+        the others with ``reset(seed=...)`` alone (see :meth:`VecGoalEnv.reset`).
+        """
         if seeds is None:
             seeds = [None] * self.num_envs
+        if grasp_start is None:
+            grasp_start = [False] * self.num_envs
         if len(seeds) != self.num_envs:
             raise ValueError(f"got {len(seeds)} seeds for {self.num_envs} environments")
+        if len(grasp_start) != self.num_envs:
+            raise ValueError(
+                f"got {len(grasp_start)} grasp_start flags for {self.num_envs} environments"
+            )
         self._ended = [None] * self.num_envs
-        return _stack([env.reset(seed=seed) for env, seed in zip(self.envs, seeds, strict=True)])
+        observations = []
+        for env, seed, grasp in zip(self.envs, seeds, grasp_start, strict=True):
+            if grasp:
+                observations.append(env.reset(seed=seed, grasp_start=True))
+            else:
+                observations.append(env.reset(seed=seed))
+        return _stack(observations)
 
     def step(self, actions: np.ndarray) -> tuple[ObsDict, np.ndarray, np.ndarray]:
         """Steps every copy with its row of ``actions`` (see :meth:`VecGoalEnv.step`)."""

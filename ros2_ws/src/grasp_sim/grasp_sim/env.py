@@ -157,6 +157,7 @@ class GoalEnvCore:
         seed: int | None = None,
         goal: Sequence[float] | np.ndarray | None = None,
         object_position: Sequence[float] | np.ndarray | None = None,
+        grasp_start: bool = False,
     ) -> Observation:
         """Starts an episode from the neutral pose with a newly sampled goal.
 
@@ -165,17 +166,28 @@ class GoalEnvCore:
                 The same seed and the same actions reproduce an episode bit for bit.
             goal: Replaces the sampled goal, shape ``(goal_dim,)``, metres, world frame.
             object_position: Replaces the sampled object start position (3,) in metres (world
-                frame), for tasks with an object; the object starts upright and at rest there.
+                frame), for tasks with an object; the object starts upright and at rest there
+                (held there, with ``grasp_start``).
+            grasp_start: Start with the object held between the closed fingers, settled, for
+                tasks with an object and a gripper that opens (PickAndPlace; see
+                :meth:`grasp_sim.tasks.PickAndPlace.place_in_gripper`). The goal and the
+                object's start are sampled as without it; one more number is drawn after them.
 
         Returns:
             The first observation.
 
         Raises:
             ValueError: If an override has the wrong shape, is not finite, or (for the object)
-                lies outside the workspace or the task has no object.
+                lies outside the workspace or the task has no object; or if ``grasp_start`` is
+                asked of a task without an object or with a blocked gripper, or with an object
+                position where the object cannot be held. Nothing is reset then.
         """
         goal_array = self.validate_point("goal", goal, self._spec.goal_dim)
         object_array = self.validate_point("object_position", object_position, 3)
+        if not isinstance(grasp_start, bool | np.bool_):
+            raise ValueError(f"grasp_start must be a bool, got {grasp_start!r}")
+        if grasp_start:
+            self._task.validate_grasp_start(object_array)
         if object_array is not None:
             if not isinstance(self._task, ObjectTask):
                 raise ValueError(f"task {self._spec.task!r} has no object to place")
@@ -187,9 +199,12 @@ class GoalEnvCore:
                 )
         if seed is not None:
             self._rng = np.random.default_rng(seed)
+        self._needs_reset = True  # until the new episode is in place
         self._sim.restore_state(self._initial_state)
         self._robot.reset()
         self._task.reset(self._rng, goal_array, object_array)
+        if grasp_start:
+            self._task.place_in_gripper(self._rng, object_array)
         self._obs = self._observe()
         self._step_count = 0
         self._episode += 1

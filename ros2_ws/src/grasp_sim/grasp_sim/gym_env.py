@@ -45,6 +45,8 @@ VARIANTS = {
     "JointsDense": {"reward_type": "dense", "control_mode": "joints"},
 }
 """Environment id suffixes and the keyword arguments they stand for."""
+RESET_OPTIONS = ("goal", "object_position", "grasp_start")
+"""The keys :meth:`GraspGoalEnv.reset` takes in ``options``."""
 
 
 class GraspGoalEnv(gymnasium.Env):
@@ -117,15 +119,26 @@ class GraspGoalEnv(gymnasium.Env):
         Args:
             seed: Seeds the episode sampling; the same seed and actions reproduce an episode.
             options: Optional ``"goal"`` and ``"object_position"`` overrides in the base frame,
-                as for the ROS ``reset`` service.
+                and ``"grasp_start"`` (start with the object held in the closed gripper; tasks
+                with an object and a gripper that opens), as for the ROS ``reset`` service.
 
         Returns:
             The first observation and an info dictionary with ``"is_success"``.
+
+        Raises:
+            ValueError: If an option is unknown or cannot be served (see
+                :meth:`grasp_sim.env.GoalEnvCore.reset`).
         """
         super().reset(seed=seed)
         options = options or {}
+        unknown = sorted(set(options) - set(RESET_OPTIONS))
+        if unknown:
+            raise ValueError(f"unknown reset option(s) {unknown}; expected {list(RESET_OPTIONS)}")
         obs = self.backend.reset(
-            seed=seed, goal=options.get("goal"), object_position=options.get("object_position")
+            seed=seed,
+            goal=options.get("goal"),
+            object_position=options.get("object_position"),
+            grasp_start=options.get("grasp_start", False),
         )
         success = bool(
             rewards.is_success(

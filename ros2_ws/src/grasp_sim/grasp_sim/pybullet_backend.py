@@ -62,6 +62,7 @@ class PyBulletBackend(RobotBackend):
         seed: int | None,
         goal: Sequence[float] | None = None,
         object_position: Sequence[float] | None = None,
+        grasp_start: bool = False,
     ) -> Observation:
         frames, goal_dim = self._frames, self._spec.goal_dim
         goal_array = GoalEnvCore.validate_point("goal", goal, goal_dim)
@@ -72,6 +73,7 @@ class PyBulletBackend(RobotBackend):
             object_position=None
             if object_array is None
             else frames.position_to_world(object_array),
+            grasp_start=grasp_start,
         )
         return frames.observation(obs)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -71,6 +72,10 @@ class Panda:
     WORKSPACE_LOW = (-0.3, -0.3, 0.0)
     WORKSPACE_HIGH = (0.3, 0.3, 0.4)
     BASE_POSITION = (-0.6, 0.0, 0.0)
+    PLACE_TOLERANCE = 0.001
+    """Largest end-effector error in metres of :meth:`place`."""
+    PLACE_ITERATIONS = 20
+    """Most inverse kinematics rounds of :meth:`place`."""
 
     def __init__(
         self,
@@ -164,6 +169,51 @@ class Panda:
         """
         self._targets[:] = self.NEUTRAL_ANGLES
         self._forces[:] = self.JOINT_FORCES
+        self.update_state()
+
+    def place(self, ee_position: np.ndarray, finger_width: float) -> None:
+        """Teleports the robot, at rest, into a pose and holds it there.
+
+        The arm joints are set (not driven) so that the end effector lies at ``ee_position``
+        with the gripper pointing down, as for end-effector actions; the fingers are set to
+        ``finger_width``. The motor targets become that pose, and the cached state is refreshed.
+
+        Args:
+            ee_position: End-effector position (3,) in metres, world frame.
+            finger_width: Distance between the fingers in metres, in
+                [0, :attr:`MAX_FINGER_WIDTH`]; ignored when the gripper is blocked.
+
+        Raises:
+            ValueError: If inverse kinematics finds no arm pose within
+                :attr:`PLACE_TOLERANCE` of ``ee_position`` inside the joint limits.
+        """
+        target = np.asarray(ee_position, dtype=np.float64)
+        arm = self._sim.get_joint_angles(self.BODY_NAME, self.ARM_JOINTS)
+        error = math.inf
+        # One solve is seeded with the current joints and linearises around them; a few rounds
+        # from each result converge to the pose itself.
+        for _ in range(self.PLACE_ITERATIONS):
+            arm = self._sim.inverse_kinematics(
+                self.BODY_NAME, self.EE_LINK, target, self.EE_ORIENTATION
+            )[: len(self.ARM_JOINTS)]
+            self._sim.set_joint_angles(self.BODY_NAME, self.ARM_JOINTS, arm)
+            position, _ = self._sim.get_link_pose(self.BODY_NAME, self.EE_LINK)
+            error = float(np.linalg.norm(position - target))
+            if error <= self.PLACE_TOLERANCE / 10.0:
+                break
+        in_limits = np.all(arm >= self.arm_joint_low) and np.all(arm <= self.arm_joint_high)
+        if error > self.PLACE_TOLERANCE or not in_limits:
+            raise ValueError(
+                f"no arm pose puts the end effector within {self.PLACE_TOLERANCE * 1000:.0f} mm "
+                "of the requested position with the gripper pointing down"
+            )
+        self._targets[: len(self.ARM_JOINTS)] = arm
+        if not self.block_gripper:
+            half = min(max(finger_width, 0.0), self.MAX_FINGER_WIDTH) / 2.0
+            self._sim.set_joint_angles(self.BODY_NAME, self.FINGER_JOINTS, (half, half))
+            self._targets[-2:] = half
+        self._forces[:] = self.JOINT_FORCES
+        self._apply()
         self.update_state()
 
     def update_state(self) -> None:

@@ -221,7 +221,12 @@ class SimNode(Node):
         object_position = np.asarray(start, dtype=np.float64) if len(start) else None
         previous_steps = self._backend.step_count
         try:
-            obs = self._backend.reset(seed=seed, goal=goal, object_position=object_position)
+            obs = self._backend.reset(
+                seed=seed,
+                goal=goal,
+                object_position=object_position,
+                grasp_start=bool(request.grasp_start),
+            )
         except ValueError as error:
             self.get_logger().error(f"rejected reset: {error}")
             response.success = False

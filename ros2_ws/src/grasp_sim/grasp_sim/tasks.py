@@ -62,10 +62,13 @@ class SamplingBox:
         """Draws one point uniformly from the box."""
         return rng.uniform(self.low, self.high)
 
-    def contains(self, point: Sequence[float] | np.ndarray) -> bool:
-        """Whether ``point`` lies inside the box, boundary included."""
+    def contains(self, point: Sequence[float] | np.ndarray, tolerance: float = 0.0) -> bool:
+        """Whether ``point`` lies inside the box, boundary included, or within ``tolerance``
+        (metres) of it.
+        """
         p = np.asarray(point)
-        return bool(np.all(p >= self.low) and np.all(p <= self.high))
+        low, high = np.asarray(self.low) - tolerance, np.asarray(self.high) + tolerance
+        return bool(np.all(p >= low) and np.all(p <= high))
 
 
 class Task(abc.ABC):
@@ -154,6 +157,49 @@ class Task(abc.ABC):
             goal: Replaces the sampled goal when given; already validated.
             object_position: Replaces the sampled object position when given; already validated.
         """
+
+    @classmethod
+    def grasp_start_refusal(cls) -> str | None:
+        """Why an episode of this task cannot start with the object in the gripper.
+
+        Returns:
+            The reason, or ``None`` when :meth:`place_in_gripper` can start one.
+        """
+        if not cls.has_object:
+            return f"task {cls.name!r} has no object to hold"
+        if cls.block_gripper:
+            return f"task {cls.name!r} blocks the gripper: its fingers stay closed"
+        return f"task {cls.name!r} has no grasp-start episodes"
+
+    def validate_grasp_start(self, object_position: np.ndarray | None) -> None:
+        """Checks that an episode can start with the object in the gripper, before any reset.
+
+        Args:
+            object_position: The reset's object override, already checked as a point, or
+                ``None``.
+
+        Raises:
+            ValueError: With :meth:`grasp_start_refusal`'s reason, or if the override lies
+                where the object cannot be held.
+        """
+        del object_position
+        raise ValueError(f"grasp_start refused: {self.grasp_start_refusal()}")
+
+    def place_in_gripper(
+        self, rng: np.random.Generator, object_position: np.ndarray | None = None
+    ) -> None:
+        """Moves the object into the closed gripper after :meth:`reset`; see subclasses.
+
+        Args:
+            rng: The environment's random generator.
+            object_position: Where to hold the object instead of the sampled place; already
+                checked by :meth:`validate_grasp_start`.
+
+        Raises:
+            ValueError: As :meth:`validate_grasp_start`, for tasks without grasp starts.
+        """
+        del rng
+        self.validate_grasp_start(object_position)
 
     def update_state(self) -> None:
         """Reads the task's physical state (if any) into the cache, once per control step."""
@@ -441,6 +487,11 @@ class PickAndPlace(Push):
     lies on the table (z = 0.02). These are world-frame numbers; published in the base frame, x
     lies in [0.45, 0.75] for both (y and z are the same).
 
+    An episode may also start with the cube in the gripper (a grasp start, as half of the
+    training episodes of Andrychowicz et al. (2017) did; see :meth:`place_in_gripper`): held
+    above its sampled start, its centre at a height in [0.03, 0.22] m, the goal sampled as
+    usual.
+
     Args:
         sim: Physics server to build the scene in.
         robot: The robot acting in the scene.
@@ -453,9 +504,69 @@ class PickAndPlace(Push):
     goal_range = SamplingBox(
         (-0.15, -0.15, Push.OBJECT_SIZE / 2), (0.15, 0.15, Push.OBJECT_SIZE / 2 + MAX_GOAL_HEIGHT)
     )
+    GRASP_MIN_LIFT = 0.01
+    """Lowest height in metres of a held cube's bottom above the table (grasp starts)."""
+    GRASP_CLEARANCE = 0.004
+    """Finger opening in metres beyond the cube's width before they close (grasp starts)."""
+    GRASP_SETTLE_STEPS = 5
+    """Control steps the closed fingers settle on the cube before a grasp-start episode."""
+    grasp_range = SamplingBox(
+        (-0.15, -0.15, Push.OBJECT_SIZE / 2 + GRASP_MIN_LIFT),
+        (0.15, 0.15, Push.OBJECT_SIZE / 2 + MAX_GOAL_HEIGHT),
+    )
+    """Where a grasp start holds the cube's centre."""
 
     def _sample_goal(self, rng: np.random.Generator) -> np.ndarray:
         goal = self.goal_range.sample(rng)
         if rng.random() < self.TABLE_GOAL_PROBABILITY:
             goal[2] = self.OBJECT_SIZE / 2
         return goal
+
+    @classmethod
+    def grasp_start_refusal(cls) -> str | None:
+        return None
+
+    def validate_grasp_start(self, object_position: np.ndarray | None) -> None:
+        # The tolerance forgives the rounding of a frame change, not a position.
+        inside = object_position is None or self.grasp_range.contains(object_position, 1e-9)
+        if not inside:
+            # No numbers: the caller may have given them in another frame.
+            raise ValueError(
+                "object_position with grasp_start lies where the cube cannot be held: it must "
+                "lie above the cube's start square, its centre from "
+                f"{self.GRASP_MIN_LIFT * 100:.0f} cm above resting on the table up to the "
+                "highest goal"
+            )
+
+    def place_in_gripper(
+        self, rng: np.random.Generator, object_position: np.ndarray | None = None
+    ) -> None:
+        """Starts the episode with the cube held between the closed fingers, at rest.
+
+        The cube, upright, is lifted from its sampled start to a height drawn uniformly from
+        :attr:`grasp_range` (or put at ``object_position``); the arm is placed with the
+        grasp point at the cube's centre and the fingers just open around it, then the fingers
+        close with :attr:`Panda.FINGER_FORCE`, as a full closing action does, and the physics
+        settles for :attr:`GRASP_SETTLE_STEPS` control steps (not episode steps). The finger
+        pads are soft: squeezed with that force they stand about 9 mm closer together than
+        the cube is wide. The goal is the one :meth:`reset` sampled.
+
+        Args:
+            rng: The environment's random generator; the height is drawn after the goal and
+                the start, so that those are the same with and without a grasp start.
+            object_position: Where to hold the cube's centre instead; already checked by
+                :meth:`validate_grasp_start`.
+        """
+        low, high = self.grasp_range.low[2], self.grasp_range.high[2]
+        height = rng.uniform(low, high)
+        if object_position is None:
+            hold = np.array([self._object_position[0], self._object_position[1], height])
+        else:
+            hold = np.array(object_position, dtype=np.float64)
+        self._sim.set_base_pose("object", hold)
+        self._robot.place(hold, self.OBJECT_SIZE + self.GRASP_CLEARANCE)
+        self._robot.set_finger_target(0.0, Panda.FINGER_FORCE)
+        for _ in range(self.GRASP_SETTLE_STEPS):
+            self._sim.step()
+        self._robot.update_state()
+        self.update_state()
