@@ -349,6 +349,27 @@ def test_resume_refuses_another_checkpoint_version(tmp_path: Path) -> None:
         make_trainer(resume_config()).resume(tmp_path / "next.pt")
 
 
+def test_a_checkpoint_from_before_demonstrations_resumes(tmp_path: Path) -> None:
+    make_trainer(resume_config(n_epochs=1), checkpoint_dir=tmp_path).run()
+    state = load_checkpoint(tmp_path / CHECKPOINT_FILE)
+    assert state["version"] == CHECKPOINT_VERSION == 3 and state["demo_buffer"] is None
+    # Version 2 had neither the demonstration buffer nor the fields that configure it.
+    added = ("demo_batch_size", "bc_weight", "q_filter")
+    old = {name: value for name, value in state.items() if name != "demo_buffer"}
+    old["config"] = {name: value for name, value in state["config"].items() if name not in added}
+    save_checkpoint(tmp_path / "v2.pt", {**old, "version": 2})
+    histories = []
+    for path in (tmp_path / CHECKPOINT_FILE, tmp_path / "v2.pt"):
+        resumed = make_trainer(resume_config(n_epochs=2))
+        resumed.resume(path)
+        assert resumed.epoch == 1 and resumed.demo_buffer is None
+        histories.append(comparable(resumed.run()))
+    assert histories[0] == histories[1]
+    # The added fields count as their defaults, and another value is another config.
+    with pytest.raises(CheckpointError, match="bc_weight: saved 1000.0, now 5.0"):
+        make_trainer(resume_config(bc_weight=5.0)).resume(tmp_path / "v2.pt")
+
+
 def test_unknown_buffer_policy_is_rejected() -> None:
     with pytest.raises(ValueError, match="buffer_policy"):
         make_trainer(resume_config(), buffer_policy="some")

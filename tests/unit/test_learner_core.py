@@ -781,7 +781,9 @@ def test_overlapped_cycle_raises_an_update_failure() -> None:
     config = small_config(n_epochs=1, n_cycles=3, n_batches=2, overlap_updates=True)
     trainer = Trainer(InProcessVecEnv(PointGoalEnv, 1), config, sparse_reward)
 
-    def failing_update(batch: TransitionBatch) -> dict[str, float]:
+    def failing_update(
+        batch: TransitionBatch, demos: TransitionBatch | None = None
+    ) -> dict[str, float]:
         raise FloatingPointError("update failed")
 
     trainer.agent.update = failing_update  # type: ignore[method-assign]

@@ -28,6 +28,11 @@
     # Recorded bags (directories or .mcap files) whose complete episodes of the task fill the
     # replay buffer before training ([""] = none; same as `train --bags PATH ...`).
     bags: [""]
+    # Demonstration bags (directories or .mcap files) whose complete episodes of the task are kept
+    # in a demonstration buffer of their own: every update samples demo_batch_size transitions
+    # from it and behaviour-clones them (Nair et al. 2018; bc_weight, q_filter). ([""] = none;
+    # same as `train --demos PATH ...`.)
+    demos: [""]
     # Gradient updates to run on the recorded episodes before the first rollout (only with bags).
     # range: 0..
     pretrain_updates: 1000

@@ -54,3 +54,18 @@ slide:
   <<: *object_tasks
 pick_and_place:
   <<: *object_tasks
+
+# PickAndPlace learning from demonstrations as in Nair et al. (2018), "Overcoming Exploration in
+# Reinforcement Learning with Demonstrations": the pick_and_place preset, and every update also
+# draws 128 transitions from the demonstration bags (`train --demos BAG ...`) with a
+# behaviour-cloning term in the actor loss, Q-filtered. Why: with sparse rewards the object is
+# rarely lifted by exploration alone, so without demonstrations HER has little in the air to
+# relabel (the pick_and_place preset reaches 0.4 test success after 910k env steps on 2 cores).
+# bc_weight 1000 is their lambda_2 * N_D / lambda_1 = 0.0078 * 128 / 1e-3 (see DDPGHERConfig).
+# Without --demos it trains exactly as pick_and_place. Unmeasured: no run of this preset has
+# been reported yet.
+pick_and_place_demos:
+  <<: *object_tasks
+  demo_batch_size: 128
+  bc_weight: 1000.0
+  q_filter: true

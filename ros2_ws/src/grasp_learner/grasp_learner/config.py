@@ -48,6 +48,21 @@ class DDPGHERConfig:
         gamma: Discount factor.
         clip_return: Clip the critic's target to ``[-1 / (1 - gamma), 0]`` (rewards in {-1, 0}).
         batch_size: Transitions per gradient update.
+        demo_batch_size: Demonstration transitions per gradient update, drawn with HER
+            relabelling from the demonstration buffer (``train --demos``) besides the
+            batch_size from the replay buffer; unused without demonstrations. Nair et al.
+            (2018) draw 128 of each batch of 1024 from their demonstrations.
+        bc_weight: Weight of the behaviour-cloning term of the actor loss,
+            ``sum_i ||pi(s_i, g_i) - a_i||^2 / demo_batch_size`` over the demonstration samples
+            (samples the Q-filter drops add 0, but still count in the divisor, so the term does
+            not grow as the filter lets fewer through). Nair et al. weight the Q term (and the
+            action penalty) by lambda_1 = 1e-3 and the summed BC term by lambda_2 = 0.0078, about
+            1 / N_D for their N_D = 128 demonstration samples. Adam's steps do not depend on the
+            scale of the whole loss (but for its epsilon), so theirs is this loss with the Q term
+            at weight 1 and bc_weight = lambda_2 * N_D / lambda_1, about 1000, the default.
+        q_filter: Behaviour-clone only the demonstration samples whose action the current
+            critic values above the actor's, ``Q(s, g, a_demo) > Q(s, g, pi(s, g))`` (Nair et
+            al.'s Q-filter), so the actor stops imitating where it has become the better one.
         n_rollouts_per_cycle: Rollouts per cycle; each rollout runs every worker once, so each
             worker contributes this many episodes per cycle. 0 trains offline, from a buffer
             prefilled from bags (:meth:`Trainer.prefill`).
@@ -90,6 +105,9 @@ class DDPGHERConfig:
     gamma: float = 0.98
     clip_return: bool = True
     batch_size: int = 256
+    demo_batch_size: int = 128
+    bc_weight: float = 1000.0
+    q_filter: bool = True
     n_rollouts_per_cycle: int = 2
     n_cycles: int = 50
     n_batches: int = 40
@@ -208,6 +226,8 @@ FIELD_BOUNDS: dict[str, Bounds] = {
     "norm_eps": _POSITIVE,
     "gamma": Bounds(0.0, 1.0, low_open=True, high_open=True),
     "batch_size": _POSITIVE,
+    "demo_batch_size": _POSITIVE,
+    "bc_weight": _NON_NEGATIVE,
     # 0 rollouts per cycle trains offline, from a replay buffer prefilled from bags.
     "n_rollouts_per_cycle": _NON_NEGATIVE,
     "n_cycles": _POSITIVE,

@@ -208,18 +208,35 @@ class DDPGAgent:
                 target = torch.clamp(target, -1.0 / (1.0 - self.config.gamma), 0.0)
         return target
 
-    def update(self, batch: TransitionBatch) -> dict[str, float]:
+    def update(
+        self, batch: TransitionBatch, demos: TransitionBatch | None = None
+    ) -> dict[str, float]:
         """Performs one critic and one actor gradient step on a batch of transitions.
 
         The actor step differentiates through the critic as updated by the critic step. With
         data-parallel learners, each step uses the mean of the learners' gradients.
 
+        With demonstrations (Nair et al. 2018, "Overcoming Exploration in Reinforcement
+        Learning with Demonstrations"), both steps see the replay and the demonstration
+        transitions together (the Q term and the action penalty average over both, as Nair et
+        al.'s do), and the actor loss adds ``bc_weight`` times :meth:`behaviour_cloning_loss` of
+        the demonstration part.
+
         Args:
             batch: Transitions with (relabelled) goals and their rewards.
+            demos: Demonstration transitions, sampled like ``batch``; None without any.
 
         Returns:
-            ``critic_loss``, ``actor_loss`` and ``mean_q`` (mean ``Q(s, pi(s))`` of the batch).
+            ``critic_loss``, ``actor_loss`` and ``mean_q`` (mean ``Q(s, pi(s))`` of the batch);
+            with demos also ``bc_loss`` and ``q_filter_kept`` (the fraction of demonstration
+            samples the Q-filter let through).
         """
+        n_demos = 0
+        if demos is not None:
+            n_demos = len(demos.obs)
+            batch = TransitionBatch(
+                *(np.concatenate(pair) for pair in zip(batch, demos, strict=True))
+            )
         inputs = self.inputs(batch.obs, batch.g)
         next_inputs = self.inputs(batch.next_obs, batch.g)
         actions = torch.as_tensor(batch.actions, dtype=torch.float32)
@@ -237,17 +254,53 @@ class DDPGAgent:
         q_policy = self.critic(inputs, policy_actions)
         action_penalty = torch.mean((policy_actions / self.config.max_u) ** 2)
         actor_loss = -q_policy.mean() + self.config.action_l2 * action_penalty
+        if n_demos:
+            bc_loss, kept = self.behaviour_cloning_loss(
+                inputs[-n_demos:], actions[-n_demos:], policy_actions[-n_demos:]
+            )
+            actor_loss = actor_loss + self.config.bc_weight * bc_loss
         self.actor_optim.zero_grad()
         actor_loss.backward()
         if self.parallel is not None:
             self.parallel.average_gradients(self.actor.parameters())
         self.actor_optim.step()
 
-        return {
+        stats = {
             "critic_loss": critic_loss.item(),
             "actor_loss": actor_loss.item(),
             "mean_q": q_policy.mean().item(),
         }
+        if n_demos:
+            stats["bc_loss"] = bc_loss.item()
+            stats["q_filter_kept"] = kept.float().mean().item()
+        return stats
+
+    def behaviour_cloning_loss(
+        self, inputs: torch.Tensor, demo_actions: torch.Tensor, policy_actions: torch.Tensor
+    ) -> tuple[torch.Tensor, torch.Tensor]:
+        """Nair et al.'s behaviour-cloning term on demonstration samples, with their Q-filter.
+
+        ``sum_i keep_i * ||pi(s_i, g_i) - a_i||^2 / N`` over the N demonstration samples, where
+        with ``q_filter`` ``keep_i`` says whether the critic as it is now values the
+        demonstrated action above the policy's, ``Q(s_i, g_i, a_i) > Q(s_i, g_i, pi(s_i, g_i))``,
+        and is 1 for every sample without it. The filter carries no gradient.
+
+        Args:
+            inputs: Network inputs of the demonstration states (N, in_dim).
+            demo_actions: The demonstrated actions (N, action_dim).
+            policy_actions: The actor's actions for the same inputs (N, action_dim), with
+                gradient.
+
+        Returns:
+            The loss (a scalar) and ``keep`` (N,), bool.
+        """
+        squared_error = torch.sum((policy_actions - demo_actions) ** 2, dim=-1)
+        if self.config.q_filter:
+            with torch.no_grad():
+                keep = self.critic(inputs, demo_actions) > self.critic(inputs, policy_actions)
+        else:
+            keep = torch.ones_like(squared_error, dtype=torch.bool)
+        return torch.sum(squared_error * keep) / len(squared_error), keep
 
     def soft_update_targets(self) -> None:
         """Moves the targets towards the main nets: ``t <- polyak * t + (1 - polyak) * m``."""

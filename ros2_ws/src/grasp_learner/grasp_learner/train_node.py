@@ -20,8 +20,10 @@ import subprocess
 import sys
 import time
 import typing
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
+import numpy as np
 import rclpy
 import torch
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
@@ -32,9 +34,11 @@ from rclpy.utilities import remove_ros_args
 
 from grasp_bag import BagError
 from grasp_bag.episodes import load_episodes
+from grasp_interface.episodes import EpisodeBatch
 from grasp_interface.params import load_parameters
 from grasp_interface.process import init_ros
 from grasp_interface.rewards import make_reward_fn
+from grasp_interface.spec import TaskSpec
 from grasp_learner import distributed
 from grasp_learner.checkpoint import CheckpointError
 from grasp_learner.config import FIELD_BOUNDS, FIELD_DESCRIPTIONS, DDPGHERConfig, make_config
@@ -54,6 +58,10 @@ from grasp_learner.trainer import RESUME_MAY_CHANGE, Trainer
 
 PACKAGE = "grasp_learner"
 PARAMETER_FILE = "learner.yaml"
+# Every episode of a demonstration bag is a demonstration, whichever phase announced it: the
+# demonstrate node announces its episodes as training ones, and a learner's evaluation
+# episodes can serve as well.
+DEMO_PHASES = ("train", "eval")
 _PROGRESS_FIELDS = (
     "epoch",
     "test_success_rate",
@@ -154,6 +162,7 @@ class TrainNode(Node):
         self.master_addr = str(self.get_parameter("master_addr").value)
         self.master_port = int(self.get_parameter("master_port").value)
         self.bags = [path for path in self.get_parameter("bags").value if path]
+        self.demos = [path for path in self.get_parameter("demos").value if path]
         self.pretrain_updates = int(self.get_parameter("pretrain_updates").value)
 
 
@@ -162,8 +171,36 @@ class TrainNode(Node):
 MANIFEST_PACKAGES = ("torch", "numpy", "ros-jazzy-rclpy", "mcap")
 
 
-def _manifest(node: TrainNode, spec) -> dict:
-    """What reproduces this run: seed, task, preset, package versions, source revision."""
+def load_demonstrations(
+    paths: Sequence[str | Path], spec: TaskSpec, on_warning: Callable[[str], None] | None = None
+) -> tuple[EpisodeBatch, list[dict]]:
+    """Reads the complete episodes of ``spec``'s task from demonstration bags, one bag at a time.
+
+    Args:
+        paths: Bag directories or ``.mcap`` files.
+        spec: The task the episodes must come from.
+        on_warning: Called with a message for each skipped episode or unreadable part.
+
+    Returns:
+        The episodes of all bags, in the order given, and for the run manifest one
+        ``{"path": absolute path, "episodes": episodes loaded}`` per bag.
+
+    Raises:
+        BagError: A bag cannot be read, is in another frame, or holds no episode of the task.
+    """
+    batches, loaded = [], []
+    for path in paths:
+        batch, report = load_episodes(path, spec, phases=DEMO_PHASES, on_warning=on_warning)
+        batches.append(batch)
+        loaded.append({"path": str(Path(path).resolve()), "episodes": report.loaded})
+    episodes = EpisodeBatch(*(np.concatenate(arrays) for arrays in zip(*batches, strict=True)))
+    return episodes, loaded
+
+
+def _manifest(node: TrainNode, spec, demonstrations: list[dict]) -> dict:
+    """What reproduces this run: seed, task, preset, package versions, source revision, and
+    the demonstration bags with the number of episodes taken from each.
+    """
     versions = {}
     for package in MANIFEST_PACKAGES:
         try:
@@ -187,6 +224,7 @@ def _manifest(node: TrainNode, spec) -> dict:
         "packages": versions,
         "git_revision": revision,
         "ros_domain_id": os.environ.get("ROS_DOMAIN_ID"),
+        "demonstrations": demonstrations,
     }
 
 
@@ -208,6 +246,8 @@ _TENSORBOARD_TAGS = {
     "mean_q": "losses/mean_q",
     "critic_loss": "losses/critic_loss",
     "actor_loss": "losses/actor_loss",
+    "bc_loss": "losses/bc_loss",  # these two only with demonstrations
+    "q_filter_kept": "losses/q_filter_kept",
 }
 
 
@@ -243,7 +283,8 @@ class _RunLog:
         self._csv.writerow(row)
         self._file.flush()
         for key, tag in _TENSORBOARD_TAGS.items():
-            self._tensorboard.add_scalar(tag, row[key], global_step=row["env_steps"])
+            if key in row:
+                self._tensorboard.add_scalar(tag, row[key], global_step=row["env_steps"])
         self._tensorboard.flush()
         self._logger.info(
             f"epoch {row['epoch']:3d} | test success {row['test_success_rate']:.2f} | "
@@ -268,6 +309,13 @@ def _parse_args(argv: list[str]) -> argparse.Namespace:
         metavar="BAG",
         help="recorded bags whose episodes fill the replay buffer first (same as -p bags:=[...])",
     )
+    parser.add_argument(
+        "--demos",
+        nargs="+",
+        metavar="BAG",
+        help="demonstration bags, kept in a buffer of their own that every update samples and "
+        "behaviour-clones (same as -p demos:=[...])",
+    )
     return parser.parse_args(argv)
 
 
@@ -282,6 +330,8 @@ def main(args: list[str] | None = None) -> int:
         node = TrainNode(resume=options.resume)
         if options.bags:
             node.bags = options.bags
+        if options.demos:
+            node.demos = options.demos
         logger = node.get_logger()
         torch.set_num_threads(node.config.torch_threads)
         if node.world_size > 1:
@@ -303,6 +353,19 @@ def main(args: list[str] | None = None) -> int:
         spec = env.spec
         logger.info(f"connected: task '{spec.task}' ({spec.reward_type} reward)")
         reward_fn = make_reward_fn(spec.reward_type, spec.distance_threshold)
+        demos, demo_bags = None, []
+        if node.demos and node.resume_dir is not None:
+            logger.warning("demos ignored: a resumed run has its demonstrations in its checkpoint")
+        elif node.demos:
+            demos, demo_bags = load_demonstrations(node.demos, spec, on_warning=logger.warning)
+        if parallel is not None:
+            # The normaliser statistics of the demonstrations are summed over all learners.
+            with_demos = int(parallel.sum_arrays(np.array([float(demos is not None)]))[0])
+            if with_demos not in (0, parallel.world_size):
+                raise ValueError(
+                    f"{with_demos} of {parallel.world_size} learners have demonstrations: give "
+                    "all of them the same demos, or none"
+                )
         manifest = None
         if node.resume_dir is not None:
             run_dir = node.resume_dir
@@ -319,7 +382,7 @@ def main(args: list[str] | None = None) -> int:
                     "world_size": node.world_size,
                 },
             )
-            manifest = _manifest(node, spec)
+            manifest = _manifest(node, spec, demo_bags)
             write_json(run_dir, MANIFEST_FILE, manifest)
         if parallel is not None and node.resume_dir is None:
             run_dir = Path(parallel.broadcast_object(str(run_dir) if main_rank else None))
@@ -338,6 +401,14 @@ def main(args: list[str] | None = None) -> int:
             parallel=parallel,
             episodes=EpisodeEvents(node, node.namespaces, spec.task),
         )
+        if demos is not None:
+            trainer.load_demonstrations(demos)
+            config = node.config
+            logger.info(
+                f"{len(demos.obs)} demonstration episode(s) from {len(demo_bags)} bag(s); "
+                f"{config.demo_batch_size} demonstration samples per update, bc_weight "
+                f"{config.bc_weight:g}, q_filter {config.q_filter}"
+            )
         if node.resume_dir is not None:
             trainer.resume(run_dir / checkpoint_file(node.rank))
             logger.info(f"resuming {run_dir} after epoch {trainer.epoch}")

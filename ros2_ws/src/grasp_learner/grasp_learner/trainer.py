@@ -34,8 +34,12 @@ SEED_BOUND = 2**31 - 1
 CHECKPOINT_FORMAT = "grasp_learner.trainer_checkpoint"
 """Value of the ``format`` entry that marks a file as a :class:`Trainer` checkpoint."""
 
-CHECKPOINT_VERSION = 2
-"""Layout version of the trainer checkpoint (2: the replay buffer keeps its write position)."""
+CHECKPOINT_VERSION = 3
+"""Layout version of the trainer checkpoint (2: the replay buffer keeps its write position;
+3: the demonstration buffer)."""
+
+READABLE_CHECKPOINT_VERSIONS = (2, CHECKPOINT_VERSION)
+"""Versions :meth:`Trainer.resume` reads: a version 2 checkpoint is one without demonstrations."""
 
 BUFFER_POLICIES = ("full", "none")
 """What a checkpoint keeps of the replay buffer: every stored episode, or nothing."""
@@ -71,7 +75,9 @@ class Trainer:
     for pick and place (19, 3, 4) about 118 MB. The rest (each network's parameters, its target
     and two Adam moments, and the normaliser sums) is about 0.2 MB for the reach preset's
     networks. ``buffer_policy="none"`` leaves the buffer out; a run resumed from such a
-    checkpoint starts with an empty buffer and is then no longer an exact continuation.
+    checkpoint starts with an empty buffer and is then no longer an exact continuation. The
+    demonstration buffer (:meth:`load_demonstrations`), of the same layout, is always kept:
+    without it the run would go on without its demonstrations.
 
     Data-parallel learners (``parallel``): each rank runs this loop on its own environment
     copies and buffer, with its own random streams; the agent averages gradients and normaliser
@@ -149,6 +155,7 @@ class Trainer:
             spec.observation_dim, spec.goal_dim, spec.action_dim, config, parallel
         )
         self.buffer = self._new_buffer()
+        self.demo_buffer: HerReplayBuffer | None = None
         self.epoch = 0
         self.env_steps = 0
         self.updates = 0
@@ -156,15 +163,23 @@ class Trainer:
         self.history: list[dict[str, Any]] = []
         self._stop_requested = False
 
-    def _new_buffer(self) -> HerReplayBuffer:
-        """An empty replay buffer for this environment and config."""
+    def _new_buffer(self, n_episodes: int | None = None) -> HerReplayBuffer:
+        """An empty replay buffer for this environment and config.
+
+        Args:
+            n_episodes: Capacity in episodes; ``config.buffer_size`` transitions by default.
+        """
         spec = self.env.spec
         return HerReplayBuffer(
             obs_dim=spec.observation_dim,
             goal_dim=spec.goal_dim,
             action_dim=spec.action_dim,
             episode_length=spec.max_episode_steps,
-            buffer_size=self.config.buffer_size,
+            buffer_size=(
+                self.config.buffer_size
+                if n_episodes is None
+                else n_episodes * spec.max_episode_steps
+            ),
             reward_fn=self.reward_fn,
             future_p=self.config.future_p,
         )
@@ -179,23 +194,66 @@ class Trainer:
 
         Args:
             episodes: Complete episodes of this environment's task.
-            updates: Gradient updates to run on the prefilled buffer.
+            updates: Gradient updates to run on the prefilled buffer (and the demonstrations,
+                if :meth:`load_demonstrations` came first).
         """
+        self._check_fits(episodes)
+        for start in range(0, len(episodes.obs), 100):  # in slices, as rollouts would come
+            part = EpisodeBatch(*(array[start : start + 100] for array in episodes))
+            self.buffer.store_episodes(part)
+            self.agent.update_normalizers(*self.buffer.sample_for_normalizer(part, self.sample_rng))
+        for update in range(updates):
+            self._update()
+            if (update + 1) % self.config.n_batches == 0:
+                self.agent.soft_update_targets()
+
+    def load_demonstrations(self, episodes: EpisodeBatch) -> None:
+        """Keeps demonstration episodes in a buffer of their own, for every update to sample.
+
+        As in Nair et al. (2018): each update draws ``demo_batch_size`` transitions from it,
+        with the same HER relabelling and reward function as the replay buffer, besides the
+        ``batch_size`` from the replay buffer, and the actor loss gets a behaviour-cloning
+        term on them (:meth:`DDPGAgent.update`). The buffer holds exactly these episodes;
+        rollouts never enter or overwrite it. The normaliser statistics take the episodes in,
+        as they do live ones. Data-parallel learners must all load demonstrations, or none:
+        the statistics are summed over them.
+
+        Args:
+            episodes: Complete episodes of this environment's task, at least one.
+
+        Raises:
+            ValueError: If the episodes do not fit the task, there are none, or demonstrations
+                were loaded before.
+        """
+        self._check_fits(episodes)
+        if len(episodes.obs) == 0:
+            raise ValueError("no demonstration episodes to load")
+        if self.demo_buffer is not None:
+            raise ValueError("demonstrations are already loaded")
+        self.demo_buffer = self._new_buffer(n_episodes=len(episodes.obs))
+        self.demo_buffer.store_episodes(episodes)
+        self.agent.update_normalizers(
+            *self.demo_buffer.sample_for_normalizer(episodes, self.sample_rng)
+        )
+
+    def _check_fits(self, episodes: EpisodeBatch) -> None:
+        """Raises ValueError if recorded episodes are not of this task's shape."""
         spec = self.env.spec
         expected = (spec.max_episode_steps + 1, spec.observation_dim)
         if episodes.obs.shape[1:] != expected:
             raise ValueError(
                 f"episodes of shape {episodes.obs.shape[1:]} do not fit this task {expected}"
             )
-        for start in range(0, len(episodes.obs), 100):  # in slices, as rollouts would come
-            part = EpisodeBatch(*(array[start : start + 100] for array in episodes))
-            self.buffer.store_episodes(part)
-            self.agent.update_normalizers(*self.buffer.sample_for_normalizer(part, self.sample_rng))
-        for update in range(updates):
-            self.agent.update(self.buffer.sample(self.config.batch_size, self.sample_rng))
-            self.updates += 1
-            if (update + 1) % self.config.n_batches == 0:
-                self.agent.soft_update_targets()
+
+    def _update(self) -> dict[str, float]:
+        """One gradient update on a replay batch, and a demonstration batch if there are any."""
+        batch = self.buffer.sample(self.config.batch_size, self.sample_rng)
+        demos = None
+        if self.demo_buffer is not None:
+            demos = self.demo_buffer.sample(self.config.demo_batch_size, self.sample_rng)
+        stats = self.agent.update(batch, demos)
+        self.updates += 1
+        return stats
 
     def stop(self) -> None:
         """Asks :meth:`run` to return at the next environment step or update.
@@ -227,7 +285,8 @@ class Trainer:
             epoch's updates), ``env_steps`` (training transitions collected so far, over all
             copies), ``wall_time`` (training seconds so far, including those before a resume),
             ``env_steps_per_s`` (env_steps / wall_time) and ``updates`` (gradient updates so
-            far). An epoch interrupted by :meth:`stop` has no record.
+            far); with demonstrations also ``bc_loss`` and ``q_filter_kept`` (epoch means of
+            :meth:`DDPGAgent.update`'s). An epoch interrupted by :meth:`stop` has no record.
         """
         config = self.config
         start = time.perf_counter()
@@ -240,6 +299,9 @@ class Trainer:
                 "n_rollouts_per_cycle is 0 (offline training) but the replay buffer is empty: "
                 "prefill it from bags first"
             )
+        update_keys = ("mean_q", "critic_loss", "actor_loss")
+        if self.demo_buffer is not None:
+            update_keys += ("bc_loss", "q_filter_kept")
         while self.epoch < config.n_epochs:
             train_success: list[np.ndarray] = []
             update_stats: list[dict[str, float]] = []
@@ -269,7 +331,7 @@ class Trainer:
                         if update_stats
                         else math.nan
                     )
-                    for key in ("mean_q", "critic_loss", "actor_loss")
+                    for key in update_keys
                 },
             }
             world_size = 1
@@ -380,9 +442,7 @@ class Trainer:
         for _ in range(self.config.n_batches):
             if self._stopping(boundary=False) or (abort is not None and abort.is_set()):
                 return False
-            batch = self.buffer.sample(self.config.batch_size, self.sample_rng)
-            update_stats.append(self.agent.update(batch))
-            self.updates += 1
+            update_stats.append(self._update())
         return True
 
     def _target_reached(self) -> bool:
@@ -411,6 +471,11 @@ class Trainer:
             "agent": self.agent.state_dict(),
             "buffer_policy": self.buffer_policy,
             "buffer": buffer,
+            "demo_buffer": (
+                None
+                if self.demo_buffer is None
+                else arrays_to_tensors(self.demo_buffer.state_dict())
+            ),
             "rng": {
                 "env": self.env_rng.bit_generator.state,
                 "action": self.action_rng.bit_generator.state,
@@ -461,22 +526,25 @@ class Trainer:
         if state.get("format") != CHECKPOINT_FORMAT:
             raise CheckpointError(path, "not a trainer checkpoint (no format marker)")
         check_observation_frame(path, state)
-        if state.get("version") != CHECKPOINT_VERSION:
+        if state.get("version") not in READABLE_CHECKPOINT_VERSIONS:
             raise CheckpointError(
                 path,
-                f"checkpoint version {state.get('version')!r}, but this learner reads version "
-                f"{CHECKPOINT_VERSION}; start a new run, or resume with the version that wrote it",
+                f"checkpoint version {state.get('version')!r}, but this learner reads versions "
+                f"{list(READABLE_CHECKPOINT_VERSIONS)}; start a new run, or resume with the "
+                "version that wrote it",
             )
         current = _config_to_dict(self.config)
+        # A field added since the checkpoint was written has a default that keeps the old
+        # behaviour, which is what the saved run used.
+        saved = {**_config_to_dict(DDPGHERConfig()), **state["config"]}
         differing = sorted(
             name
             for name in current
-            if name not in RESUME_MAY_CHANGE and state["config"].get(name) != current[name]
+            if name not in RESUME_MAY_CHANGE and saved.get(name) != current[name]
         )
         if differing:
             details = ", ".join(
-                f"{name}: saved {state['config'].get(name)!r}, now {current[name]!r}"
-                for name in differing
+                f"{name}: saved {saved.get(name)!r}, now {current[name]!r}" for name in differing
             )
             raise CheckpointError(path, f"made with another config ({details})")
         try:
@@ -484,6 +552,11 @@ class Trainer:
             self.buffer = self._new_buffer()
             if state["buffer"] is not None:
                 self.buffer.load_state_dict(tensors_to_arrays(state["buffer"]))
+            self.demo_buffer = None
+            if state.get("demo_buffer") is not None:
+                demos = tensors_to_arrays(state["demo_buffer"])
+                self.demo_buffer = self._new_buffer(n_episodes=int(demos["n_episodes"]))
+                self.demo_buffer.load_state_dict(demos)
             rng = state["rng"]
             self.env_rng.bit_generator.state = rng["env"]
             self.action_rng.bit_generator.state = rng["action"]
