@@ -292,20 +292,27 @@ def test_end_effector_is_the_forward_kinematics_of_the_joint_states(robot):
         assert not any(o.truncated for o in robot.observations), "episode over too soon"
         reached = np.asarray(robot.joint_states[-1].position[:7])
         assert np.max(np.abs(reached - target)) < 0.05, (target, reached)
-        # Messages of one control step carry the same stamp.
+        # Messages of one control step carry the same stamp. The last step's sensor messages
+        # may still be on their way when the observation window closes: a step or two may miss.
         joints_at = {_stamp(m): m for m in robot.joint_states}
         objects_at = {_stamp(m): m for m in robot.object_poses}
         goals_at = {_stamp(m): m for m in robot.goal_poses}
-        matched = [o for o in robot.observations if _stamp(o) in joints_at]
-        assert matched, "no joint_states message shares a stamp with an observation"
+        matched = [
+            o
+            for o in robot.observations
+            if _stamp(o) in joints_at and _stamp(o) in objects_at and _stamp(o) in goals_at
+        ]
+        assert len(matched) >= len(robot.observations) - 2 >= 1, (
+            f"only {len(matched)} of {len(robot.observations)} observations have the joint "
+            "states and poses of the same step"
+        )
         for observation in matched:
             assert observation.header.frame_id == contract.BASE_FRAME
-            joints = np.asarray(joints_at[_stamp(observation)].position[:7])
+            stamp = _stamp(observation)
+            joints = np.asarray(joints_at[stamp].position[:7])
             observed = np.asarray(observation.observation[ee.start : ee.stop])
             expected = panda_tcp_position(joints)
             assert np.linalg.norm(observed - expected) < FK_TOLERANCE, (joints, observed, expected)
-            stamp = _stamp(observation)
-            assert stamp in objects_at and stamp in goals_at, "poses of the same step missing"
             object_pose, goal_pose = objects_at[stamp], goals_at[stamp]
             assert object_pose.header.frame_id == goal_pose.header.frame_id == contract.BASE_FRAME
             np.testing.assert_allclose(

@@ -389,9 +389,16 @@ def main(args: list[str] | None = None) -> int:
         if main_rank:
             if manifest is None:
                 manifest = read_json(run_dir, MANIFEST_FILE)
+            # The frame is this run's environments', also when resuming a run from before
+            # manifests named it (its checkpoint then refuses to load, naming the change).
             publish_manifest(
                 node,
-                {**manifest, "run_dir": str(run_dir.resolve()), "config": node.config_dict()},
+                {
+                    **manifest,
+                    "run_dir": str(run_dir.resolve()),
+                    "observation_frame": spec.goal_frame_id,
+                    "config": node.config_dict(),
+                },
             )
         trainer = Trainer(
             env,
