@@ -22,6 +22,7 @@ pytestmark = pytest.mark.ros
         ("grasp_learner", "train"),
         ("grasp_learner", "evaluate"),
         ("grasp_learner", "plot"),
+        ("grasp_learner", "demonstrate"),
         ("grasp_bag", "record"),
         ("grasp_bag", "bag"),
     ],
