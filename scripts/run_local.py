@@ -1,9 +1,10 @@
 """Start sim node(s) and the learner as separate processes on this machine, as ``ros2 run`` would.
 
-Usage (through ``./grasp train``)::
+Usage (through ``./grasp train`` and ``./grasp demonstrate``)::
 
     run_local.py [--task reach] [--envs N] [--learners L] [--reward-type sparse]
                  [--record all|eval|N] [--sim-param name:=value ...] [name:=value ...]
+    run_local.py --demonstrate [--task pick_and_place] [--envs N] [name:=value ...]
 
 ``name:=value`` pairs are learner parameters (``preset:=reach``, ``batch_size:=128``...). With
 ``--envs N`` there are N sim nodes under the namespaces ``env0`` ... ``env{N-1}``, driven in
@@ -14,6 +15,11 @@ With ``--record`` a ``record`` node writes the
 episodes (all, evaluation only, or every N-th) to ``<run dir>/bags``. Ctrl-C stops every process
 cleanly; when the learners finish, the sim nodes are stopped and the
 first failing learner's exit status (else 0) is returned.
+
+With ``--demonstrate`` the scripted expert (``demonstrate``) drives the sim nodes instead of a
+learner, and a recorder writes every episode to ``<run dir>/bags``: demonstrations for
+``train --demos``. ``name:=value`` pairs are then ``demonstrate``'s parameters
+(``episodes:=100``, ``seed:=0``...).
 """
 
 from __future__ import annotations
@@ -81,8 +87,19 @@ def main(argv: list[str] | None = None) -> int:
         metavar="NAME:=VALUE",
         help="a sim node parameter, e.g. camera_rate:=25.0 (repeatable)",
     )
+    parser.add_argument(
+        "--demonstrate",
+        action="store_true",
+        help="the scripted expert drives the sim nodes, every episode recorded (default task "
+        "pick_and_place)",
+    )
     parser.add_argument("params", nargs="*", help="learner parameters as name:=value")
     options = parser.parse_args(argv)
+    if options.demonstrate:
+        if options.learners != 1 or options.record not in (None, "all"):
+            parser.error("--demonstrate records every episode of one expert process")
+        options.task = options.task or "pick_and_place"
+        options.record = "all"
     record_params = []
     if options.record is not None:
         if options.record in ("all", "eval"):
@@ -100,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
             parser.error(f"parameters are name:=value, got '{param}'")
 
     sim = resolve_executable("grasp_sim", "sim_node")
-    train = resolve_executable("grasp_learner", "train")
+    driver = resolve_executable("grasp_learner", "demonstrate" if options.demonstrate else "train")
     namespaces = [""] if options.envs == 1 else [f"env{i}" for i in range(options.envs)]
 
     sim_params = []
@@ -111,6 +128,8 @@ def main(argv: list[str] | None = None) -> int:
     for param in options.sim_param:
         sim_params += ["-p", param]
     learner_params = [arg for p in options.params for arg in ("-p", p)]
+    if options.demonstrate:
+        learner_params += ["-p", f"task:={options.task}"]
     per_learner = options.envs // options.learners
     learner_commands = []
     port = free_loopback_port() if options.learners > 1 else None
@@ -124,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
             params += ["-p", "master_addr:=127.0.0.1", "-p", f"master_port:={port}"]
             if rank:
                 params += ["-r", f"__node:=learner{rank}"]
-        learner_commands.append([str(train), "--ros-args", *params])
+        learner_commands.append([str(driver), "--ros-args", *params])
 
     # Each child gets its own process group, so a terminal's Ctrl-C reaches it once, from here.
     processes: list[subprocess.Popen] = []
