@@ -8,15 +8,13 @@ A :class:`VecGoalEnv` is ``num_envs`` copies of a goal-conditioned task stepped 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 
-ObsDict = dict[str, np.ndarray]
-"""Batched observation: ``observation``, ``achieved_goal``, ``desired_goal``, each (N, dim)."""
-
-StepResult = tuple[dict[str, np.ndarray], float, bool, bool, dict[str, Any]]
-"""What a single :class:`GoalEnv` step returns: obs, reward, terminated, truncated, info."""
+# A vectorised environment's observations are the contract's Observation with a leading axis
+# of one row per copy: ``observation``, ``achieved_goal``, ``desired_goal``, each (N, dim).
+from grasp_interface.backend import Observation, StepResult
 
 
 class EpisodeListener(Protocol):
@@ -56,7 +54,7 @@ class VecGoalEnv(Protocol):
 
     def reset(
         self, seeds: list[int | None] | None = None, grasp_start: list[bool] | None = None
-    ) -> ObsDict:
+    ) -> Observation:
         """Starts a new episode in every copy.
 
         Args:
@@ -74,7 +72,7 @@ class VecGoalEnv(Protocol):
         """
         ...
 
-    def step(self, actions: np.ndarray) -> tuple[ObsDict, np.ndarray, np.ndarray]:
+    def step(self, actions: np.ndarray) -> tuple[Observation, np.ndarray, np.ndarray]:
         """Applies one action per copy.
 
         Args:
@@ -128,7 +126,7 @@ class InProcessVecEnv:
 
     def reset(
         self, seeds: list[int | None] | None = None, grasp_start: list[bool] | None = None
-    ) -> ObsDict:
+    ) -> Observation:
         """Resets every copy, with its own seed and grasp-start flag if given.
 
         A copy flagged for a grasp start is reset with ``reset(seed=..., grasp_start=True)``,
@@ -153,7 +151,7 @@ class InProcessVecEnv:
                 observations.append(env.reset(seed=seed))
         return _stack(observations)
 
-    def step(self, actions: np.ndarray) -> tuple[ObsDict, np.ndarray, np.ndarray]:
+    def step(self, actions: np.ndarray) -> tuple[Observation, np.ndarray, np.ndarray]:
         """Steps every copy with its row of ``actions`` (see :meth:`VecGoalEnv.step`)."""
         if len(actions) != self.num_envs:
             raise ValueError(f"got {len(actions)} actions for {self.num_envs} environments")
@@ -176,7 +174,7 @@ class InProcessVecEnv:
                 close()
 
 
-def _stack(observations: list[dict[str, np.ndarray]]) -> ObsDict:
+def _stack(observations: list[dict[str, np.ndarray]]) -> Observation:
     """Stacks single observation dicts into one batched dict."""
     return {
         key: np.stack([np.asarray(obs[key], dtype=np.float64) for obs in observations])
