@@ -49,6 +49,7 @@ import pybullet
 from grasp_sim.camera import Camera
 from grasp_sim.camera_model import CameraConfig
 from grasp_sim.env import GoalEnvCore
+from grasp_sim.renderer import rgb_from_packed
 
 EPISODE_STEPS = 50
 CONFIG = CameraConfig(width=128, height=128)
@@ -143,7 +144,7 @@ class Threaded(Idea):
         def work() -> None:
             while (frames := self._requests.get()) is not None:
                 rgba, depth = renderer.draw(*frames)
-                self._done.put((renderer.rgb_from_packed(rgba), depth.copy()))
+                self._done.put((rgb_from_packed(rgba), depth.copy()))
 
         self._thread = threading.Thread(target=work, daemon=True)
         self._thread.start()
