@@ -64,7 +64,8 @@ pick_and_place:
 # bc_weight 1000 is their lambda_2 * N_D / lambda_1 = 0.0078 * 128 / 1e-3 (see DDPGHERConfig).
 # Without --demos it trains exactly as pick_and_place. Measured (2 cores, 2 sim nodes, 100
 # scripted demonstrations, seed 0, one run): 0.84 on 100 held-out episodes after 150k env steps
-# (29.6 min at 84 env steps/s), against 0.4 test success after 910k without demonstrations.
+# (29.6 min at 84 env steps/s), 0.89 after 200k (39.8 min), against 0.4 test success after 910k
+# without demonstrations.
 pick_and_place_demos:
   <<: *object_tasks
   demo_batch_size: 128
