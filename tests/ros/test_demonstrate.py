@@ -86,11 +86,13 @@ def test_demonstrations_are_recorded_and_load_back(start_node, rclpy_node, tmp_p
     )  # fmt: skip
     assert learner.popen.wait(timeout=300) == 0, learner.output()
     out = learner.output()
-    assert f"{EPISODES} demonstration episode(s) from 1 bag(s)" in out, out
+    assert f"{sum(successes)} successful demonstration episode(s) from 1 bag(s)" in out, out
     assert "16 demonstration samples per update" in out, out
     (train_dir,) = (tmp_path / "train").iterdir()
     train_manifest = json.loads((train_dir / "manifest.json").read_text())
-    assert train_manifest["demonstrations"] == [{"path": str(bag.resolve()), "episodes": EPISODES}]
+    assert train_manifest["demonstrations"] == [
+        {"path": str(bag.resolve()), "episodes": EPISODES, "successful": sum(successes)}
+    ]
     progress = (train_dir / "progress.csv").read_text().splitlines()
     assert len(progress) == 2 and progress[1].startswith("1,")
 

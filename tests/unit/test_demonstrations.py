@@ -42,23 +42,29 @@ SPEC = TaskSpec(
 )  # fmt: skip
 
 
-def demo_episode(index: int) -> EpisodeBatch:
+def demo_episode(index: int, succeeds: bool = False) -> EpisodeBatch:
     """One episode whose arrays say where they come from.
 
     ``obs[t] = (index, t)``; the achieved goals are a unit apart, ``ag[t] = (100 index + t, 0)``
-    (so any two differ by more than the success radius); the desired goal is never achieved.
+    (so any two differ by more than the success radius); the desired goal is never achieved,
+    or, if ``succeeds``, is the last achieved goal.
     """
     steps = np.arange(HORIZON + 1, dtype=np.float32)
+    ag = np.stack([100.0 * index + steps, np.zeros_like(steps)], axis=-1)[None]
+    goal = ag[0, -1] if succeeds else np.array([-50.0 - index, 7.0], dtype=np.float32)
     return EpisodeBatch(
         obs=np.stack([np.full_like(steps, index), steps], axis=-1)[None],
-        ag=np.stack([100.0 * index + steps, np.zeros_like(steps)], axis=-1)[None],
-        g=np.tile(np.array([[[-50.0 - index, 7.0]]], dtype=np.float32), (1, HORIZON, 1)),
+        ag=ag,
+        g=np.tile(goal[None, None], (1, HORIZON, 1)),
         actions=np.tile(np.array([[[0.5, -0.25 * (index % 3)]]], np.float32), (1, HORIZON, 1)),
     )
 
 
-def write_demo_bag(path: Path, indices: list[int], phase: str = "train") -> None:
-    """Records episodes the way a sim node and a demonstrator put them on the wire."""
+def write_demo_bag(
+    path: Path, indices: list[int], phase: str = "train", successful: tuple[int, ...] = ()
+) -> None:
+    """Records episodes the way a sim node and a demonstrator put them on the wire; those of
+    ``successful`` reach their goal."""
     with BagWriter(
         path, manifest={"task": "reach", "observation_frame": SPEC.goal_frame_id}
     ) as bag:
@@ -67,7 +73,7 @@ def write_demo_bag(path: Path, indices: list[int], phase: str = "train") -> None
         bag.add_topic(cmd_topic, "grasp_msgs/msg/ArmCommand")
         time_ns = 1_000_000
         for number, index in enumerate(indices):
-            arrays, start = demo_episode(index), time_ns
+            arrays, start = demo_episode(index, index in successful), time_ns
             for step in range(HORIZON + 1):
                 if step:
                     command = ArmCommand(seq=step, values=arrays.actions[0, step - 1].tolist())
@@ -146,6 +152,19 @@ def test_demonstrations_go_from_bags_into_a_buffer_of_their_own(tmp_path: Path) 
     assert relabelled.mean() == pytest.approx(config.future_p, abs=0.03)
     np.testing.assert_array_equal(batch.rewards, sparse_reward(batch.next_ag, batch.g, {}))
     assert set(np.unique(batch.rewards)) == {-1.0, 0.0}  # reached exactly when f == t + 1
+
+
+def test_only_successful_demonstrations_are_kept_when_asked(tmp_path: Path) -> None:
+    write_demo_bag(tmp_path / "a", [0, 1, 2, 3], successful=(1, 3))
+    episodes, loaded = load_demonstrations([tmp_path / "a"], SPEC, success_only=True)
+    assert loaded == [{"path": str((tmp_path / "a").resolve()), "episodes": 4, "successful": 2}]
+    np.testing.assert_array_equal(episodes.obs[:, 0, 0], [1, 3])
+    everything, _ = load_demonstrations([tmp_path / "a"], SPEC)
+    assert everything.n_episodes == 4
+    assert DDPGHERConfig().demo_success_only  # the default
+    write_demo_bag(tmp_path / "b", [0, 2])
+    with pytest.raises(ValueError, match="none of the 2 demonstration episode"):
+        load_demonstrations([tmp_path / "b"], SPEC, success_only=True)
 
 
 def test_a_bag_without_demonstrations_of_the_task_is_refused(tmp_path: Path) -> None:

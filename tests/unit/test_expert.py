@@ -67,6 +67,20 @@ def test_the_expert_succeeds_on_seeded_episodes(task, episodes, threshold) -> No
     assert rate >= threshold
 
 
+@pytest.mark.parametrize(("fruit", "threshold"), [("firm", 0.85), ("peach", 0.9), ("tomato", 0.2)])
+def test_the_expert_picks_and_places_soft_fruit_unharmed(fruit: str, threshold: float) -> None:
+    # Measured over 100 episodes (seeds 500-599): firm 0.94, peach 0.98, tomato 0.29 and
+    # strawberry 0.08; the tomato's grip window is narrow and the strawberry barely held.
+    rate = success_rate(
+        "soft_pick_and_place",
+        range(FIRST_SEED, FIRST_SEED + 20),
+        grip=expert_module.SOFT_GRIPS[fruit],
+        soft_object=fruit,
+    )
+    print(f"soft_pick_and_place ({fruit}): expert success {rate:.2f} over 20 episodes")
+    assert rate >= threshold
+
+
 def test_exploration_noise_perturbs_but_does_not_break_pick_and_place() -> None:
     rate = success_rate("pick_and_place", range(FIRST_SEED, FIRST_SEED + 10), noise=0.1)
     print(f"pick_and_place, noise 0.1: expert success {rate:.2f} over 10 episodes")
@@ -139,11 +153,17 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--noise", type=float, default=0.0)
     options = parser.parse_args()
-    for task in ("pick_and_place", "soft_pick_and_place", "push", "slide", "reach"):
+    runs = [(task, {}) for task in ("pick_and_place", "push", "slide", "reach")] + [
+        ("soft_pick_and_place", {"soft_object": fruit, "grip": grip})
+        for fruit, grip in expert_module.SOFT_GRIPS.items()
+    ]
+    for task, options_of_task in runs:
         started = time.perf_counter()
-        rate = success_rate(task, range(FIRST_SEED, FIRST_SEED + options.episodes), options.noise)
+        seeds = range(FIRST_SEED, FIRST_SEED + options.episodes)
+        rate = success_rate(task, seeds, options.noise, **options_of_task)
+        name = task + (f" ({options_of_task['soft_object']})" if options_of_task else "")
         print(
-            f"{task:<20} success {rate:.2f} over {options.episodes} episodes "
+            f"{name:<32} success {rate:.2f} over {options.episodes} episodes "
             f"(seeds {FIRST_SEED}..{FIRST_SEED + options.episodes - 1}, noise {options.noise}; "
             f"{time.perf_counter() - started:.0f} s)",
             flush=True,

@@ -67,6 +67,10 @@ class DDPGHERConfig:
         q_filter: Behaviour-clone only the demonstration samples whose action the current
             critic values above the actor's, ``Q(s, g, a_demo) > Q(s, g, pi(s, g))`` (Nair et
             al.'s Q-filter), so the actor stops imitating where it has become the better one.
+        demo_success_only: Keep only the demonstration episodes that succeed at their last step
+            (at the goal, and for soft objects undamaged); the others are dropped when the bags
+            are loaded. A demonstrator whose grasp sometimes fails (a teleoperator, or the
+            scripted expert on soft fruit) then teaches only what worked.
         n_rollouts_per_cycle: Rollouts per cycle; each rollout runs every worker once, so each
             worker contributes this many episodes per cycle. 0 trains offline, from a buffer
             prefilled from bags (:meth:`Trainer.prefill`).
@@ -123,6 +127,7 @@ class DDPGHERConfig:
     demo_batch_size: int = 128
     bc_weight: float = 1000.0
     q_filter: bool = True
+    demo_success_only: bool = True
     n_rollouts_per_cycle: int = 2
     n_cycles: int = 50
     n_batches: int = 40

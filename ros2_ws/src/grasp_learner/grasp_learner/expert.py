@@ -39,8 +39,9 @@ of the soft task's full-scale grip force (twice the fruit's largest safe pad for
 and the fruit slips out when lifted, too much and the fingers' impact on closing bruises it;
 the window is narrowest for the tomato (measured: 0.37 to 0.40 holds it unharmed). Other fruits
 want other values: :data:`SOFT_GRIPS`."""
-SOFT_GRIPS = {"firm": 0.42, "tomato": 0.38, "peach": 0.26, "strawberry": 0.3}
-"""A squeeze measured to lift each preset of ``grasp_sim/config/soft_objects.yaml`` unharmed."""
+SOFT_GRIPS = {"firm": 1.0, "tomato": 0.38, "peach": 0.26, "strawberry": 0.3}
+"""A squeeze measured to lift each preset of ``grasp_sim/config/soft_objects.yaml`` unharmed; the
+firm control, which nothing damages, gets the full grip its 1 kg needs."""
 SOFT_HELD_WIDTH = (0.01, 0.079)
 """Finger widths (m) between which the closed fingers hold a soft object of any preset (the
 fruits are 30 to 60 mm across); below, they missed it."""
@@ -193,16 +194,49 @@ class ScriptedExpert:
     APPROACH_HEIGHT = 0.05
     # Finger widths (m): closed on the cube lies between these; below, the fingers missed it.
     HELD_WIDTH = (0.6 * CUBE_SIZE, 1.15 * CUBE_SIZE)
-    # Soft objects: how close (m) to its centre height the grasp point must be to close, and the
-    # largest arm action while descending onto it and while carrying it (a fast lift shakes a
-    # fruit out of a gentle grip; a fast descent knocks it rolling).
+    # Soft objects. Measured on the soft presets: a force-limited grip on a round fruit holds it
+    # against little more than its weight (PyBullet's compliant contacts hold about a third of
+    # what Coulomb friction promises), so every motion near or with a fruit is gentle.
+    # - Close when the grasp point is this close (m) to the fruit's centre height: at its
+    #   equator, where the fingers' squeeze does not press it into the table.
     SOFT_GRASP_HEIGHT = 0.006
-    SOFT_DESCEND_SPEED = 0.4
-    SOFT_CARRY_SPEED = 0.5
+    # - Approach this high (m) above its centre (a fruit is up to 6 cm tall) at no more than
+    #   SOFT_APPROACH_SPEED: after fast moves the arm overshoots its targets downward and the
+    #   hand strikes the fruit. Descend onto it at SOFT_DESCEND_SPEED: faster knocks it rolling.
+    SOFT_APPROACH_HEIGHT = 0.08
+    SOFT_APPROACH_SPEED = 0.6
+    SOFT_DESCEND_SPEED = 0.3
+    # - A held fruit goes straight up at SOFT_LIFT_SPEED until SOFT_LIFT_HEIGHT (m) above where
+    #   it lay, then every axis speeds up with its height, SOFT_SPEED_GAIN of full speed per
+    #   metre, up to SOFT_CARRY_SPEED: the height is the ramp's clock (the expert keeps no
+    #   state), and a jerk of a fresh grip shakes the fruit out. It travels at least
+    #   SOFT_CARRY_HEIGHT (m) above the table until within SOFT_GOAL_REACH (m) of the goal.
+    SOFT_LIFT_SPEED = 0.2
+    SOFT_LIFT_HEIGHT = 0.01
+    SOFT_SPEED_GAIN = 25.0
+    SOFT_CARRY_SPEED = 0.4
+    SOFT_CARRY_HEIGHT = 0.04
+    SOFT_GOAL_REACH = 0.02
 
     def _gently(self, arm: np.ndarray, speed: float) -> np.ndarray:
         """The arm action, no larger than ``speed`` for a soft object."""
         return np.clip(arm, -speed, speed) if self._soft else arm
+
+    def _soft_carry(
+        self, ee: np.ndarray, fruit: np.ndarray, goal: np.ndarray, width: float
+    ) -> np.ndarray:
+        """The arm action that carries a held fruit to the goal, as the constants above say."""
+        rise = float(fruit[2]) - 0.5 * width  # above where it lay: its radius is half the width
+        target = goal.copy()
+        if float(np.linalg.norm(goal[:2] - fruit[:2])) > self.SOFT_GOAL_REACH:
+            target[2] = max(float(goal[2]), 0.5 * width + self.SOFT_CARRY_HEIGHT)
+        carry = _toward(ee, target + (ee - fruit))
+        if rise < self.SOFT_LIFT_HEIGHT:
+            return np.array([0.0, 0.0, self.SOFT_LIFT_SPEED])
+        ramp = min(self.SOFT_SPEED_GAIN * (rise - self.SOFT_LIFT_HEIGHT), 1.0)
+        speed = ramp * self.SOFT_CARRY_SPEED
+        limit = np.array([speed, speed, max(speed, self.SOFT_LIFT_SPEED)])
+        return np.clip(carry, -limit, limit)
 
     def _pick_and_place(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
         ee = self._field(observation, "ee_position")
@@ -220,8 +254,9 @@ class ScriptedExpert:
         grasp_height = self.SOFT_GRASP_HEIGHT if soft else self.GRASP_REACH
         if lateral < self.HOLD_REACH and vertical < self.HOLD_REACH and held:
             # Held: carry the cube so that its centre reaches the goal, fingers kept closed.
-            carry = _toward(ee, goal + (ee - cube))
-            return np.append(self._gently(carry, self.SOFT_CARRY_SPEED), self._close)
+            if soft:
+                return np.append(self._soft_carry(ee, cube, goal, width), self._close)
+            return np.append(_toward(ee, goal + (ee - cube)), self._close)
         if lateral < self.GRASP_REACH and vertical < grasp_height and width > low:
             return np.append(_toward(ee, cube), self._close)
         if lateral < self.DESCEND_REACH or (
@@ -229,11 +264,14 @@ class ScriptedExpert:
         ):
             # Above the cube: straight down onto it, fingers open.
             return np.append(self._gently(_toward(ee, cube), self.SOFT_DESCEND_SPEED), 1.0)
-        above = cube + np.array([0.0, 0.0, self.APPROACH_HEIGHT])
-        if ee[2] < cube[2] + 0.5 * self.APPROACH_HEIGHT and lateral < 2.0 * CUBE_SIZE:
+        height = self.SOFT_APPROACH_HEIGHT if soft else self.APPROACH_HEIGHT
+        above = cube + np.array([0.0, 0.0, height])
+        approach = self.SOFT_APPROACH_SPEED if soft else 1.0
+        if ee[2] < cube[2] + 0.5 * height and lateral < 2.0 * CUBE_SIZE:
             # Low beside the cube (a missed grasp): rise first, so the fingers do not strike it.
-            return np.append(_toward(ee, np.array([ee[0], ee[1], above[2]])), 1.0)
-        return np.append(_toward(ee, above), 1.0)
+            rise = _toward(ee, np.array([ee[0], ee[1], above[2]]))
+            return np.append(np.clip(rise, -approach, approach), 1.0)
+        return np.append(np.clip(_toward(ee, above), -approach, approach), 1.0)
 
     # Push and Slide: half the footprint (m) of the closed fingers along the base frame's x and
     # y axes (they close along y), and the clearance (m) kept from an object while getting

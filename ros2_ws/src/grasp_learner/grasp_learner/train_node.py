@@ -36,7 +36,7 @@ from grasp_bag.episodes import load_episodes
 from grasp_interface.episodes import EpisodeBatch, concatenate_episodes
 from grasp_interface.params import load_parameters
 from grasp_interface.process import init_ros
-from grasp_interface.rewards import make_reward_fn
+from grasp_interface.rewards import goal_distance, make_reward_fn, success_from_distance
 from grasp_interface.spec import TaskSpec
 from grasp_learner import distributed
 from grasp_learner.checkpoint import CheckpointError
@@ -172,8 +172,23 @@ class TrainNode(Node):
 MANIFEST_PACKAGES = ("torch", "numpy", "ros-jazzy-rclpy", "mcap")
 
 
+def successful_episodes(episodes: EpisodeBatch, spec: TaskSpec) -> np.ndarray:
+    """Whether each episode succeeds at its last step: its achieved goal within the task's
+    distance threshold of the desired goal, and the object undamaged.
+
+    Returns:
+        ``(n,)`` bool.
+    """
+    distance = goal_distance(episodes.ag[:, -1], episodes.g[:, -1])
+    damaged = episodes.damage_flags()[:, -1]
+    return success_from_distance(distance, spec.distance_threshold, damaged)
+
+
 def load_demonstrations(
-    paths: Sequence[str | Path], spec: TaskSpec, on_warning: Callable[[str], None] | None = None
+    paths: Sequence[str | Path],
+    spec: TaskSpec,
+    on_warning: Callable[[str], None] | None = None,
+    success_only: bool = False,
 ) -> tuple[EpisodeBatch, list[dict]]:
     """Reads the complete episodes of ``spec``'s task from demonstration bags, one bag at a time.
 
@@ -181,20 +196,33 @@ def load_demonstrations(
         paths: Bag directories or ``.mcap`` files.
         spec: The task the episodes must come from.
         on_warning: Called with a message for each skipped episode or unreadable part.
+        success_only: Keep only the episodes that succeed at their last step
+            (:func:`successful_episodes`).
 
     Returns:
         The episodes of all bags, in the order given, and for the run manifest one
-        ``{"path": absolute path, "episodes": episodes loaded}`` per bag.
+        ``{"path": absolute path, "episodes": episodes loaded}`` per bag, with
+        ``"successful"`` (the episodes kept) when ``success_only``.
 
     Raises:
         BagError: A bag cannot be read, is in another frame, or holds no episode of the task.
+        ValueError: If ``success_only`` leaves no episode.
     """
     batches, loaded = [], []
     for path in paths:
         batch, report = load_episodes(path, spec, phases=DEMO_PHASES, on_warning=on_warning)
+        entry = {"path": str(Path(path).resolve()), "episodes": report.loaded}
+        if success_only:
+            batch = batch.select(successful_episodes(batch, spec))
+            entry["successful"] = batch.n_episodes
         batches.append(batch)
-        loaded.append({"path": str(Path(path).resolve()), "episodes": report.loaded})
+        loaded.append(entry)
     episodes = concatenate_episodes(batches)
+    if episodes.n_episodes == 0:
+        raise ValueError(
+            f"none of the {sum(entry['episodes'] for entry in loaded)} demonstration episode(s) "
+            "succeeds (demo_success_only keeps only successful ones)"
+        )
     return episodes, loaded
 
 
@@ -363,7 +391,12 @@ def main(args: list[str] | None = None) -> int:
         if node.demos and node.resume_dir is not None:
             logger.warning("demos ignored: a resumed run has its demonstrations in its checkpoint")
         elif node.demos:
-            demos, demo_bags = load_demonstrations(node.demos, spec, on_warning=logger.warning)
+            demos, demo_bags = load_demonstrations(
+                node.demos,
+                spec,
+                on_warning=logger.warning,
+                success_only=node.config.demo_success_only,
+            )
         if parallel is not None:
             # The normaliser statistics of the demonstrations are summed over all learners.
             with_demos = int(parallel.sum_arrays(np.array([float(demos is not None)]))[0])
@@ -417,8 +450,9 @@ def main(args: list[str] | None = None) -> int:
         if demos is not None:
             trainer.load_demonstrations(demos)
             config = node.config
+            kept = "successful " if node.config.demo_success_only else ""
             logger.info(
-                f"{len(demos.obs)} demonstration episode(s) from {len(demo_bags)} bag(s); "
+                f"{len(demos.obs)} {kept}demonstration episode(s) from {len(demo_bags)} bag(s); "
                 f"{config.demo_batch_size} demonstration samples per update, bc_weight "
                 f"{config.bc_weight:g}, q_filter {config.q_filter}"
             )
