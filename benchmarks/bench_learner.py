@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
 import signal
 import subprocess
 import time
@@ -30,6 +29,7 @@ import torch
 from ament_index_python.packages import get_package_prefix
 from machine import reference_line
 
+from grasp_interface.domains import isolate
 from grasp_interface.rewards import make_reward_fn
 from grasp_learner import ddpg
 from grasp_learner.config import make_config
@@ -116,7 +116,8 @@ def main() -> None:
         help="every update also draws demo_batch_size demonstration rows (as train --demos)",
     )
     options = parser.parse_args()
-    os.environ.setdefault("ROS_DOMAIN_ID", "43")
+    domain, _lease = isolate()  # a ROS domain of its own, held until the benchmark ends
+    print(f"ROS domain {domain}")
     config = make_config(options.preset or options.task, {})
     config = dataclasses.replace(config, n_workers=options.workers)
     torch.set_num_threads(config.torch_threads)

@@ -27,6 +27,8 @@ from pathlib import Path
 import psutil
 from short_training import short_training
 
+from grasp_interface.domains import isolate
+
 BASELINE = ("sequential", ["overlap_updates:=false"])
 
 
@@ -52,7 +54,8 @@ def main() -> None:
     )
     parser.add_argument("params", nargs="*", help="learner parameters for every variant")
     options = parser.parse_args()
-    os.environ.setdefault("ROS_DOMAIN_ID", "44")
+    domain, _lease = isolate()  # a ROS domain of its own, held until the benchmark ends
+    print(f"ROS domain {domain}")
     variants = [BASELINE, *(options.variant or [("overlapped", ["overlap_updates:=true"])])]
     common = ["n_epochs:=1", f"n_cycles:={options.cycles}", *options.params]
     out = Path(tempfile.mkdtemp(prefix="bench_overlap-"))

@@ -19,7 +19,6 @@ each run's progress.csv reports (updates included; start-up excluded).
 from __future__ import annotations
 
 import argparse
-import os
 import shutil
 import signal
 import statistics
@@ -35,6 +34,7 @@ from ament_index_python.packages import get_package_prefix
 from short_training import short_training
 
 from grasp_interface import contract
+from grasp_interface.domains import isolate
 from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.ros_env import RosVecEnv
 
@@ -191,7 +191,8 @@ def main() -> None:
     )
     parser.add_argument("--train-epochs", type=int, default=2, help="epochs per training run")
     options = parser.parse_args()
-    os.environ.setdefault("ROS_DOMAIN_ID", "43")
+    domain, _lease = isolate()  # a ROS domain of its own, held until the benchmark ends
+    print(f"ROS domain {domain}")
     out = Path(tempfile.mkdtemp(prefix="bench_record-"))
     if options.training:
         try:

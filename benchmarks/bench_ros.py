@@ -10,7 +10,6 @@ base-frame observations), so the ratio is what ROS adds.
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import subprocess
 import time
@@ -20,6 +19,7 @@ import numpy as np
 import rclpy
 from ament_index_python.packages import get_package_prefix
 
+from grasp_interface.domains import isolate
 from grasp_learner.ros_env import RosVecEnv
 from grasp_sim.pybullet_backend import PyBulletBackend
 
@@ -55,7 +55,8 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=3)
     parser.add_argument("--sim-args", default="", help="extra sim_node parameters, name:=value")
     options = parser.parse_args()
-    os.environ.setdefault("ROS_DOMAIN_ID", "42")
+    domain, _lease = isolate()  # a ROS domain of its own, held until the benchmark ends
+    print(f"ROS domain {domain}")
     sim_exe = Path(get_package_prefix("grasp_sim")) / "lib" / "grasp_sim" / "sim_node"
     rclpy.init()
     node = rclpy.create_node("bench_ros")

@@ -60,6 +60,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from grasp_interface.domains import isolate
 from grasp_learner.config import DDPGHERConfig, make_config
 from grasp_learner.run_dir import CONFIG_FILE, PROGRESS_FILE
 
@@ -133,7 +134,9 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     parser.add_argument(
         "--torch-threads", type=int, help="torch threads of both (default: the preset's)"
     )
-    parser.add_argument("--domain-id", type=int, default=90, help="ROS_DOMAIN_ID of our run")
+    parser.add_argument(
+        "--domain-id", type=int, help="ROS_DOMAIN_ID of our run (default: a free one)"
+    )
     parser.add_argument(
         "--eval-every-s", type=float, help="SB3's evaluation period (default: our epoch's)"
     )
@@ -301,8 +304,11 @@ def run_ours(args: argparse.Namespace, work: Path) -> Curve:
         *([f"torch_threads:={args.torch_threads}"] if args.torch_threads else []),
         *args.params,
     ]
-    env = {**os.environ, "ROS_DOMAIN_ID": str(args.domain_id)}
-    print(f"[ours] {' '.join(command[1:])}  (ROS_DOMAIN_ID={args.domain_id}, log {log})")
+    env = dict(os.environ)
+    if args.domain_id is not None:
+        env["ROS_DOMAIN_ID"] = str(args.domain_id)
+    domain, _lease = isolate(env)  # held until this function returns, after our run
+    print(f"[ours] {' '.join(command[1:])}  (ROS_DOMAIN_ID={domain}, log {log})")
     with log.open("w") as output:
         process = subprocess.Popen(
             command, env=env, stdout=output, stderr=subprocess.STDOUT, start_new_session=True

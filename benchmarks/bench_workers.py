@@ -28,7 +28,6 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import shutil
 import statistics
 import sys
@@ -38,6 +37,7 @@ from pathlib import Path
 from machine import reference_line
 from short_training import held_out_success, short_training
 
+from grasp_interface.domains import isolate
 from grasp_learner.config import make_config
 from grasp_learner.plot import plot_groups
 
@@ -108,7 +108,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--env-steps", type=int, default=100_000)
     parser.add_argument("--plot", type=Path, help="PNG of the curves (median + IQR per setting)")
     options = parser.parse_args(argv)
-    os.environ.setdefault("ROS_DOMAIN_ID", "44")
+    domain, _lease = isolate()  # a ROS domain of its own, held until the benchmark ends
+    print(f"ROS domain {domain}")
     epochs = epochs_for(options.env_steps)
     print(reference_line())
     print(f"{TASK}: {epochs} epoch(s) of the {TASK} preset per run, {ENVS} sim nodes")

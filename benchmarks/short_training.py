@@ -43,7 +43,13 @@ def short_training(
         "--task", task, f"preset:={task}", "success_target:=none", f"runs_dir:={runs_dir}",
         *params,
     ]  # fmt: skip
-    subprocess.run(command, check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    log = runs_dir / "launcher.log"  # what the nodes said, for when a run fails
+    with log.open("w") as output:
+        status = subprocess.run(command, stdout=output, stderr=subprocess.STDOUT).returncode
+    if status:
+        tail = "".join(log.read_text(errors="replace").splitlines(keepends=True)[-20:])
+        raise RuntimeError(f"training exited with status {status} (log {log}):\n{tail}")
     (progress,) = runs_dir.glob(f"*/{PROGRESS_FILE}")
     last = list(csv.DictReader(progress.open()))[-1]
     return {key: float(value) for key, value in last.items() if value != ""}

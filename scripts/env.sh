@@ -26,7 +26,8 @@ export _ROS_WHEELS_BOOTSTRAP_COMPLETE=1
 export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 export FASTRTPS_DEFAULT_PROFILES_FILE="${GRASP_FASTDDS_PROFILE:-$_grasp_root/dds/fastdds_loopback.xml}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
-export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-0}"
+# ROS_DOMAIN_ID stays as the caller left it: unset, each `./grasp train` (and every test and
+# benchmark) takes a domain of its own (grasp_interface/domains.py); set, it is shared on purpose.
 
 if [[ "${1:-}" != "--no-workspace" && -f "$_grasp_root/ros2_ws/install/setup.bash" ]]; then
   # colcon's scripts read unset variables; do not let a caller's `set -u` trip them.
@@ -35,4 +36,5 @@ if [[ "${1:-}" != "--no-workspace" && -f "$_grasp_root/ros2_ws/install/setup.bas
   source "$_grasp_root/ros2_ws/install/setup.bash"
   [[ -n "$_grasp_had_u" ]] && set -u
 fi
+
 unset _grasp_root _grasp_libs _d _grasp_had_u

@@ -16,6 +16,10 @@ episodes (all, evaluation only, or every N-th) to ``<run dir>/bags``. Ctrl-C sto
 cleanly; when the learners finish, the sim nodes are stopped and the
 first failing learner's exit status (else 0) is returned.
 
+The run gets a ROS domain of its own unless ``ROS_DOMAIN_ID`` is set: one that no participant on
+this machine uses and no other run holds (:mod:`grasp_interface.domains`), printed so that a
+user can join it (``ROS_DOMAIN_ID=N ./grasp shell``). Two runs on one machine never meet.
+
 With ``--demonstrate`` the scripted expert (``demonstrate``) drives the sim nodes instead of a
 learner, and a recorder writes every episode to ``<run dir>/bags``: demonstrations for
 ``train --demos``. ``name:=value`` pairs are then ``demonstrate``'s parameters
@@ -34,6 +38,8 @@ import time
 from pathlib import Path
 
 from ament_index_python.packages import get_package_prefix
+
+from grasp_interface.domains import isolate
 
 STOP_GRACE_S = 10.0
 
@@ -116,6 +122,17 @@ def main(argv: list[str] | None = None) -> int:
         if ":=" not in param:
             parser.error(f"parameters are name:=value, got '{param}'")
 
+    try:
+        # The lease lives as long as this launcher, which outlives every node it starts.
+        domain, lease = isolate()
+    except (ValueError, RuntimeError) as error:
+        parser.error(str(error))
+    whose = "free on this machine, held by this run" if lease else "from ROS_DOMAIN_ID"
+    print(
+        f"[grasp] ROS domain {domain} ({whose}; join it with ROS_DOMAIN_ID={domain} ./grasp shell)",
+        file=sys.stderr,
+        flush=True,
+    )
     sim = resolve_executable("grasp_sim", "sim_node")
     driver = resolve_executable("grasp_learner", "demonstrate" if options.demonstrate else "train")
     namespaces = [""] if options.envs == 1 else [f"env{i}" for i in range(options.envs)]

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 import os
 import signal
 import subprocess
@@ -15,25 +14,20 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 LOOPBACK_PROFILE = ROOT / "dds" / "fastdds_loopback.xml"
 
-# Domains 1..100 are free for tests; each test takes the next one (offset by the pid, so two
-# test runs on one machine rarely meet). The main command defaults to domain 0.
-_domains = itertools.count()
-
-
-def _next_domain() -> int:
-    return 1 + (os.getpid() * 7 + next(_domains)) % 100
-
 
 @pytest.fixture
-def ros_domain(monkeypatch) -> int:
-    """Give the test, and every process it starts, a ROS domain of its own, on loopback."""
-    domain = _next_domain()
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(domain))
-    monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", str(LOOPBACK_PROFILE))
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "SYSTEM_DEFAULT")
-    monkeypatch.setenv("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
-    monkeypatch.setenv("PYTHONUNBUFFERED", "1")
-    return domain
+def ros_domain(monkeypatch) -> Iterator[int]:
+    """Give the test, and every process it starts, a ROS domain of its own, on loopback: one no
+    participant on this machine uses and no other run (a training, another test run) holds."""
+    from grasp_interface.domains import claim_domain
+
+    with claim_domain() as lease:
+        monkeypatch.setenv("ROS_DOMAIN_ID", str(lease.domain))
+        monkeypatch.setenv("FASTRTPS_DEFAULT_PROFILES_FILE", str(LOOPBACK_PROFILE))
+        monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "SYSTEM_DEFAULT")
+        monkeypatch.setenv("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+        monkeypatch.setenv("PYTHONUNBUFFERED", "1")
+        yield lease.domain
 
 
 def executable(package: str, name: str) -> Path:

@@ -112,6 +112,7 @@ class Robot:
         self.move = ActionClient(node, Move, contract.GRIPPER_MOVE.name)
         self.grasp = ActionClient(node, Grasp, contract.GRIPPER_GRASP.name)
         self.seq = 0
+        self.session = 0
 
     def spin_for(self, seconds: float) -> None:
         deadline = time.monotonic() + seconds
@@ -126,8 +127,10 @@ class Robot:
         return future.result()
 
     def reset(self, **fields) -> GoalObservation:
+        fields.setdefault("session", self.session)
         response = self.call(self.reset_client, Reset.Request(**fields))
         assert response.success, response.message
+        self.session = response.session
         self.seq = 0
         self.spin_for(0.1)
         return response.observation
@@ -137,7 +140,8 @@ class Robot:
 
     def send(self, values, mode=ArmCommand.MODE_ACTION) -> None:
         self.seq += 1
-        self.command_pub.publish(ArmCommand(seq=self.seq, mode=mode, values=list(values)))
+        command = ArmCommand(session=self.session, seq=self.seq, mode=mode, values=list(values))
+        self.command_pub.publish(command)
 
     def stream(self, values, seconds: float, mode=ArmCommand.MODE_ACTION) -> None:
         """Send the same command at the control rate, like a controller would."""
@@ -404,8 +408,36 @@ def test_reset_is_seeded_and_takes_options(robot):
     obs = robot.reset(seed=13, goal=goal, object_position=[0.6, 0.1, 0.02])
     np.testing.assert_allclose(obs.desired_goal, goal)
     np.testing.assert_allclose(obs.achieved_goal[:2], [0.6, 0.1], atol=1e-3)
-    response = robot.call(robot.reset_client, Reset.Request(seed=1, goal=[0.0, 0.0]))
+    request = Reset.Request(seed=1, goal=[0.0, 0.0], session=robot.session)
+    response = robot.call(robot.reset_client, request)
     assert not response.success and "goal" in response.message
+
+
+def test_it_serves_one_controller_at_a_time(robot):
+    robot.reset(seed=3, client="/conformance")
+    holder = robot.session
+    assert holder
+    # Another controller's reset is refused while the session is active, saying who holds it.
+    other = robot.call(robot.reset_client, Reset.Request(seed=4, client="/intruder"))
+    assert not other.success and other.session == 0
+    assert other.message.startswith("busy") and "/conformance" in other.message
+    # A command of another session (or of none) is neither answered nor obeyed.
+    start = robot.ee()
+    robot.observations.clear()
+    for session in (0, holder + 1):
+        robot.seq += 1
+        robot.command_pub.publish(
+            ArmCommand(session=session, seq=robot.seq, values=[1.0, 0.0, 0.0, 0.0])
+        )
+    robot.spin_for(0.5)
+    assert not [o for o in robot.observations if o.command_seq >= robot.seq - 1]
+    np.testing.assert_allclose(robot.ee(), start, atol=TOLERANCE)
+    # Released, the robot serves the next controller at once, with a new token.
+    release = Reset.Request(session=holder, release=True, client="/conformance")
+    assert robot.call(robot.reset_client, release).success
+    robot.session = 0
+    robot.reset(seed=5, client="/next")
+    assert robot.session not in (0, holder)
 
 
 # --- soft objects: the damage topic and a grasp that honours its force ---------------------------

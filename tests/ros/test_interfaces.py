@@ -45,7 +45,9 @@ def _observation() -> GoalObservation:
     "message",
     [
         _observation(),
-        ArmCommand(seq=2**40, mode=ArmCommand.MODE_ACTION, values=[0.5, -1.0, 0.25]),
+        ArmCommand(
+            session=2**62 + 1, seq=2**40, mode=ArmCommand.MODE_ACTION, values=[0.5, -1.0, 0.25]
+        ),
         EpisodeSummary(episode=3, steps=50, episode_return=-37.0, is_success=True, seed=-1),
         TaskSpec(
             task="reach",
@@ -59,8 +61,9 @@ def _observation() -> GoalObservation:
             max_episode_steps=50,
             control_dt=0.04,
         ),
-        Reset.Request(seed=42),
+        Reset.Request(seed=42, session=7, client="/learner", release=False),
         Reset.Response(success=False, message="bad seed", observation=_observation()),
+        Reset.Response(success=True, session=2**63 - 1, observation=_observation()),
         GetTaskSpec.Response(spec=TaskSpec(task="reach", observation_dim=6)),
     ],
     ids=lambda m: type(m).__name__,
@@ -80,3 +83,4 @@ def test_observation_arrays_survive_the_wire():
 
 def test_reset_seed_defaults_to_continue():
     assert Reset.Request().seed == -1
+    assert (Reset.Request().session, Reset.Request().release) == (0, False)  # a new session

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 import signal
 import subprocess
 import sys
@@ -57,3 +58,26 @@ def test_ctrl_c_stops_both_processes(ros_domain, tmp_path):
     assert not alive
     out = (tmp_path / "out.log").read_text()
     assert "interrupted; stopping" in out and "[sim]: stopping" in out
+
+
+def test_two_runs_on_one_machine_each_get_a_domain_of_their_own(monkeypatch, tmp_path):
+    # As two users (or a benchmark beside a training) would start them: no ROS_DOMAIN_ID.
+    monkeypatch.delenv("ROS_DOMAIN_ID", raising=False)
+    monkeypatch.setenv("PYTHONUNBUFFERED", "1")
+    runs = [tmp_path / "a", tmp_path / "b"]
+    launchers = []
+    for run in runs:
+        run.mkdir()
+        launchers.append(_run_local(run, "n_epochs:=2", "n_cycles:=3", "success_target:=none"))
+    outputs = []
+    for run, launcher in zip(runs, launchers, strict=True):
+        status = launcher.wait(timeout=300)
+        out = (run / "out.log").read_text()
+        assert status == 0, out
+        outputs.append(out)
+    domains = [re.search(r"ROS domain (\d+) \(free on this machine", out) for out in outputs]
+    assert all(domains), outputs
+    assert domains[0].group(1) != domains[1].group(1)
+    for out in outputs:
+        assert "rejected command" not in out, out
+        assert len(re.findall(r"epoch +\d+.*test success", out)) == 2, out

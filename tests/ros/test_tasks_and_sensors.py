@@ -53,7 +53,8 @@ def test_task_runs_through_the_node(start_node, rclpy_node, task, mode):
     while publisher.get_subscription_count() == 0:
         rclpy.spin_once(rclpy_node, timeout_sec=0.05)
     for seq in range(1, 6):
-        publisher.publish(ArmCommand(seq=seq, values=[0.3] * spec.action_dim))
+        command = ArmCommand(session=reset.session, seq=seq, values=[0.3] * spec.action_dim)
+        publisher.publish(command)
         deadline = time.monotonic() + 10.0
         while not any(a.command_seq == seq for a in answers) and time.monotonic() < deadline:
             rclpy.spin_once(rclpy_node, timeout_sec=0.01)
@@ -171,11 +172,14 @@ def test_reset_with_grasp_start_holds_the_object_at_the_gripper(start_node, rclp
         rclpy_node.create_client(Reset, "/env1/reset"),
         Reset.Request(seed=5, grasp_start=True),
     )
-    assert not refused.success
+    assert not refused.success and refused.session == 0
     assert (
         refused.message
         == "grasp_start refused: task 'push' blocks the gripper: its fingers stay closed"
     )
+    # This probe's session on env0 ends here, so that the learner's side below may open one.
+    release = Reset.Request(session=grasped.session, release=True)
+    assert _call(rclpy_node, rclpy_node.create_client(Reset, "/env0/reset"), release).success
 
     # The learner's side: per-environment flags, a held cube that stays held.
     env = RosVecEnv(rclpy_node, ["env0"], connect_timeout=30.0)

@@ -144,17 +144,19 @@ def test_bad_commands_are_rejected_and_the_sim_keeps_serving(start_node, rclpy_n
     assert reset.wait_for_service(timeout_sec=30.0)
     publisher = rclpy_node.create_publisher(ArmCommand, contract.COMMAND.name, contract.CONTROL_QOS)
     probe.spin_while(lambda: publisher.get_subscription_count() == 0, timeout=10.0)
-    assert _call(rclpy_node, reset, Reset.Request(seed=3)).success
+    granted = _call(rclpy_node, reset, Reset.Request(seed=3))
+    assert granted.success and granted.session
     probe.spin_while(lambda: not probe.observations, timeout=10.0)
     first = probe.observations.pop(0)  # the reset's observation, published for recorders
     assert (first.command_seq, first.step, first.status) == (0, 0, GoalObservation.STATUS_OK)
 
+    session = granted.session
     bad = [
-        ArmCommand(seq=1, values=[float("nan"), 0.0, 0.0]),
-        ArmCommand(seq=2, values=[0.0, float("inf"), 0.0]),
-        ArmCommand(seq=3, values=[0.0, 0.0]),
-        ArmCommand(seq=4, values=[0.0, 0.0, 0.0, 0.0, 0.0]),
-        ArmCommand(seq=5, mode=7, values=[0.0, 0.0, 0.0]),
+        ArmCommand(session=session, seq=1, values=[float("nan"), 0.0, 0.0]),
+        ArmCommand(session=session, seq=2, values=[0.0, float("inf"), 0.0]),
+        ArmCommand(session=session, seq=3, values=[0.0, 0.0]),
+        ArmCommand(session=session, seq=4, values=[0.0, 0.0, 0.0, 0.0, 0.0]),
+        ArmCommand(session=session, seq=5, mode=7, values=[0.0, 0.0, 0.0]),
     ]
     for command in bad:
         publisher.publish(command)
@@ -167,7 +169,7 @@ def test_bad_commands_are_rejected_and_the_sim_keeps_serving(start_node, rclpy_n
     assert "expected 3 values, got 2" in messages[2]
     assert "control mode" in messages[4]
 
-    good = ArmCommand(seq=6, values=[0.5, 0.0, -0.5])
+    good = ArmCommand(session=session, seq=6, values=[0.5, 0.0, -0.5])
     publisher.publish(good)
     probe.spin_while(lambda: len(probe.observations) < 6, timeout=10.0)
     assert probe.observations[-1].status == GoalObservation.STATUS_OK
@@ -175,22 +177,72 @@ def test_bad_commands_are_rejected_and_the_sim_keeps_serving(start_node, rclpy_n
     sim.stop()
     log = sim.output()
     assert log.count("rejected command") == 5
-    assert "6 commands, 5 rejected" in log
+    assert "6 commands, 5 rejected (0 of another session)" in log
+
+
+def test_the_sim_serves_one_controller_at_a_time(start_node, rclpy_node):
+    sim = start_node("grasp_sim", "sim_node", "--ros-args", "-p", "session_timeout:=3.0")
+    probe = TrafficProbe(rclpy_node)
+    reset = rclpy_node.create_client(Reset, contract.RESET.name)
+    assert reset.wait_for_service(timeout_sec=30.0)
+    publisher = rclpy_node.create_publisher(ArmCommand, contract.COMMAND.name, contract.CONTROL_QOS)
+    probe.spin_while(lambda: publisher.get_subscription_count() == 0, timeout=10.0)
+    mine = _call(rclpy_node, reset, Reset.Request(seed=3, client="/learner_a"))
+    assert mine.success and mine.session
+    # Another controller on the same domain and namespace: its reset is refused, clearly...
+    theirs = _call(rclpy_node, reset, Reset.Request(seed=4, client="/learner_b"))
+    assert not theirs.success and theirs.session == 0
+    assert theirs.message.startswith("busy: serving /learner_a"), theirs.message
+    # ... and its commands (any other token, or none, as a bag played back or a stray publisher
+    # sends) are rejected unanswered, so the holder's answers stay its own, and never stepped.
+    probe.spin_while(lambda: not probe.observations, timeout=10.0)
+    probe.observations.clear()
+    for seq, session in enumerate((0, mine.session + 1, 12345), start=1):
+        publisher.publish(ArmCommand(session=session, seq=seq, values=[0.5, 0.0, 0.0]))
+    publisher.publish(ArmCommand(session=mine.session, seq=1, values=[0.5, 0.0, 0.0]))
+    probe.spin_while(lambda: not probe.observations, timeout=10.0)
+    probe.spin_while(lambda: True, timeout=0.5)
+    assert [(o.command_seq, o.step, o.status) for o in probe.observations] == [
+        (1, 1, GoalObservation.STATUS_OK)
+    ]
+    # The holder continues its session with its token; releasing it frees the node at once.
+    again = _call(rclpy_node, reset, Reset.Request(seed=5, session=mine.session))
+    assert again.success and again.session == mine.session
+    released = _call(rclpy_node, reset, Reset.Request(session=mine.session, release=True))
+    assert released.success
+    other = _call(rclpy_node, reset, Reset.Request(seed=4, client="/learner_b"))
+    assert other.success and other.session not in (0, mine.session)
+    # A controller that goes silent (it died) loses its session after the timeout.
+    refused = _call(rclpy_node, reset, Reset.Request(seed=6, client="/learner_c"))
+    assert not refused.success and "lapses after 3 s idle" in refused.message
+    time.sleep(3.5)
+    lapsed = _call(rclpy_node, reset, Reset.Request(seed=6, client="/learner_c"))
+    assert lapsed.success and lapsed.session not in (0, other.session)
+    sim.stop()
+    log = sim.output()
+    assert "publishers of /command: " in log and "test_probe_" in log  # who sent them
+    assert "4 commands, 3 rejected (3 of another session); 3 session(s), 2 busy reset(s)" in log
 
 
 def test_killing_the_learner_leaves_the_sim_serving(start_node, rclpy_node, tmp_path):
-    sim = start_node("grasp_sim", "sim_node")
+    sim = start_node("grasp_sim", "sim_node", "--ros-args", "-p", "session_timeout:=6.0")
     learner = start_node(
         "grasp_learner", "train", "--ros-args", *LONG_RUN, "-p", f"runs_dir:={tmp_path}"
     )
     learner.wait_for_output("connected", timeout=60.0)
-    time.sleep(1.0)  # mid-episode
+    sim.wait_for_output("session opened for /learner", timeout=60.0)
+    time.sleep(0.5)  # mid-episode
     learner.stop(signal.SIGKILL)
     assert sim.popen.poll() is None
     spec_client = _wait_for_sim(rclpy_node)
     assert _call(rclpy_node, spec_client, GetTaskSpec.Request()).spec.task == "reach"
     reset = rclpy_node.create_client(Reset, contract.RESET.name)
     assert reset.wait_for_service(timeout_sec=10.0)
+    # The dead learner's session lapses after the sim's session timeout (6 s here); meanwhile
+    # a reset is refused as busy, naming the learner.
+    busy = _call(rclpy_node, reset, Reset.Request(seed=1))
+    assert not busy.success and busy.message.startswith("busy: serving /learner"), busy.message
+    time.sleep(6.5)
     response = _call(rclpy_node, reset, Reset.Request(seed=1))
     assert response.success and response.observation.step == 0
 

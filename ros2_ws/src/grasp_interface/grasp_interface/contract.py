@@ -129,7 +129,8 @@ class Endpoint:
 
 COMMAND = Endpoint(
     "command", "topic", ArmCommand, LEARNER, CONTROL_QOS,
-    "one control step: a normalised action or absolute joint targets, with a sequence number",
+    "one control step: a normalised action or absolute joint targets, with a sequence number "
+    "and the session token",
     recorded=True, subscribers=ENVIRONMENT,
 )  # fmt: skip
 OBSERVATION = Endpoint(
@@ -191,7 +192,8 @@ DEPTH_INFO = Endpoint(
 )  # fmt: skip
 RESET = Endpoint(
     "reset", "service", Reset, ENVIRONMENT, None,
-    "start an episode (seed; goal and object overrides in the base frame)",
+    "start an episode (seed; goal and object overrides in the base frame), opening or "
+    "continuing the caller's session; or end the session",
 )  # fmt: skip
 TASK_SPEC = Endpoint(
     "get_task_spec", "service", GetTaskSpec, ENVIRONMENT, None,

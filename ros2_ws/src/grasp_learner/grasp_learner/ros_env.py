@@ -6,6 +6,10 @@ environment is a sim node (or robot driver) under its own namespace. A step publ
 ``GoalObservation`` that echoes the command's ``seq``, so all environments advance in lockstep
 and their observations reach the policy as one batch. An environment that stops answering
 raises :class:`EnvUnavailableError` after a timeout instead of hanging.
+
+Each environment serves one controller at a time (:mod:`grasp_interface.session`): the first
+reset opens a session, every command carries its token, and :meth:`RosVecEnv.close` ends it. An
+environment that serves another learner refuses the reset as busy (:class:`EnvBusyError`).
 """
 
 from __future__ import annotations
@@ -36,6 +40,10 @@ class EnvProtocolError(RuntimeError):
     """An environment refused a command or a reset."""
 
 
+class EnvBusyError(EnvProtocolError):
+    """An environment serves another controller's session."""
+
+
 @dataclass
 class _Remote:
     """One environment: its endpoints and the latest answer received from it."""
@@ -48,6 +56,7 @@ class _Remote:
     answer: GoalObservation | None = None
     expected_seq: int = 0
     seq: int = 0
+    session: int = 0
 
 
 def _on_observation(remote: _Remote, msg: GoalObservation) -> None:
@@ -195,15 +204,21 @@ class RosVecEnv:
                 raise ValueError(f"got {len(values)} {name} for {self.num_envs} environments")
         futures = []
         for remote, seed, grasp in zip(self._remotes, seeds, grasp_start, strict=True):
-            request = Reset.Request(seed=-1 if seed is None else int(seed), grasp_start=bool(grasp))
+            request = Reset.Request(
+                seed=-1 if seed is None else int(seed),
+                grasp_start=bool(grasp),
+                session=remote.session,
+                client=self._node.get_fully_qualified_name(),
+            )
             futures.append((remote, remote.reset_client.call_async(request)))
         answers = []
         for remote, future in futures:
             response = self._wait_future(remote, remote.reset_client, future)
             if not response.success:
-                raise EnvProtocolError(
-                    f"{self._describe(remote)} refused reset: {response.message}"
-                )
+                error = EnvBusyError if response.message.startswith("busy") else EnvProtocolError
+                raise error(f"{self._describe(remote)} refused reset: {response.message}")
+            # A restarted environment (or a lapsed session) hands out a new token.
+            remote.session = int(response.session)
             remote.seq = 0
             answers.append(response.observation)
         return self._batch(answers)
@@ -220,7 +235,9 @@ class RosVecEnv:
             remote.seq += 1
             remote.expected_seq = remote.seq
             remote.answer = None
-            command = ArmCommand(seq=remote.seq, mode=ArmCommand.MODE_ACTION)
+            command = ArmCommand(
+                session=remote.session, seq=remote.seq, mode=ArmCommand.MODE_ACTION
+            )
             command.header.stamp = self._node.get_clock().now().to_msg()
             command.values = messages.to_float_array(action)
             remote.command_pub.publish(command)
@@ -270,6 +287,31 @@ class RosVecEnv:
         batch[DAMAGED] = np.array([a.damaged for a in answers], dtype=bool)
         return batch
 
+    def release(self, timeout: float = 2.0) -> None:
+        """Ends this learner's sessions, so that the environments serve the next one at once
+        (rather than after their session timeout). Best effort: an environment that does not
+        answer within ``timeout`` seconds keeps the session until it lapses.
+        """
+        if not self._node.context.ok():  # shut down (Ctrl-C): the sessions will lapse
+            return
+        futures = []
+        for remote in self._remotes:
+            if remote.session and remote.reset_client.service_is_ready():
+                request = Reset.Request(
+                    session=remote.session,
+                    release=True,
+                    client=self._node.get_fully_qualified_name(),
+                )
+                futures.append(remote.reset_client.call_async(request))
+            remote.session = 0
+        deadline = time.monotonic() + timeout
+        while futures and not all(f.done() for f in futures) and time.monotonic() < deadline:
+            self._executor.spin_once(timeout_sec=0.05)
+
     def close(self) -> None:
-        self._executor.remove_node(self._node)
-        self._executor.shutdown()
+        """Ends the sessions and stops spinning the node."""
+        try:
+            self.release()
+        finally:
+            self._executor.remove_node(self._node)
+            self._executor.shutdown()

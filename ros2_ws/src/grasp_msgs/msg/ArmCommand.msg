@@ -16,6 +16,11 @@ uint8 MODE_ACTION = 0
 uint8 MODE_JOINT_POSITION = 1
 
 std_msgs/Header header
+# The session the command belongs to: the token the environment's Reset answered with. An
+# environment serves one session at a time; a command of any other is rejected (counted and
+# logged, never stepped, never answered), so that nothing but the controller that reset it drives
+# the robot.
+uint64 session
 # Sender's sequence number, strictly increasing; echoed back in GoalObservation.command_seq.
 uint64 seq
 uint8 mode

@@ -22,6 +22,11 @@
     # free_running only: hold position when no command arrived for this long, seconds.
     # range: 0.0..
     command_timeout: 0.5
+    # One controller at a time: a reset opens a session whose token every command must carry;
+    # it lapses after this many seconds without a command or reset (its controller died), and
+    # until then other controllers' resets are refused as busy and their commands rejected.
+    # range: 0.001..
+    session_timeout: 30.0
     # Seed of the episode the node starts in (later episodes are seeded by reset requests).
     # range: 0..
     seed: 0

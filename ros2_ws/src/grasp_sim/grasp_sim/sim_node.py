@@ -10,7 +10,11 @@ topics, services and actions of :mod:`grasp_interface.contract`.
   command, like a robot; when no command arrived for ``command_timeout`` seconds it holds
   position.
 
-Bad commands are answered with ``STATUS_REJECTED`` and counted; the node keeps serving.
+Bad commands are answered with ``STATUS_REJECTED`` and counted; the node keeps serving. It
+serves one controller at a time (:mod:`grasp_interface.session`): ``Reset`` opens a session whose
+token every ``ArmCommand`` carries, and a command of any other session is rejected without an
+answer (the controller's own stream of answers stays its own), counted and logged with the
+command topic's publishers, and never stepped.
 
 Every position it publishes is in :data:`grasp_interface.contract.BASE_FRAME`. Where ``tf2_msgs``
 is installed it also publishes ``/tf_static`` (latched, as tf2's static broadcaster does): the
@@ -44,6 +48,7 @@ from grasp_interface.backend import (
 from grasp_interface.lockstep import SubscriptionWaiter
 from grasp_interface.params import declare_parameters
 from grasp_interface.process import init_ros
+from grasp_interface.session import SessionGate
 from grasp_msgs.action import Grasp, Move
 from grasp_msgs.msg import (
     ArmCommand,
@@ -123,6 +128,7 @@ class SimNode(Node):
         self._latest_time = 0.0
         self.commands_received = 0
         self.commands_rejected = 0
+        self.sessions = SessionGate(float(param("session_timeout")))
 
         self._obs_pub = contract.create_publisher(self, contract.OBSERVATION)
         self._joint_pub = contract.create_publisher(self, contract.JOINT_STATES)
@@ -234,6 +240,25 @@ class SimNode(Node):
         return response
 
     def _on_reset(self, request: Reset.Request, response: Reset.Response):
+        client = request.client or "an unnamed client"
+        if request.release:
+            released = self.sessions.release(int(request.session))
+            response.success = released
+            if released:
+                self.get_logger().info(f"{client} ended its session")
+            else:
+                response.message = f"session {request.session} is not the active session"
+            response.observation = self._make_observation(self._last_seq, 0.0, False, False)
+            return response
+        grant = self.sessions.open(int(request.session), client)
+        if not grant.granted:
+            self.get_logger().warning(f"refused a reset from {client}: {grant.refusal}")
+            response.success = False
+            response.message = grant.refusal
+            response.observation = self._make_observation(self._last_seq, 0.0, False, False)
+            return response
+        if grant.token != request.session:
+            self.get_logger().info(f"session opened for {client}")
         seed = None if request.seed < 0 else int(request.seed)
         goal = np.asarray(request.goal, dtype=np.float64) if len(request.goal) else None
         start = request.object_position
@@ -249,6 +274,8 @@ class SimNode(Node):
             )
         except ValueError as error:
             self.get_logger().error(f"rejected reset: {error}")
+            if grant.token != request.session:  # a session this call opened: it was refused
+                self.sessions.release(grant.token)
             response.success = False
             response.message = str(error)
             response.observation = self._make_observation(self._last_seq, 0.0, False, False)
@@ -268,6 +295,7 @@ class SimNode(Node):
         self._last_seq = 0
         self._latest = None
         response.success = True
+        response.session = grant.token
         response.observation = self._make_observation(0, 0.0, False, False)
         # Also on the topic (command_seq 0, answering no command), so that a recorder or viewer
         # sees every episode's first observation, not only the caller of reset.
@@ -280,6 +308,10 @@ class SimNode(Node):
 
     def _on_command(self, msg: ArmCommand) -> None:
         self.commands_received += 1
+        foreign = self.sessions.admit(int(msg.session))
+        if foreign is not None:
+            self._reject_foreign(msg, foreign)
+            return
         problem = self._check_command(msg)
         if problem is not None:
             self._reject(msg.seq, problem)
@@ -343,6 +375,22 @@ class SimNode(Node):
         if self._episode_over:
             return "the episode is over; call reset first"
         return None
+
+    def _reject_foreign(self, msg: ArmCommand, problem: str) -> None:
+        """Counts and logs a command of another session. No answer goes out: the observation
+        topic is the session holder's, whose answers are matched by seq.
+        """
+        self.commands_rejected += 1
+        senders = sorted(
+            f"{info.node_namespace.rstrip('/')}/{info.node_name}"
+            for info in self.get_publishers_info_by_topic(self.command_subscription.topic_name)
+        )
+        self.get_logger().error(
+            f"rejected command seq={msg.seq}: {problem}; publishers of "
+            f"{self.command_subscription.topic_name}: {', '.join(senders) or 'none left'} "
+            f"({self.sessions.foreign_commands} foreign command(s) so far)",
+            throttle_duration_sec=1.0,
+        )
 
     def _reject(self, seq: int, problem: str) -> None:
         self.commands_rejected += 1
@@ -586,7 +634,10 @@ def main(args: list[str] | None = None) -> int:
     finally:
         if node is not None:
             node.get_logger().info(
-                f"stopping: {node.commands_received} commands, {node.commands_rejected} rejected"
+                f"stopping: {node.commands_received} commands, {node.commands_rejected} rejected "
+                f"({node.sessions.foreign_commands} of another session); "
+                f"{node.sessions.sessions_opened} session(s), "
+                f"{node.sessions.refused_resets} busy reset(s) refused"
             )
             node.destroy_node()
         rclpy.try_shutdown()
