@@ -5,6 +5,7 @@ Usage (through ``./grasp train`` and ``./grasp demonstrate``)::
     run_local.py [--task reach] [--envs N] [--learners L] [--reward-type sparse]
                  [--record all|eval|N] [--sim-param name:=value ...] [name:=value ...]
     run_local.py --demonstrate [--task pick_and_place] [--envs N] [name:=value ...]
+    run_local.py --resume RUN_DIR [--sim-param name:=value ...] [name:=value ...]
 
 ``name:=value`` pairs are learner parameters (``preset:=reach``, ``batch_size:=128``...). With
 ``--envs N`` there are N sim nodes under the namespaces ``env0`` ... ``env{N-1}``, driven in
@@ -15,6 +16,10 @@ With ``--record`` a ``record`` node writes the
 episodes (all, evaluation only, or every N-th) to ``<run dir>/bags``. Ctrl-C stops every process
 cleanly; when the learners finish, the sim nodes are stopped and the
 first failing learner's exit status (else 0) is returned.
+
+``--resume RUN_DIR`` continues a saved run exactly (``train --resume``) with the task, sim nodes
+and learners it had. When a learner fails, the launcher stops the sim nodes and prints the
+command that continues the run from its last checkpoint.
 
 The run gets a ROS domain of its own unless ``ROS_DOMAIN_ID`` is set: one that no participant on
 this machine uses and no other run holds (:mod:`grasp_interface.domains`), printed so that a
@@ -29,7 +34,9 @@ learner, and a recorder writes every episode to ``<run dir>/bags``: demonstratio
 from __future__ import annotations
 
 import argparse
+import json
 import os
+import shlex
 import signal
 import socket
 import subprocess
@@ -66,6 +73,48 @@ def stop(processes: list[subprocess.Popen]) -> None:
             process.wait()
 
 
+def resumable_run(run_dir: Path) -> dict:
+    """What a saved run needs to go on: its task, sim nodes and learners (``config.json``).
+
+    Raises:
+        ValueError: If ``run_dir`` holds no run with a checkpoint.
+    """
+    try:
+        config = json.loads((run_dir / "config.json").read_text())
+        namespaces = config["env_namespaces"]
+        task = config["task"]["task"]
+    except (OSError, ValueError, KeyError, TypeError) as error:
+        raise ValueError(f"{run_dir} is not a run directory ({error})") from None
+    if not any(run_dir.glob("checkpoint*.pt")):
+        raise ValueError(f"{run_dir} has no checkpoint yet: nothing to resume")
+    return {"task": task, "envs": len(namespaces), "learners": int(config.get("world_size", 1))}
+
+
+def newest_run(runs_dir: Path, since: float) -> Path | None:
+    """The run directory the learner made after ``since`` (a time.time()), if any."""
+    candidates = [
+        path.parent
+        for path in runs_dir.glob("*/config.json")
+        if path.stat().st_mtime >= since - 1.0
+    ]
+    return max(candidates, key=lambda path: path.stat().st_mtime, default=None)
+
+
+def resume_hint(run_dir: Path | None, argv: list[str]) -> str | None:
+    """The command that continues ``run_dir`` with this launch's options, if it can be resumed."""
+    if run_dir is None or not any(run_dir.glob("checkpoint*.pt")):
+        return None
+    options, skip = [], False
+    for arg in argv:  # the launch's own options, less any earlier --resume
+        if skip:
+            skip = False
+        elif arg == "--resume":
+            skip = True
+        elif not arg.startswith("--resume="):
+            options.append(arg)
+    return " ".join(["./grasp", "train", "--resume", shlex.quote(str(run_dir)), *options])
+
+
 def free_loopback_port() -> int:
     """A TCP port free on 127.0.0.1 now, for the learners' rendezvous."""
     with socket.socket() as sock:
@@ -99,8 +148,28 @@ def main(argv: list[str] | None = None) -> int:
         help="the scripted expert drives the sim nodes, every episode recorded (default task "
         "pick_and_place)",
     )
+    parser.add_argument(
+        "--resume",
+        metavar="RUN_DIR",
+        help="continue the run saved in RUN_DIR: its task, sim nodes and learners as it had them",
+    )
     parser.add_argument("params", nargs="*", help="learner parameters as name:=value")
     options = parser.parse_args(argv)
+    if options.resume is not None:
+        if options.demonstrate:
+            parser.error("--resume continues a training, not a demonstration")
+        try:
+            saved = resumable_run(Path(options.resume))
+        except ValueError as error:
+            parser.error(str(error))
+        for name, value in (("task", saved["task"]), ("envs", saved["envs"])):
+            given = getattr(options, name)
+            if name == "task" and given not in (None, value):
+                parser.error(f"--task {given}: {options.resume} trained task {value}")
+            if name == "envs" and given not in (1, value):
+                parser.error(f"--envs {given}: {options.resume} ran {value} sim node(s)")
+            setattr(options, name, value)
+        options.learners = saved["learners"]
     if options.demonstrate:
         if options.learners != 1 or options.record not in (None, "all"):
             parser.error("--demonstrate records every episode of one expert process")
@@ -160,7 +229,8 @@ def main(argv: list[str] | None = None) -> int:
             params += ["-p", "master_addr:=127.0.0.1", "-p", f"master_port:={port}"]
             if rank:
                 params += ["-r", f"__node:=learner{rank}"]
-        learner_commands.append([str(driver), "--ros-args", *params])
+        resume = ["--resume", options.resume] if options.resume is not None else []
+        learner_commands.append([str(driver), *resume, "--ros-args", *params])
 
     # Each child gets its own process group, so a terminal's Ctrl-C reaches it once, from here.
     processes: list[subprocess.Popen] = []
@@ -179,6 +249,7 @@ def main(argv: list[str] | None = None) -> int:
                 [str(record), "--ros-args", *record_params, *extra], start_new_session=True
             )
         )
+    started = time.time()
     learners = [subprocess.Popen(command, start_new_session=True) for command in learner_commands]
     sims = list(processes)
 
@@ -206,6 +277,23 @@ def main(argv: list[str] | None = None) -> int:
     stop(recorders)
     stop(sims)
     status = next((code for code in statuses if code), 0)
+    if status and not options.demonstrate:
+        runs_dir = next(
+            (
+                Path(p.split(":=", 1)[1])
+                for p in reversed(options.params)
+                if p.startswith("runs_dir:=")
+            ),
+            Path("runs"),
+        )
+        run_dir = Path(options.resume) if options.resume else newest_run(runs_dir, started)
+        hint = resume_hint(run_dir, sys.argv[1:] if argv is None else argv)
+        if hint:
+            print(
+                f"[grasp] the learner exited with status {status}; its last checkpoint is in "
+                f"{run_dir}. Continue it with:\n  {hint}",
+                file=sys.stderr,
+            )
     for namespace, process in zip(namespaces, sims, strict=True):
         if process.returncode not in (0, -signal.SIGINT):
             print(

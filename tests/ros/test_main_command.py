@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import shlex
 import signal
 import subprocess
 import sys
@@ -81,3 +82,33 @@ def test_two_runs_on_one_machine_each_get_a_domain_of_their_own(monkeypatch, tmp
     for out in outputs:
         assert "rejected command" not in out, out
         assert len(re.findall(r"epoch +\d+.*test success", out)) == 2, out
+
+
+def test_a_dead_learner_stops_the_sims_and_says_how_to_resume(ros_domain, tmp_path):
+    launcher = _run_local(tmp_path, "n_epochs:=1000", "success_target:=1.0", "n_cycles:=2")
+    deadline = time.monotonic() + 120
+    while not list(tmp_path.glob("*/checkpoint.pt")):
+        assert time.monotonic() < deadline and launcher.poll() is None
+        time.sleep(0.2)
+    (run_dir,) = [path.parent for path in tmp_path.glob("*/config.json")]
+    children = psutil.Process(launcher.pid).children()
+    (learner,) = [child for child in children if "grasp_learner" in " ".join(child.cmdline())]
+    learner.kill()
+    assert launcher.wait(timeout=60) != 0
+    gone, alive = psutil.wait_procs(children, timeout=5)
+    assert not alive  # the sim node went with it
+    out = (tmp_path / "out.log").read_text()
+    hint = re.search(r"Continue it with:\n  (\./grasp train --resume .*)", out)
+    assert hint, out
+    command = shlex.split(hint.group(1))
+    assert command[3] == str(run_dir)
+    epochs = len((run_dir / "progress.csv").read_text().splitlines()) - 1
+    # The printed command, run as printed (plus a shorter run), continues the same run.
+    resumed = subprocess.run(
+        [str(ROOT / command[0]), *command[1:], f"n_epochs:={epochs + 1}"],
+        capture_output=True, text=True, timeout=300, cwd=ROOT,
+    )  # fmt: skip
+    assert resumed.returncode == 0, resumed.stdout + resumed.stderr
+    assert f"resuming {run_dir} after epoch {epochs}" in resumed.stderr + resumed.stdout
+    rows = (run_dir / "progress.csv").read_text().splitlines()[1:]
+    assert [int(row.split(",")[0]) for row in rows] == list(range(1, epochs + 2))

@@ -57,7 +57,12 @@ def _check_described(descriptors: dict, declared: set[str]) -> None:
 
 def _fails_in_one_line(process, *expected: str) -> None:
     assert process.popen.wait(timeout=60) == 2, process.output()
-    lines = [line for line in process.output().splitlines() if line.strip()]
+    # PyBullet prints its build time when imported; everything else is the node's.
+    lines = [
+        line
+        for line in process.output().splitlines()
+        if line.strip() and not line.startswith("pybullet build time")
+    ]
     assert len(lines) == 1 and "Traceback" not in lines[0], lines
     for text in expected:
         assert text in lines[0], lines
@@ -135,4 +140,20 @@ def test_evaluate_refuses_an_out_of_range_parameter_in_one_line(start_node, tmp_
     _fails_in_one_line(
         start_node("grasp_learner", "evaluate", missing, "--ros-args", "-p", "camera_timeout:=-1"),
         "parameter 'camera_timeout' must be in 0..",
+    )
+
+
+def test_sim_node_refuses_an_unknown_camera_fidelity_in_one_line(start_node):
+    _fails_in_one_line(
+        start_node(
+            "grasp_sim",
+            "sim_node",
+            "--ros-args",
+            "-p",
+            "camera_rate:=5.0",
+            "-p",
+            "camera_fidelity:=photoreal",
+        ),  # fmt: skip
+        "fidelity must be one of",
+        "photoreal",
     )

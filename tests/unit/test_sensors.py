@@ -371,6 +371,29 @@ def test_backend_camera_is_placed_in_the_base_frame_and_keeps_its_view() -> None
     np.testing.assert_array_equal(frame.depth, expected.depth)
 
 
+def test_the_default_fidelity_draws_the_pandas_silhouette() -> None:
+    """Collision shapes (the default) trace the visual meshes' outline far closer than one box
+    per link does, at the cost of boxes rather than of the visual meshes."""
+    assert load_defaults("grasp_sim", "sim.yaml")["camera_fidelity"] == "collision"
+    assert CameraConfig().fidelity == "collision"
+    backend = PyBulletBackend("pick_and_place", "sparse")
+    depth = {}
+    try:
+        backend.reset(seed=1)
+        for fidelity in FIDELITIES:
+            # From the robot's side, where the arm fills much of the image.
+            backend.configure_camera(96, 96, 60.0, (0.9, 0.5, 0.6), (0.1, 0.0, 0.3), fidelity)
+            assert backend._camera._config.fidelity == fidelity  # noqa: SLF001
+            depth[fidelity] = backend.capture().depth
+    finally:
+        backend.close()
+    # Pixels where a fidelity's surface lies more than 1 cm off the visual meshes' (the still
+    # scene is drawn alike in all three, so these are the robot's outline and shading).
+    off = {f: np.mean(np.abs(depth[f] - depth["visual"]) > 0.01) for f in FIDELITIES}
+    assert off["primitive"] > 0.01, off  # the boxes show
+    assert off["collision"] < 0.5 * off["primitive"], off
+
+
 # --- tactile -------------------------------------------------------------------------------------
 
 

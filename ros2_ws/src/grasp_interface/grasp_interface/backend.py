@@ -231,9 +231,13 @@ class RobotBackend(abc.ABC):
         fov_deg: float,
         eye: Sequence[float],
         target: Sequence[float],
+        fidelity: str = "collision",
     ) -> CameraModel:
         """Set up the camera looking from ``eye`` at ``target`` (base frame, metres); returns its
         model for ``CameraInfo`` and the TF tree.
+
+        ``fidelity`` says how a simulated camera draws the robot (``visual``, ``collision`` or
+        ``primitive`` shapes); a real camera has no use for it.
         """
 
     @abc.abstractmethod

@@ -56,3 +56,8 @@
     # Frame of the images: the camera's optical frame (z forward, x right, y down), placed in
     # the base frame on /tf_static where tf2 is installed.
     camera_frame_id: camera_color_optical_frame
+    # How the camera draws the moving links (the still scene is always drawn from its visual
+    # shapes): collision, the Panda's collision meshes, its real silhouette; visual, its
+    # detailed visual meshes; primitive, one box per link. Measured per 128x128 frame, one
+    # process: collision 2x primitive's time, visual 20x (./grasp bench camera times each).
+    camera_fidelity: collision

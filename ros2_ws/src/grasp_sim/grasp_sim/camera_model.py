@@ -62,7 +62,7 @@ class CameraConfig:
     target: tuple[float, float, float] = (-0.15, 0.0, 0.05)
     up: tuple[float, float, float] = (0.0, 0.0, 1.0)
     orientation: tuple[float, float, float, float] | None = None
-    fidelity: str = "primitive"
+    fidelity: str = "collision"
     cache_background: bool = True
     worker_process: bool = False
     worker_cpu: int | None = None

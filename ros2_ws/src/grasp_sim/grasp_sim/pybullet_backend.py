@@ -142,12 +142,14 @@ class PyBulletBackend(RobotBackend):
         fov_deg: float,
         eye: Sequence[float],
         target: Sequence[float],
+        fidelity: str = "collision",
     ) -> CameraModel:
         frames = self._frames
         config = CameraConfig(
             width=width,
             height=height,
             fov_deg=fov_deg,
+            fidelity=fidelity,
             position=tuple(frames.position_to_world(np.asarray(eye, dtype=np.float64))),
             target=tuple(frames.position_to_world(np.asarray(target, dtype=np.float64))),
         )

@@ -206,6 +206,7 @@ class SimNode(Node):
             fov_deg=float(param("camera_fov")),
             eye=list(param("camera_eye")),
             target=list(param("camera_target")),
+            fidelity=str(param("camera_fidelity")),
         )
         frame = param("camera_frame_id")
         self._camera = (
