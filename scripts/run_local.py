@@ -49,6 +49,7 @@ from ament_index_python.packages import get_package_prefix
 from grasp_interface.domains import isolate
 
 STOP_GRACE_S = 10.0
+MAX_SIM_RESTARTS = 5
 
 
 def resolve_executable(package: str, executable: str) -> Path:
@@ -71,6 +72,52 @@ def stop(processes: list[subprocess.Popen]) -> None:
         except subprocess.TimeoutExpired:
             process.kill()
             process.wait()
+
+
+def supervise(
+    learners: list[subprocess.Popen],
+    sims: list[subprocess.Popen],
+    sim_commands: list[list[str]],
+    namespaces: list[str],
+    max_restarts: int = MAX_SIM_RESTARTS,
+) -> list[int] | None:
+    """Waits for the learners to finish, restarting each sim node that exits meanwhile.
+
+    A restarted node serves its namespace again, and the learner, which dropped the episode it
+    lost, resets it when it is back. Restarts wait 1, 2, 4... seconds (at most 30) so that a
+    node that cannot start does not spin; after ``max_restarts`` of one node the learners are
+    stopped.
+
+    Returns:
+        The learners' exit statuses, or None if a sim node failed too often.
+    """
+    restarts = [0] * len(sims)
+    while any(learner.poll() is None for learner in learners):
+        for index, process in enumerate(sims):
+            status = process.poll()
+            if status is None:
+                continue
+            name = f"/{namespaces[index]}" if namespaces[index] else "/"
+            if restarts[index] == max_restarts:
+                print(
+                    f"[grasp] sim node {name} exited with status {status} again, after "
+                    f"{max_restarts} restarts: stopping the run",
+                    file=sys.stderr,
+                )
+                stop(learners)
+                return None
+            delay = min(2.0 ** restarts[index], 30.0)
+            restarts[index] += 1
+            print(
+                f"[grasp] sim node {name} exited with status {status}; restarting it in "
+                f"{delay:.0f} s ({restarts[index]} of {max_restarts})",
+                file=sys.stderr,
+                flush=True,
+            )
+            time.sleep(delay)
+            sims[index] = subprocess.Popen(sim_commands[index], start_new_session=True)
+        time.sleep(0.2)
+    return [learner.returncode for learner in learners]
 
 
 def resumable_run(run_dir: Path) -> dict:
@@ -233,12 +280,13 @@ def main(argv: list[str] | None = None) -> int:
         learner_commands.append([str(driver), *resume, "--ros-args", *params])
 
     # Each child gets its own process group, so a terminal's Ctrl-C reaches it once, from here.
-    processes: list[subprocess.Popen] = []
+    sim_commands = []
     for namespace in namespaces:
         ros_args = ["--ros-args", *sim_params]
         if namespace:
             ros_args += ["-r", f"__ns:=/{namespace}"]
-        processes.append(subprocess.Popen([str(sim), *ros_args], start_new_session=True))
+        sim_commands.append([str(sim), *ros_args])
+    sims = [subprocess.Popen(command, start_new_session=True) for command in sim_commands]
     recorders = []
     if options.record is not None:
         record = resolve_executable("grasp_bag", "record")
@@ -251,7 +299,6 @@ def main(argv: list[str] | None = None) -> int:
         )
     started = time.time()
     learners = [subprocess.Popen(command, start_new_session=True) for command in learner_commands]
-    sims = list(processes)
 
     def on_signal(signum, frame):
         raise KeyboardInterrupt
@@ -260,7 +307,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, on_signal)
     interrupted = False
     try:
-        statuses = [learner.wait() for learner in learners]
+        statuses = supervise(learners, sims, sim_commands, namespaces)
     except KeyboardInterrupt:
         interrupted = True
     # From here on a further signal must not cut the shutdown short: the children run in
@@ -276,6 +323,8 @@ def main(argv: list[str] | None = None) -> int:
     # The recorder closes its bags after the learners' last episode, before the sims go.
     stop(recorders)
     stop(sims)
+    if statuses is None:  # a sim node kept dying: the learners were stopped
+        statuses = [1]
     status = next((code for code in statuses if code), 0)
     if status and not options.demonstrate:
         runs_dir = next(

@@ -248,7 +248,7 @@ class EpisodeKinds:
     def episode_started(self, deterministic: bool, seeds: list[int]) -> None:
         self.deterministic.append(deterministic)
 
-    def episode_ended(self, *args: Any) -> None:
+    def episode_ended(self, *args: Any, **kwargs: Any) -> None:
         pass
 
 

@@ -14,6 +14,12 @@
     # How long to wait for one step's observation before declaring an environment dead, seconds.
     # range: 0.0..
     step_timeout: 10.0
+    # An environment that stops answering (its sim node died or hangs) costs the episode it was
+    # in: the others step on, and the next reset waits this long (seconds) for it to come back
+    # under its namespace (./grasp train restarts a sim node that exits) before the run stops.
+    # 0 stops the run at the first failure. Data-parallel learners always stop.
+    # range: 0.0..
+    recover_timeout: 120.0
     # Poll this long (seconds) for each step's observation before sleeping: an answer due
     # within a millisecond then costs no thread wake-up. 0 never polls. Polling takes the CPU
     # and the interpreter lock from the update thread of overlap_updates (Push, 2 sim nodes:

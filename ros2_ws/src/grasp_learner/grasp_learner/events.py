@@ -43,10 +43,20 @@ class EpisodeEvents:
             self._publish(index, EpisodeEvent.EVENT_START, deterministic)
 
     def episode_ended(
-        self, deterministic: bool, steps: int, returns: np.ndarray, success: np.ndarray
+        self,
+        deterministic: bool,
+        steps: int,
+        returns: np.ndarray,
+        success: np.ndarray,
+        aborted: np.ndarray | None = None,
     ) -> None:
-        """Announces the end of the current episode in every environment."""
+        """Announces the end of the current episode in every environment but the ``aborted``
+        ones (their environment failed: without an end, a recorder keeps them as incomplete).
+        """
         for index in range(len(self._namespaces)):
+            if aborted is not None and aborted[index]:
+                self._episodes[index] += 1
+                continue
             self._publish(
                 index,
                 EpisodeEvent.EVENT_END,

@@ -5,7 +5,10 @@ environment is a sim node (or robot driver) under its own namespace. A step publ
 ``ArmCommand`` to every environment, then spins until each has answered with the
 ``GoalObservation`` that echoes the command's ``seq``, so all environments advance in lockstep
 and their observations reach the policy as one batch. An environment that stops answering
-raises :class:`EnvUnavailableError` after a timeout instead of hanging.
+raises :class:`EnvUnavailableError` after a timeout instead of hanging, or, with a
+``recover_timeout``, costs one episode: its episode is marked failed (:attr:`RosVecEnv.failed`,
+for the caller to drop) while the others step on, and the next reset waits for it to come back
+under its namespace (restarted, or answering again after a hang) before resetting it.
 
 Each environment serves one controller at a time (:mod:`grasp_interface.session`): the first
 reset opens a session, every command carries its token, and :meth:`RosVecEnv.close` ends it. An
@@ -57,10 +60,17 @@ class _Remote:
     expected_seq: int = 0
     seq: int = 0
     session: int = 0
+    episode: int = -1
+    """The environment's number of the current episode (its reset's answer says it); an answer
+    of another episode (a hung node's late reply) is not this episode's."""
+    failed: str = ""
+    """Why the current episode was lost; empty while the environment answers."""
+    last: GoalObservation | None = None
+    """The latest answer, which stands in for a failed environment's until its next reset."""
 
 
 def _on_observation(remote: _Remote, msg: GoalObservation) -> None:
-    if msg.command_seq == remote.expected_seq:
+    if msg.command_seq == remote.expected_seq and msg.episode == remote.episode:
         remote.answer = msg
 
 
@@ -73,6 +83,8 @@ class RosVecEnv:
         connect_timeout: Seconds to wait for every environment's services at start-up.
         step_timeout: Seconds to wait for an answer before declaring an environment dead.
         poll: Seconds to poll for an answer before sleeping (see ``grasp_interface.lockstep``).
+        recover_timeout: Seconds a reset waits for a failed environment to come back; 0 makes
+            a failure end the run (:class:`EnvUnavailableError`) instead.
     """
 
     def __init__(
@@ -82,6 +94,7 @@ class RosVecEnv:
         connect_timeout: float = 30.0,
         step_timeout: float = 10.0,
         poll: float = 0.002,
+        recover_timeout: float = 0.0,
     ) -> None:
         if not namespaces:
             raise ValueError("at least one environment namespace is needed")
@@ -90,6 +103,9 @@ class RosVecEnv:
         self._executor.add_node(node)
         self._step_timeout = step_timeout
         self._poll = poll
+        self._recover_timeout = recover_timeout
+        self.failures = 0
+        """Environment failures so far (each cost the episode it happened in)."""
         self._remotes = [self._connect_endpoints(ns) for ns in namespaces]
         self.num_envs = len(self._remotes)
         self.commands_sent = 0
@@ -187,6 +203,9 @@ class RosVecEnv:
     ) -> dict[str, np.ndarray]:
         """Start a new episode in every environment and return the batched first observation.
 
+        A failed environment is waited for first (up to the recover timeout), then reset with
+        the others.
+
         Args:
             seeds: One seed per environment, or None for unseeded resets.
             grasp_start: One flag per environment, sent as ``Reset.grasp_start``: start with the
@@ -196,12 +215,33 @@ class RosVecEnv:
             ValueError: If a list's length is not ``num_envs``.
             EnvProtocolError: If an environment refuses the reset (e.g. a grasp start on a task
                 without an object or with a blocked gripper), with its message.
+            EnvUnavailableError: If an environment does not answer (or come back in time).
         """
         seeds = seeds if seeds is not None else [None] * self.num_envs
         grasp_start = grasp_start if grasp_start is not None else [False] * self.num_envs
         for name, values in (("seeds", seeds), ("grasp_start flags", grasp_start)):
             if len(values) != self.num_envs:
                 raise ValueError(f"got {len(values)} {name} for {self.num_envs} environments")
+        deadline = time.monotonic() + self._recover_timeout
+        while True:
+            for remote in self._remotes:
+                if remote.failed:
+                    self._wait_until_back(remote, deadline)
+            try:
+                answers = self._reset_all(seeds, grasp_start)
+                break
+            except EnvUnavailableError as error:
+                if not self._recover_timeout or time.monotonic() > deadline:
+                    raise
+                self._node.get_logger().warning(f"{error}; waiting for it")
+        for remote, answer in zip(self._remotes, answers, strict=True):
+            if remote.failed:
+                self._node.get_logger().info(f"{self._describe(remote)} is back")
+                remote.failed = ""
+            remote.last = answer
+        return self._batch(answers)
+
+    def _reset_all(self, seeds: list, grasp_start: list) -> list[GoalObservation]:
         futures = []
         for remote, seed, grasp in zip(self._remotes, seeds, grasp_start, strict=True):
             request = Reset.Request(
@@ -213,15 +253,44 @@ class RosVecEnv:
             futures.append((remote, remote.reset_client.call_async(request)))
         answers = []
         for remote, future in futures:
-            response = self._wait_future(remote, remote.reset_client, future)
+            try:
+                response = self._wait_future(remote, remote.reset_client, future)
+            except EnvUnavailableError as error:
+                remote.failed = remote.failed or str(error)
+                raise
             if not response.success:
                 error = EnvBusyError if response.message.startswith("busy") else EnvProtocolError
                 raise error(f"{self._describe(remote)} refused reset: {response.message}")
             # A restarted environment (or a lapsed session) hands out a new token.
             remote.session = int(response.session)
+            remote.episode = int(response.observation.episode)
             remote.seq = 0
             answers.append(response.observation)
-        return self._batch(answers)
+        return answers
+
+    def _wait_until_back(self, remote: _Remote, deadline: float) -> None:
+        """Spins until a failed environment's endpoints are matched again (its node restarted,
+        or the old one still announced), or raises once ``deadline`` has passed.
+        """
+        client = remote.reset_client
+        while not (
+            client.service_is_ready()
+            and remote.command_pub.get_subscription_count() > 0
+            and remote.observation_sub.get_publisher_count() > 0
+        ):
+            if time.monotonic() > deadline:
+                raise EnvUnavailableError(
+                    f"{self._describe(remote)} did not come back within "
+                    f"{self._recover_timeout:.0f} s ({remote.failed})"
+                )
+            self._executor.spin_once(timeout_sec=0.1)
+
+    @property
+    def failed(self) -> np.ndarray:
+        """(num_envs,) bool: the environments whose current episode was lost (they stopped
+        answering); cleared by the next reset.
+        """
+        return np.array([bool(remote.failed) for remote in self._remotes])
 
     def step(self, actions: np.ndarray) -> tuple[dict[str, np.ndarray], np.ndarray, np.ndarray]:
         """Send one command to every environment and wait for all of their observations."""
@@ -232,6 +301,8 @@ class RosVecEnv:
                 f"got {actions.shape}"
             )
         for remote, action in zip(self._remotes, actions, strict=False):
+            if remote.failed:
+                continue
             remote.seq += 1
             remote.expected_seq = remote.seq
             remote.answer = None
@@ -241,12 +312,30 @@ class RosVecEnv:
             command.header.stamp = self._node.get_clock().now().to_msg()
             command.values = messages.to_float_array(action)
             remote.command_pub.publish(command)
-        self.commands_sent += self.num_envs
-        answers = [self._await_answer(remote) for remote in self._remotes]
-        self.observations_received += self.num_envs
+        answers = []
+        for remote in self._remotes:
+            if not remote.failed:
+                self.commands_sent += 1
+                try:
+                    remote.last = self._await_answer(remote)
+                    self.observations_received += 1
+                except EnvUnavailableError as error:
+                    if not self._recover_timeout:
+                        raise
+                    self._fail(remote, str(error))
+            answers.append(remote.last)
         rewards = np.array([a.reward for a in answers], dtype=np.float64)
         successes = np.array([a.is_success for a in answers], dtype=bool)
         return self._batch(answers), rewards, successes
+
+    def _fail(self, remote: _Remote, reason: str) -> None:
+        """Gives up the current episode of one environment; the others step on."""
+        remote.failed = reason
+        self.failures += 1
+        self._node.get_logger().error(
+            f"{reason}: its episode is dropped, the other environments go on, and the next reset "
+            f"waits up to {self._recover_timeout:.0f} s for it to come back"
+        )
 
     def _await_answer(self, remote: _Remote) -> GoalObservation:
         start = time.monotonic()

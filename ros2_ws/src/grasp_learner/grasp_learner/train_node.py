@@ -156,6 +156,7 @@ class TrainNode(Node):
         self.preset = preset
         self.connect_timeout = float(self.get_parameter("connect_timeout").value)
         self.step_timeout = float(self.get_parameter("step_timeout").value)
+        self.recover_timeout = float(self.get_parameter("recover_timeout").value)
         self.lockstep_poll = float(self.get_parameter("lockstep_poll").value)
         self.runs_dir = Path(self.get_parameter("runs_dir").value)
         self.world_size = int(self.get_parameter("world_size").value)
@@ -382,7 +383,14 @@ def main(args: list[str] | None = None) -> int:
             f"{node.namespaces}"
         )
         env = RosVecEnv(
-            node, node.namespaces, node.connect_timeout, node.step_timeout, node.lockstep_poll
+            node,
+            node.namespaces,
+            node.connect_timeout,
+            node.step_timeout,
+            node.lockstep_poll,
+            # Data-parallel learners step in lockstep with each other: one that waits for its
+            # environment would stall the rest, so a failure there still ends the run.
+            recover_timeout=node.recover_timeout if node.world_size == 1 else 0.0,
         )
         spec = env.spec
         logger.info(f"connected: task '{spec.task}' ({spec.reward_type} reward)")
@@ -487,7 +495,9 @@ def main(args: list[str] | None = None) -> int:
             f"run saved in {run_dir}"
         )
         logger.info(
-            f"{env.commands_sent} commands sent, {env.observations_received} observations received"
+            f"{env.commands_sent} commands sent, {env.observations_received} observations "
+            f"received; {env.failures} environment failure(s), {trainer.dropped_episodes} "
+            "episode(s) dropped"
         )
         return 0
     except BaseException as error:  # exit_status re-raises what is none of its kinds

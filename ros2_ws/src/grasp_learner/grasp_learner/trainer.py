@@ -166,6 +166,8 @@ class Trainer:
         self.demo_buffer: HerReplayBuffer | None = None
         self.epoch = 0
         self.env_steps = 0
+        self.dropped_episodes = 0
+        """Episodes lost to environment failures (not stored, not counted in env_steps)."""
         self.updates = 0
         self.elapsed = 0.0
         self.history: list[dict[str, Any]] = []
@@ -438,6 +440,8 @@ class Trainer:
         self, episodes: EpisodeBatch, success: np.ndarray, train_success: list[np.ndarray]
     ) -> None:
         """Adds a training rollout to the buffer, the normaliser statistics and the counts."""
+        if episodes.n_episodes == 0:  # every environment failed during it
+            return
         self.buffer.store_episodes(episodes)
         self.agent.update_normalizers(*self.buffer.sample_for_normalizer(episodes, self.sample_rng))
         self.env_steps += episodes.actions.shape[0] * episodes.actions.shape[1]
@@ -598,7 +602,8 @@ class Trainer:
         n_test = self.config.n_test_rollouts
         successes: list[np.ndarray] = []
         damaged: list[np.ndarray] = []
-        for _ in range(-(-n_test // self.env.num_envs)):
+        # Episodes an environment failed in are dropped: run more until n_test are in.
+        while sum(len(batch) for batch in successes) < n_test:
             rollout = self._rollout(deterministic=True)
             if rollout is None:
                 return None
@@ -661,9 +666,18 @@ class Trainer:
             ag[:, t + 1] = obs_dict["achieved_goal"]
             if DAMAGED in obs_dict:
                 damaged[:, t] = obs_dict[DAMAGED]
+        # An environment that stopped answering lost its episode: nothing of it is kept (the
+        # recorder gets no end for it either, so its bag marks it incomplete).
+        failed = np.asarray(getattr(self.env, "failed", np.zeros(n, dtype=bool)), dtype=bool)
         if self.episodes is not None:
-            self.episodes.episode_ended(deterministic, horizon, returns, np.asarray(success, bool))
+            self.episodes.episode_ended(
+                deterministic, horizon, returns, np.asarray(success, bool), aborted=failed
+            )
         batch = EpisodeBatch(obs=obs, ag=ag, g=goals, actions=actions, damaged=damaged)
+        kept = ~failed
+        if not kept.all():
+            self.dropped_episodes += int(failed.sum())
+            return batch.select(kept), np.asarray(success, bool)[kept]
         return batch, np.asarray(success, bool)
 
 

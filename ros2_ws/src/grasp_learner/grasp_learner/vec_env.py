@@ -26,9 +26,16 @@ class EpisodeListener(Protocol):
         ...
 
     def episode_ended(
-        self, deterministic: bool, steps: int, returns: np.ndarray, success: np.ndarray
+        self,
+        deterministic: bool,
+        steps: int,
+        returns: np.ndarray,
+        success: np.ndarray,
+        aborted: np.ndarray | None = None,
     ) -> None:
-        """The rollout ended after ``steps`` steps, with each copy's return and final success."""
+        """The rollout ended after ``steps`` steps, with each copy's return and final success;
+        ``aborted`` marks the copies whose episode was lost (their environment failed).
+        """
         ...
 
 

@@ -1,0 +1,108 @@
+"""A sim node that dies or hangs costs one episode, not the run: the launcher restarts it, the
+learner drops the lost episode, waits for the node and goes on; nothing partial is stored."""
+
+from __future__ import annotations
+
+import csv
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import psutil
+import pytest
+
+from grasp_bag import read_episodes
+from tests.conftest import ROOT
+
+pytestmark = pytest.mark.ros
+
+EPOCHS = 3
+# Short epochs of Reach on two sim nodes; a silent node is given up on after 3 s.
+TRAINING = [
+    f"n_epochs:={EPOCHS}", "n_cycles:=6", "n_batches:=5", "success_target:=none",
+    "step_timeout:=3.0",
+]  # fmt: skip
+
+
+def _launch(tmp_path: Path) -> subprocess.Popen:
+    return subprocess.Popen(
+        [
+            sys.executable,
+            str(ROOT / "scripts" / "run_local.py"),
+            "--envs",
+            "2",
+            "--record",
+            "all",
+            f"runs_dir:={tmp_path}",
+            *TRAINING,
+        ],  # fmt: skip
+        stdout=(tmp_path / "out.log").open("wb"),
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+
+
+def _sim_of(launcher: subprocess.Popen, namespace: str) -> psutil.Process:
+    for child in psutil.Process(launcher.pid).children():
+        if f"__ns:=/{namespace}" in child.cmdline():
+            return child
+    raise AssertionError(f"no sim node in /{namespace}")
+
+
+def _wait_for(launcher: subprocess.Popen, log: Path, text: str, timeout: float = 120.0) -> None:
+    deadline = time.monotonic() + timeout
+    while text not in log.read_text(errors="replace"):
+        assert launcher.poll() is None, log.read_text()
+        assert time.monotonic() < deadline, log.read_text()
+        time.sleep(0.1)
+
+
+def _check_the_run(tmp_path: Path, out: str) -> None:
+    """The run finished its epochs; every stored episode is whole and the counts add up."""
+    (run_dir,) = [path.parent for path in tmp_path.glob("*/config.json")]
+    rows = list(csv.DictReader((run_dir / "progress.csv").open()))
+    assert [int(row["epoch"]) for row in rows] == list(range(1, EPOCHS + 1)), out
+    (bag,) = (run_dir / "bags").iterdir()
+    episodes = read_episodes(bag)
+    complete = [e for e in episodes if e.complete]
+    assert all(e.steps == 50 for e in complete)
+    lost = [e for e in episodes if not e.complete]
+    assert lost, "the lost episode is kept in the bag only as an incomplete one"
+    # What the learner stored (its env steps) is exactly the complete training episodes.
+    trained = [e for e in complete if e.phase == "train"]
+    assert int(float(rows[-1]["env_steps"])) == 50 * len(trained), out
+    assert "episode(s) dropped" in out and "0 episode(s) dropped" not in out, out
+
+
+def test_a_killed_sim_node_is_restarted_and_costs_one_episode(ros_domain, tmp_path):
+    launcher = _launch(tmp_path)
+    log = tmp_path / "out.log"
+    _wait_for(launcher, log, "epoch   1 |")
+    _sim_of(launcher, "env0").kill()
+    assert launcher.wait(timeout=300) == 0, log.read_text()
+    out = log.read_text()
+    assert "sim node /env0 exited with status -9; restarting it in 1 s (1 of 5)" in out, out
+    assert "its episode is dropped, the other environments go on" in out, out
+    assert "environment 'env0'" in out and "is back" in out, out
+    assert "1 environment failure(s)" in out, out
+    _check_the_run(tmp_path, out)
+
+
+def test_a_hung_sim_node_costs_one_episode_and_is_reset_when_it_answers_again(ros_domain, tmp_path):
+    launcher = _launch(tmp_path)
+    log = tmp_path / "out.log"
+    _wait_for(launcher, log, "epoch   1 |")
+    sim = _sim_of(launcher, "env1")
+    sim.send_signal(signal.SIGSTOP)
+    try:
+        _wait_for(launcher, log, "its episode is dropped", timeout=30.0)
+        time.sleep(4.0)  # the next reset waits for it meanwhile
+    finally:
+        sim.send_signal(signal.SIGCONT)
+    assert launcher.wait(timeout=300) == 0, log.read_text()
+    out = log.read_text()
+    assert "environment 'env1'" in out and "is back" in out, out
+    assert "restarting" not in out  # the same process answered again
+    _check_the_run(tmp_path, out)
