@@ -37,4 +37,9 @@ if [[ "${1:-}" != "--no-workspace" && -f "$_grasp_root/ros2_ws/install/setup.bas
   [[ -n "$_grasp_had_u" ]] && set -u
 fi
 
+# The full ROS 2 CLI is not on PyPI: where no real `ros2` is found (native Jazzy, the Docker
+# image, sourced before this), a minimal stand-in (scripts/ros2_cli.py) takes its place. Checked
+# last, after the workspace's setup may have put a ROS install's bin on the PATH; never twice.
+case ":$PATH:" in *":$_grasp_root/scripts/bin:"*) ;; *)
+  command -v ros2 >/dev/null 2>&1 || export PATH="$_grasp_root/scripts/bin:$PATH" ;; esac
 unset _grasp_root _grasp_libs _d _grasp_had_u
