@@ -247,7 +247,10 @@ def test_killing_the_learner_leaves_the_sim_serving(start_node, rclpy_node, tmp_
     assert response.success and response.observation.step == 0
 
 
-def test_killing_the_sim_makes_the_learner_say_so(start_node, tmp_path):
+@pytest.mark.parametrize("recover_timeout", [0.0, 8.0])
+def test_killing_the_sim_makes_the_learner_say_so(start_node, tmp_path, recover_timeout):
+    # Nothing restarts this sim node (no launcher): with recover_timeout 0 the learner stops at
+    # once, otherwise once the node has not come back in time.
     sim = start_node("grasp_sim", "sim_node")
     learner = start_node(
         "grasp_learner",
@@ -256,6 +259,8 @@ def test_killing_the_sim_makes_the_learner_say_so(start_node, tmp_path):
         *LONG_RUN,
         "-p",
         "step_timeout:=5.0",
+        "-p",
+        f"recover_timeout:={recover_timeout}",
         "-p",
         f"runs_dir:={tmp_path}",
     )
@@ -269,4 +274,6 @@ def test_killing_the_sim_makes_the_learner_say_so(start_node, tmp_path):
     assert "stopping" in out and (
         "has gone away" in out or "did not answer" in out or "no observation" in out
     )
-    assert time.monotonic() - killed_at < 30.0
+    if recover_timeout:  # it waited for the node (in a step or a reset) before giving up
+        assert "waiting for it" in out or "next reset waits up to 8 s" in out, out
+    assert time.monotonic() - killed_at < 40.0
