@@ -129,13 +129,29 @@ def test_free_running_sensors_keep_streaming_after_the_episode_ends(start_node, 
     rclpy_node.create_subscription(
         JointState, contract.JOINT_STATES.name, joints.append, contract.STATE_QOS
     )
-    rclpy_node.create_subscription(
-        Image, contract.RGB_IMAGE.name, frames.append, qos_profile_sensor_data
-    )
+    subscriptions = [
+        rclpy_node.create_subscription(
+            Image, contract.RGB_IMAGE.name, frames.append, qos_profile_sensor_data
+        )
+    ]
+    # The node's first episode may end before discovery has matched these subscriptions: once
+    # they are, a reset starts the episode whose end this test waits for.
+    reset = rclpy_node.create_client(Reset, contract.RESET.name)
+    assert reset.wait_for_service(timeout_sec=30.0)
     deadline = time.monotonic() + 30.0
-    while not ended and time.monotonic() < deadline:  # 50 held steps at 25 Hz
+    while subscriptions[0].get_publisher_count() == 0 and time.monotonic() < deadline:
         rclpy.spin_once(rclpy_node, timeout_sec=0.05)
-    assert ended, "the first episode never ended"
+    started = _call(rclpy_node, reset, Reset.Request(seed=1))
+    assert started.success
+    episode = started.observation.episode
+
+    def this_one_ended() -> bool:
+        return any(summary.episode == episode for summary in ended)
+
+    deadline = time.monotonic() + 30.0
+    while not this_one_ended() and time.monotonic() < deadline:  # 50 held steps at 25 Hz
+        rclpy.spin_once(rclpy_node, timeout_sec=0.05)
+    assert this_one_ended(), "the episode never ended"
     joints.clear()
     frames.clear()
     deadline = time.monotonic() + 2.0
