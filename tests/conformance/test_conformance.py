@@ -113,6 +113,7 @@ class Robot:
         self.grasp = ActionClient(node, Grasp, contract.GRIPPER_GRASP.name)
         self.seq = 0
         self.session = 0
+        self.episode = 0
 
     def spin_for(self, seconds: float) -> None:
         deadline = time.monotonic() + seconds
@@ -131,6 +132,7 @@ class Robot:
         response = self.call(self.reset_client, Reset.Request(**fields))
         assert response.success, response.message
         self.session = response.session
+        self.episode = response.observation.episode
         self.seq = 0
         self.spin_for(0.1)
         return response.observation
@@ -140,7 +142,9 @@ class Robot:
 
     def send(self, values, mode=ArmCommand.MODE_ACTION) -> None:
         self.seq += 1
-        command = ArmCommand(session=self.session, seq=self.seq, mode=mode, values=list(values))
+        command = ArmCommand(
+            session=self.session, episode=self.episode, seq=self.seq, mode=mode, values=list(values)
+        )
         self.command_pub.publish(command)
 
     def stream(self, values, seconds: float, mode=ArmCommand.MODE_ACTION) -> None:
@@ -427,7 +431,9 @@ def test_it_serves_one_controller_at_a_time(robot):
     for session in (0, holder + 1):
         robot.seq += 1
         robot.command_pub.publish(
-            ArmCommand(session=session, seq=robot.seq, values=[1.0, 0.0, 0.0, 0.0])
+            ArmCommand(
+                session=session, episode=robot.episode, seq=robot.seq, values=[1.0, 0.0, 0.0, 0.0]
+            )
         )
     robot.spin_for(0.5)
     assert not [o for o in robot.observations if o.command_seq >= robot.seq - 1]
@@ -438,6 +444,30 @@ def test_it_serves_one_controller_at_a_time(robot):
     robot.session = 0
     robot.reset(seed=5, client="/next")
     assert robot.session not in (0, holder)
+
+
+def test_a_command_of_an_earlier_episode_is_dropped(robot):
+    # A controller's command can reach the robot after the controller's next reset (the robot, or
+    # the network, stalled and delivers its backlog): it belongs to an episode that is over.
+    robot.reset(seed=3)
+    earlier = robot.episode
+    robot.reset(seed=3)
+    assert robot.episode != earlier
+    start = robot.ee()
+    robot.observations.clear()
+    robot.seq += 1
+    robot.command_pub.publish(
+        ArmCommand(
+            session=robot.session, episode=earlier, seq=robot.seq, values=[1.0, 0.0, 0.0, 0.0]
+        )
+    )
+    robot.spin_for(0.5)
+    assert not [o for o in robot.observations if o.command_seq == robot.seq]
+    np.testing.assert_allclose(robot.ee(), start, atol=TOLERANCE)
+    # The current episode's commands are served as ever.
+    robot.stream([1.0, 0.0, 0.0, 0.0], seconds=0.3)
+    assert robot.observations[-1].command_seq == robot.seq
+    assert robot.ee()[0] > start[0] + 0.01
 
 
 # --- soft objects: the damage topic and a grasp that honours its force ---------------------------

@@ -33,7 +33,7 @@ def _spin_until(node, condition, timeout: float) -> None:
 
 
 def _fuzz_command(
-    rng: np.random.Generator, seq: int, action_dim: int, session: int = 0
+    rng: np.random.Generator, seq: int, action_dim: int, session: int, episode: int
 ) -> tuple[ArmCommand, bool]:
     """A random command and whether the sim must accept it (content only; seqs all increase)."""
     kind = rng.integers(0, 9)
@@ -65,7 +65,9 @@ def _fuzz_command(
         values = np.array([0.0, 0.4, 0.0, -1.8, 0.0, 2.2, 0.8])
         values[rng.integers(0, 7)] = rng.choice([-10.0, 10.0])  # beyond the joint limits
         valid = False
-    return ArmCommand(session=session, seq=seq, mode=mode, values=[float(v) for v in values]), valid
+    return ArmCommand(
+        session=session, episode=episode, seq=seq, mode=mode, values=[float(v) for v in values]
+    ), valid
 
 
 @pytest.mark.parametrize("task", TASKS)
@@ -84,7 +86,7 @@ def test_fuzzed_commands(start_node, rclpy_node, task):
         rclpy.spin_once(rclpy_node, timeout_sec=0.05)
     future = reset.call_async(Reset.Request(seed=0))
     rclpy.spin_until_future_complete(rclpy_node, future, timeout_sec=10.0)
-    session = future.result().session
+    session, episode = future.result().session, future.result().observation.episode
     # the reset's first observation goes over the topic too; it answers no command
     _spin_until(rclpy_node, lambda: len(answers) >= 1, timeout=10.0)
     assert [(a.command_seq, a.step) for a in answers] == [(0, 0)]
@@ -94,7 +96,7 @@ def test_fuzzed_commands(start_node, rclpy_node, task):
     accepted = rejected = 0
     expected_status = {}
     for seq in range(1, n_messages + 1):
-        command, valid = _fuzz_command(rng, seq, action_dim, session)
+        command, valid = _fuzz_command(rng, seq, action_dim, session, episode)
         ok = valid and accepted < EPISODE_STEPS  # after 50 steps the episode is over
         accepted += ok
         rejected += not ok
@@ -125,7 +127,10 @@ def test_fuzzed_commands(start_node, rclpy_node, task):
     future = reset.call_async(Reset.Request(seed=5, session=session))
     rclpy.spin_until_future_complete(rclpy_node, future, timeout_sec=10.0)
     assert future.result().success and future.result().session == session
-    publisher.publish(ArmCommand(session=session, seq=1, values=[0.0] * (action_dim - 1) + [1.0]))
+    episode = future.result().observation.episode
+    publisher.publish(
+        ArmCommand(session=session, episode=episode, seq=1, values=[0.0] * (action_dim - 1) + [1.0])
+    )
     _spin_until(rclpy_node, lambda: len(answers) > n_messages + 1, timeout=10.0)
     first, step = answers[n_messages:]  # the reset's observation, then the step's answer
     assert (first.command_seq, first.step) == (0, 0)

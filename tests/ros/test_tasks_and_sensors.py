@@ -53,7 +53,12 @@ def test_task_runs_through_the_node(start_node, rclpy_node, task, mode):
     while publisher.get_subscription_count() == 0:
         rclpy.spin_once(rclpy_node, timeout_sec=0.05)
     for seq in range(1, 6):
-        command = ArmCommand(session=reset.session, seq=seq, values=[0.3] * spec.action_dim)
+        command = ArmCommand(
+            session=reset.session,
+            episode=reset.observation.episode,
+            seq=seq,
+            values=[0.3] * spec.action_dim,
+        )
         publisher.publish(command)
         deadline = time.monotonic() + 10.0
         while not any(a.command_seq == seq for a in answers) and time.monotonic() < deadline:

@@ -150,13 +150,13 @@ def test_bad_commands_are_rejected_and_the_sim_keeps_serving(start_node, rclpy_n
     first = probe.observations.pop(0)  # the reset's observation, published for recorders
     assert (first.command_seq, first.step, first.status) == (0, 0, GoalObservation.STATUS_OK)
 
-    session = granted.session
+    session, episode = granted.session, granted.observation.episode
     bad = [
-        ArmCommand(session=session, seq=1, values=[float("nan"), 0.0, 0.0]),
-        ArmCommand(session=session, seq=2, values=[0.0, float("inf"), 0.0]),
-        ArmCommand(session=session, seq=3, values=[0.0, 0.0]),
-        ArmCommand(session=session, seq=4, values=[0.0, 0.0, 0.0, 0.0, 0.0]),
-        ArmCommand(session=session, seq=5, mode=7, values=[0.0, 0.0, 0.0]),
+        ArmCommand(session=session, episode=episode, seq=1, values=[float("nan"), 0.0, 0.0]),
+        ArmCommand(session=session, episode=episode, seq=2, values=[0.0, float("inf"), 0.0]),
+        ArmCommand(session=session, episode=episode, seq=3, values=[0.0, 0.0]),
+        ArmCommand(session=session, episode=episode, seq=4, values=[0.0, 0.0, 0.0, 0.0, 0.0]),
+        ArmCommand(session=session, episode=episode, seq=5, mode=7, values=[0.0, 0.0, 0.0]),
     ]
     for command in bad:
         publisher.publish(command)
@@ -169,7 +169,7 @@ def test_bad_commands_are_rejected_and_the_sim_keeps_serving(start_node, rclpy_n
     assert "expected 3 values, got 2" in messages[2]
     assert "control mode" in messages[4]
 
-    good = ArmCommand(session=session, seq=6, values=[0.5, 0.0, -0.5])
+    good = ArmCommand(session=session, episode=episode, seq=6, values=[0.5, 0.0, -0.5])
     publisher.publish(good)
     probe.spin_while(lambda: len(probe.observations) < 6, timeout=10.0)
     assert probe.observations[-1].status == GoalObservation.STATUS_OK
@@ -197,9 +197,14 @@ def test_the_sim_serves_one_controller_at_a_time(start_node, rclpy_node):
     # sends) are rejected unanswered, so the holder's answers stay its own, and never stepped.
     probe.spin_while(lambda: not probe.observations, timeout=10.0)
     probe.observations.clear()
+    episode = mine.observation.episode
     for seq, session in enumerate((0, mine.session + 1, 12345), start=1):
-        publisher.publish(ArmCommand(session=session, seq=seq, values=[0.5, 0.0, 0.0]))
-    publisher.publish(ArmCommand(session=mine.session, seq=1, values=[0.5, 0.0, 0.0]))
+        publisher.publish(
+            ArmCommand(session=session, episode=episode, seq=seq, values=[0.5, 0.0, 0.0])
+        )
+    publisher.publish(
+        ArmCommand(session=mine.session, episode=episode, seq=1, values=[0.5, 0.0, 0.0])
+    )
     probe.spin_while(lambda: not probe.observations, timeout=10.0)
     probe.spin_while(lambda: True, timeout=0.5)
     assert [(o.command_seq, o.step, o.status) for o in probe.observations] == [
@@ -221,7 +226,10 @@ def test_the_sim_serves_one_controller_at_a_time(start_node, rclpy_node):
     sim.stop()
     log = sim.output()
     assert "publishers of /command: " in log and "test_probe_" in log  # who sent them
-    assert "4 commands, 3 rejected (3 of another session); 3 session(s), 2 busy reset(s)" in log
+    assert (
+        "4 commands, 3 rejected (3 of another session), 0 of an earlier episode dropped; "
+        "3 session(s), 2 busy reset(s)"
+    ) in log
 
 
 def test_killing_the_learner_leaves_the_sim_serving(start_node, rclpy_node, tmp_path):

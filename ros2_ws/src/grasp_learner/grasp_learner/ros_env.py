@@ -307,7 +307,10 @@ class RosVecEnv:
             remote.expected_seq = remote.seq
             remote.answer = None
             command = ArmCommand(
-                session=remote.session, seq=remote.seq, mode=ArmCommand.MODE_ACTION
+                session=remote.session,
+                episode=remote.episode,
+                seq=remote.seq,
+                mode=ArmCommand.MODE_ACTION,
             )
             command.header.stamp = self._node.get_clock().now().to_msg()
             command.values = messages.to_float_array(action)

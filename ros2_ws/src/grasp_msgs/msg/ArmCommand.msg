@@ -21,6 +21,10 @@ std_msgs/Header header
 # logged, never stepped, never answered), so that nothing but the controller that reset it drives
 # the robot.
 uint64 session
+# The episode the command is for: GoalObservation.episode of the observation its Reset answered
+# with. A command of an earlier episode (one sent before a reset and delivered after it, as a
+# node that was stalled delivers its backlog) is dropped: counted, never stepped, never answered.
+uint64 episode
 # Sender's sequence number, strictly increasing; echoed back in GoalObservation.command_seq.
 uint64 seq
 uint8 mode

@@ -128,6 +128,7 @@ class SimNode(Node):
         self._latest_time = 0.0
         self.commands_received = 0
         self.commands_rejected = 0
+        self.commands_stale = 0  # of an earlier episode, delivered after the reset that ended it
         self.sessions = SessionGate(float(param("session_timeout")))
 
         self._obs_pub = contract.create_publisher(self, contract.OBSERVATION)
@@ -313,6 +314,9 @@ class SimNode(Node):
         if foreign is not None:
             self._reject_foreign(msg, foreign)
             return
+        if msg.episode != self._episode:
+            self._drop_stale(msg)
+            return
         problem = self._check_command(msg)
         if problem is not None:
             self._reject(msg.seq, problem)
@@ -390,6 +394,17 @@ class SimNode(Node):
             f"rejected command seq={msg.seq}: {problem}; publishers of "
             f"{self.command_subscription.topic_name}: {', '.join(senders) or 'none left'} "
             f"({self.sessions.foreign_commands} foreign command(s) so far)",
+            throttle_duration_sec=1.0,
+        )
+
+    def _drop_stale(self, msg: ArmCommand) -> None:
+        """Drops a command of another episode of the session. Unanswered: its sender has moved
+        on (it reset since), and an answer would look like one of the current episode's.
+        """
+        self.commands_stale += 1
+        self.get_logger().warning(
+            f"dropped command seq={msg.seq} of episode {msg.episode}: episode {self._episode} "
+            f"has started since ({self.commands_stale} dropped so far)",
             throttle_duration_sec=1.0,
         )
 
@@ -636,7 +651,8 @@ def main(args: list[str] | None = None) -> int:
         if node is not None:
             node.get_logger().info(
                 f"stopping: {node.commands_received} commands, {node.commands_rejected} rejected "
-                f"({node.sessions.foreign_commands} of another session); "
+                f"({node.sessions.foreign_commands} of another session), "
+                f"{node.commands_stale} of an earlier episode dropped; "
                 f"{node.sessions.sessions_opened} session(s), "
                 f"{node.sessions.refused_resets} busy reset(s) refused"
             )
