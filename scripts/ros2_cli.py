@@ -71,6 +71,22 @@ def refuse(what: str) -> CliError:
     )
 
 
+def parse_verb(parser: argparse.ArgumentParser, verb: str, known, argv: list[str]):
+    """Parses ``ros2 VERB ...``, refusing the full CLI's sub-commands this stand-in lacks."""
+    if argv and not argv[0].startswith("-") and argv[0] not in known:
+        raise refuse(f"{verb} {argv[0]}")
+    return parser.parse_args(argv)
+
+
+def run_graph_command(parser: argparse.ArgumentParser, args, handlers: dict) -> int:
+    """Runs the parsed sub-command's handler on a fresh :class:`Graph`, or prints the help."""
+    if args.command is None:
+        parser.print_help()
+        return 0
+    with Graph() as graph:
+        return handlers[args.command](graph, args)
+
+
 def positive_int(text: str) -> int:
     if not text.isdigit() or int(text) < 1:
         raise argparse.ArgumentTypeError("value must be a positive integer")
@@ -191,10 +207,7 @@ def pkg(argv: list[str]) -> int:
     prefix.add_argument("package_name", help="Name of the ROS package")
     prefix.add_argument("--share", action="store_true", help="Show share directory instead")
     sub.add_parser("list", help="Output a list of available packages")
-    known = ("executables", "prefix", "list")
-    if argv and not argv[0].startswith("-") and argv[0] not in known:
-        raise refuse(f"pkg {argv[0]}")
-    args = parser.parse_args(argv)
+    args = parse_verb(parser, "pkg", ("executables", "prefix", "list"), argv)
     from ament_index_python.packages import get_packages_with_prefixes
 
     if args.command == "list":
@@ -617,17 +630,9 @@ def topic(argv: list[str]) -> int:
     add_qos_arguments(hz)
     add_spin_time(hz, FIND_WAIT)
 
-    known = ("list", "info", "echo", "hz")
-    if argv and not argv[0].startswith("-") and argv[0] not in known:
-        raise refuse(f"topic {argv[0]}")
-    args = parser.parse_args(argv)
-    if args.command is None:
-        parser.print_help()
-        return 0
-    with Graph() as graph:
-        return {"list": topic_list, "info": topic_info, "echo": topic_echo, "hz": topic_hz}[
-            args.command
-        ](graph, args)
+    args = parse_verb(parser, "topic", ("list", "info", "echo", "hz"), argv)
+    handlers = {"list": topic_list, "info": topic_info, "echo": topic_echo, "hz": topic_hz}
+    return run_graph_command(parser, args, handlers)
 
 
 def topic_list(graph: Graph, args) -> int:
@@ -819,17 +824,9 @@ def param(argv: list[str]) -> int:
     describe.add_argument("node_name", help="name of the node")
     describe.add_argument("parameter_names", nargs="+", help="names of the parameters")
     add_spin_time(describe, FIND_WAIT)
-    known = ("list", "get", "describe")
-    if argv and not argv[0].startswith("-") and argv[0] not in known:
-        raise refuse(f"param {argv[0]}")
-    args = parser.parse_args(argv)
-    if args.command is None:
-        parser.print_help()
-        return 0
-    with Graph() as graph:
-        return {"list": param_list, "get": param_get, "describe": param_describe}[args.command](
-            graph, args
-        )
+    args = parse_verb(parser, "param", ("list", "get", "describe"), argv)
+    handlers = {"list": param_list, "get": param_get, "describe": param_describe}
+    return run_graph_command(parser, args, handlers)
 
 
 def param_list(graph: Graph, args) -> int:
