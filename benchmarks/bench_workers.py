@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 
 from machine import reference_line
-from short_training import held_out_success, short_training
+from short_training import held_out_success, quartiles, result_groups, short_training
 
 from grasp_interface.domains import isolate
 from grasp_learner.config import make_config
@@ -92,14 +92,6 @@ def run_setting(name: str, seed: int, epochs: int, work: Path) -> dict:
     return result
 
 
-def quartiles(values: list[float]) -> tuple[float, float, float]:
-    """25th, 50th and 75th percentiles (inclusive method; a single value is all three)."""
-    if len(values) == 1:
-        return values[0], values[0], values[0]
-    low, median, high = statistics.quantiles(values, n=4, method="inclusive")
-    return low, median, high
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--work", type=Path, default=Path("runs/workers"), help="runs go here")
@@ -136,12 +128,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{runs[0]['env_steps']} | {runs[0]['updates']} | {minutes:.1f} |"
         )
     if options.plot is not None:
-        groups = {
-            name: [options.work / f"{name}-seed{run['seed']}" / run["run_dir"] for run in runs]
-            for name, runs in results.items()
-        }
         plot_groups(
-            groups,
+            result_groups(options.work, results),
             options.plot,
             x_axis="env_steps",
             title=f"Push: per-epoch test success (10 episodes), {len(options.seeds)} seed(s) each",

@@ -10,8 +10,10 @@ from __future__ import annotations
 import csv
 import re
 import signal
+import statistics
 import subprocess
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 from ament_index_python.packages import get_package_prefix
@@ -63,17 +65,34 @@ seed's stream (seeds 0, 1, 2, ...), never from this one's."""
 def held_out_success(
     run_dir: Path, task: str, episodes: int = 100, seed: int = HELD_OUT_SEED
 ) -> float:
-    """Success rate of a run's saved policy on held-out episodes through a fresh sim node.
+    """Success rate of a run's saved policy on held-out episodes (:func:`held_out`)."""
+    return held_out(run_dir, task, episodes=episodes, seed=seed)["success"]
+
+
+def held_out(
+    run_dir: Path,
+    task: str,
+    sim_params: Sequence[str] = (),
+    episodes: int = 100,
+    seed: int = HELD_OUT_SEED,
+) -> dict[str, float]:
+    """Scores a run's saved policy on held-out episodes through a fresh sim node.
 
     The same as ``ros2 run grasp_learner evaluate RUN_DIR --ros-args -p episodes:=100 -p
-    seed:=12345`` against ``ros2 run grasp_sim sim_node --ros-args -p task:=TASK``.
+    seed:=12345`` against ``ros2 run grasp_sim sim_node --ros-args -p task:=TASK`` (and
+    ``sim_params``, ``name:=value`` each, e.g. ``soft_object:=tomato``).
+
+    Returns:
+        ``success`` (rate), and where the object can be damaged ``damage_rate`` and
+        ``mean_peak_force`` (N, the mean over episodes of each episode's peak pad force).
 
     Raises:
         RuntimeError: If the evaluation fails or prints no success rate.
     """
     lib = Path(get_package_prefix("grasp_sim")) / "lib"
+    params = [arg for param in [f"task:={task}", *sim_params] for arg in ("-p", param)]
     sim = subprocess.Popen(
-        [str(lib / "grasp_sim" / "sim_node"), "--ros-args", "-p", f"task:={task}"],
+        [str(lib / "grasp_sim" / "sim_node"), "--ros-args", *params],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         start_new_session=True,
@@ -97,4 +116,28 @@ def held_out_success(
         raise RuntimeError(
             f"evaluate {run_dir} failed ({result.returncode}): {result.stderr[-500:]}"
         )
-    return float(match.group(1))
+    scores = {"success": float(match.group(1))}
+    for key, pattern in (
+        ("damage_rate", r"damage rate ([0-9.]+) over"),
+        ("mean_peak_force", r"mean peak force ([0-9.]+) N over"),
+    ):
+        found = re.search(pattern, result.stdout)
+        if found:
+            scores[key] = float(found.group(1))
+    return scores
+
+
+def quartiles(values: list[float]) -> tuple[float, float, float]:
+    """25th, 50th and 75th percentiles (inclusive method; a single value is all three)."""
+    if len(values) == 1:
+        return values[0], values[0], values[0]
+    low, median, high = statistics.quantiles(values, n=4, method="inclusive")
+    return low, median, high
+
+
+def result_groups(work: Path, results: dict[str, list[dict]]) -> dict[str, list[Path]]:
+    """The run directories of each setting's results (``work/SETTING-seedN/RUN``), for a plot."""
+    return {
+        name: [work / f"{name}-seed{run['seed']}" / run["run_dir"] for run in runs]
+        for name, runs in results.items()
+    }

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+import re
 import struct
 from dataclasses import asdict
 
@@ -45,6 +47,27 @@ def test_evaluate_prints_the_success_rate(start_node, tmp_path):
     )  # fmt: skip
     assert rc == 1, out
     assert "camera_rate:=25.0" in out and "Traceback" not in out
+
+
+def test_evaluate_reports_damage_and_peak_force_for_a_soft_object(start_node, tmp_path):
+    start_node("grasp_sim", "sim_node", "--ros-args", "-p", "task:=soft_pick_and_place",
+               "-p", "soft_object:=tomato")  # fmt: skip
+    learner = start_node(
+        "grasp_learner", "train", "--ros-args", *TINY, "-p", "preset:=soft_pick_and_place",
+        "-p", f"runs_dir:={tmp_path / 'runs'}",
+    )  # fmt: skip
+    assert learner.popen.wait(timeout=300) == 0, learner.output()
+    (run_dir,) = (tmp_path / "runs").iterdir()
+    rc, out = _evaluate(
+        start_node, str(run_dir), "--ros-args", "-p", "episodes:=3", "-p", "seed:=123"
+    )
+    assert rc == 0, out
+    assert "success rate" in out and "over 3 episodes" in out
+    assert re.search(r"damage rate (0\.00|0\.33|0\.67|1\.00) over 3 episodes", out), out
+    # One peak force per episode, from the sim node's episode summaries.
+    force = re.search(r"mean peak force ([0-9.]+) N over 3 episodes", out)
+    assert force and math.isfinite(float(force.group(1))), out
+    assert "summaries did not arrive" not in out
 
 
 def test_evaluate_saves_a_strip_of_camera_frames(start_node, tmp_path):

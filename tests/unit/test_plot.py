@@ -144,3 +144,26 @@ def test_plot_draws_labelled_groups_against_env_steps_with_a_reference(tmp_path,
         plot.main(["--group", "lonely", "-o", str(output)])
     with pytest.raises(SystemExit):
         plot.main(["--reference", "high", "a", "-o", str(output)])
+
+
+def test_plot_draws_a_panel_per_metric_and_leaves_out_groups_without_one(tmp_path, capsys):
+    # A soft task logs its test damage rate each epoch; a rigid task leaves the cell empty.
+    columns = "epoch,test_success_rate,test_damage_rate,env_steps"
+    soft, rigid = tmp_path / "soft", tmp_path / "rigid"
+    for run, damage in ((soft, "0.{}"), (rigid, "")):
+        run.mkdir()
+        rows = [f"{e},{e / 5},{damage.format(e)},{e * 10000}" for e in range(1, 6)]
+        (run / "progress.csv").write_text("\n".join([columns, *rows]) + "\n")
+    assert plot.read_curve(rigid, "test_damage_rate") == {}
+    assert plot.read_curve(soft, "test_damage_rate") == {e: e / 10 for e in range(1, 6)}
+    single, double = tmp_path / "one.png", tmp_path / "two.png"
+    argv = ["--group", "soft", str(soft), "--group", "rigid", str(rigid), "-o"]
+    assert plot.main([*argv, str(single)]) == 0
+    assert plot.main([*argv, str(double), "--metric", "test_success_rate", "--metric",
+                      "test_damage_rate", "--title", "soft vs rigid"]) == 0  # fmt: skip
+    assert "test_success_rate, test_damage_rate" in capsys.readouterr().out
+    (width, height), (wide, high) = _png_size(single), _png_size(double)
+    assert high == height and wide == 2 * width
+    # A metric no run logs a value of is an error, not an empty panel.
+    assert plot.main([str(rigid), "-o", str(single), "--metric", "test_damage_rate"]) == 2
+    assert "no run logs a value of 'test_damage_rate'" in capsys.readouterr().err

@@ -2,7 +2,9 @@
 
 Loads a run directory written by ``train`` (its ``config.json`` and ``agent.pt``), drives one or
 more grasp environments through :class:`grasp_learner.ros_env.RosVecEnv` for ``episodes``
-deterministic episodes whose reset seeds come from ``seed``, and prints the success rate::
+deterministic episodes whose reset seeds come from ``seed``, and prints the success rate (and,
+for soft objects, the damage rate and the mean of each episode's peak grip force, from the
+environments' episode summaries)::
 
     ros2 run grasp_learner evaluate RUN_DIR --ros-args -p episodes:=20 -p seed:=123
 
@@ -43,6 +45,7 @@ from grasp_learner.exits import exit_status
 from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecEnv
 from grasp_learner.run_dir import AGENT_FILE, CONFIG_FILE, MANIFEST_FILE, read_json
 from grasp_learner.trainer import SEED_BOUND, observation_index
+from grasp_msgs.msg import EpisodeSummary
 
 PACKAGE = "grasp_learner"
 PARAMETER_FILE = "evaluate.yaml"
@@ -223,25 +226,28 @@ def _episodes(
     seed: int,
     recorder: _FrameRecorder | None,
     events: EpisodeEvents | None = None,
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int]]]:
     """Runs ``episodes`` deterministic episodes, spread over the environments.
 
     ``events`` (if given) announces each batch of episodes, as evaluation episodes.
 
     Returns:
         Each episode's success at its last step and whether its object ended damaged (soft
-        objects; all false otherwise), (episodes,) bool each.
+        objects; all false otherwise), (episodes,) bool each, and which environment (its index)
+        ran it as which of its episodes (the environment's numbering), for its summary.
     """
     spec = env.spec
     seed_rng, action_rng = np.random.default_rng(seed).spawn(2)
     successes: list[np.ndarray] = []
     damaged: list[np.ndarray] = []
+    ran: list[tuple[int, int]] = []
     for batch in range(-(-episodes // env.num_envs)):
         record = recorder is not None and batch == 0
         if record:
             recorder.recording = True
         seeds = seed_rng.integers(0, SEED_BOUND, size=env.num_envs).tolist()
         obs = env.reset(seeds=seeds)
+        ran += list(enumerate(env.episodes.tolist()))
         if events is not None:  # after the reset, as train does
             events.episode_started(True, seeds)
         success = np.zeros(env.num_envs, dtype=bool)
@@ -261,7 +267,28 @@ def _episodes(
             recorder.settle()
             recorder.recording = False
         successes.append(np.asarray(success, dtype=bool))
-    return np.concatenate(successes)[:episodes], np.concatenate(damaged)[:episodes]
+    return np.concatenate(successes)[:episodes], np.concatenate(damaged)[:episodes], ran[:episodes]
+
+
+class _Summaries:
+    """The environments' ``EpisodeSummary`` messages, by environment index and episode."""
+
+    def __init__(self, node: Node, namespaces: list[str]) -> None:
+        self.received: dict[tuple[int, int], EpisodeSummary] = {}
+        self._subscriptions = [
+            contract.create_subscription(
+                node, contract.EPISODE, lambda msg, i=index: self._store(i, msg), namespace
+            )
+            for index, namespace in enumerate(namespaces)
+        ]
+
+    def _store(self, index: int, msg: EpisodeSummary) -> None:
+        self.received[(index, int(msg.episode))] = msg
+
+    def peak_forces(self, env: RosVecEnv, ran: list[tuple[int, int]], timeout: float) -> list:
+        """The peak grip force (N) of each episode in ``ran`` whose summary arrives in time."""
+        env.spin_until(lambda: all(key in self.received for key in ran), timeout)
+        return [self.received[key].peak_force for key in ran if key in self.received]
 
 
 def _parse_args(argv: list[str]) -> argparse.Namespace:
@@ -326,7 +353,8 @@ def main(args: list[str] | None = None) -> int:
             },
         )
         events = EpisodeEvents(node, node.namespaces, spec.task)
-        successes, damaged = _episodes(env, agent, node.episodes, node.seed, recorder, events)
+        summaries = _Summaries(node, node.namespaces)
+        successes, damaged, ran = _episodes(env, agent, node.episodes, node.seed, recorder, events)
         if recorder is not None:
             frames = recorder.frames[:: node.frame_every]
             write_png(node.frames_png, hstack_frames(frames))
@@ -337,6 +365,14 @@ def main(args: list[str] | None = None) -> int:
         print(f"success rate {successes.mean():.2f} over {len(successes)} episodes", flush=True)
         if spec.damage_penalty > 0.0:
             print(f"damage rate {damaged.mean():.2f} over {len(damaged)} episodes", flush=True)
+            forces = summaries.peak_forces(env, ran, timeout=5.0)
+            if forces:
+                print(
+                    f"mean peak force {np.mean(forces):.2f} N over {len(forces)} episodes",
+                    flush=True,
+                )
+            if len(forces) < len(ran):
+                logger.warning(f"{len(ran) - len(forces)} episode summaries did not arrive")
         return 0
     except BaseException as error:  # exit_status re-raises what is none of its kinds
         # Bad parameters, run directory or weights, or a PNG that could not be written.

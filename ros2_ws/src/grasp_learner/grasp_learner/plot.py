@@ -8,6 +8,10 @@ drawn as dashed lines::
     ros2 run grasp_learner plot RUN_DIR [RUN_DIR ...] -o success.png [--metric test_success_rate]
     ros2 run grasp_learner plot --group demos RUN_A RUN_B --group scratch RUN_C RUN_D
         --x env_steps --reference "0.931:seed report" -o success.png   (one command line)
+
+Several ``--metric`` options draw one panel each, side by side (e.g. success and damage rate);
+a group whose runs log no value of a metric (``test_damage_rate`` of a rigid task) is left out
+of that panel.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ from __future__ import annotations
 import argparse
 import csv
 import sys
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -40,7 +45,8 @@ def read_curve(run: Path | str, metric: str = DEFAULT_METRIC) -> dict[int, float
         metric: Column to read.
 
     Returns:
-        The metric's value for every epoch logged, keyed by epoch.
+        The metric's value for every epoch logged, keyed by epoch; epochs whose cell is empty
+        (a metric the run's task does not have) are left out.
 
     Raises:
         PlotError: If the file is missing or unreadable, has no rows, or lacks the column.
@@ -60,6 +66,8 @@ def read_curve(run: Path | str, metric: str = DEFAULT_METRIC) -> dict[int, float
         raise PlotError(f"{path} has no '{missing}' column; columns: {columns}")
     curve: dict[int, float] = {}
     for line, row in enumerate(rows, start=2):
+        if row[metric] in ("", None):
+            continue
         try:
             curve[int(row["epoch"])] = float(row[metric])
         except (TypeError, ValueError):
@@ -102,7 +110,7 @@ def plot_runs(
 def plot_groups(
     groups: dict[str, list[Path | str]],
     output: Path | str,
-    metric: str = DEFAULT_METRIC,
+    metric: str | Sequence[str] = DEFAULT_METRIC,
     title: str | None = None,
     x_axis: str = "epoch",
     references: list[tuple[float, str]] = (),
@@ -113,27 +121,48 @@ def plot_groups(
         groups: Label to the runs (e.g. the seeds of one setting) it summarises; a single
             group may have the empty label. Runs are run directories or progress CSV files.
         output: PNG file to write.
-        metric: ``progress.csv`` column to plot.
+        metric: ``progress.csv`` column to plot, or several: one panel each, side by side.
         title: Figure title; by default it names the metric and the number of runs.
         x_axis: ``epoch``, or ``env_steps`` (the median over the runs of each epoch's count).
-        references: Horizontal lines to draw, as (value, label).
+        references: Horizontal lines to draw (in the first panel), as (value, label).
 
     Raises:
-        PlotError: If a run's progress log cannot be used or ``x_axis`` is unknown.
+        PlotError: If a run's progress log cannot be used, ``x_axis`` is unknown, or no run
+            has a value of a metric.
     """
     if x_axis not in X_AXES:
         raise PlotError(f"x axis must be one of {list(X_AXES)}, got '{x_axis}'")
+    metrics = [metric] if isinstance(metric, str) else list(metric)
     import matplotlib
 
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
 
-    label = metric.replace("_", " ")
-    figure, axes = plt.subplots(figsize=(6.4, 4.2), dpi=100)
+    figure, panels = plt.subplots(
+        1, len(metrics), figsize=(6.4 * len(metrics), 4.2), dpi=100, squeeze=False
+    )
     try:
-        counts = []
-        for name, runs in groups.items():
-            curves = [read_curve(run, metric) for run in runs]
+        for index, (name, axes) in enumerate(zip(metrics, panels[0], strict=True)):
+            counts = _draw_panel(axes, groups, name, x_axis, references if index == 0 else ())
+            if len(metrics) == 1:
+                axes.set_title(title or f"{name.replace('_', ' ')}: median over {counts}")
+        if len(metrics) > 1 and title:
+            figure.suptitle(title)
+        figure.tight_layout()
+        figure.savefig(output, format="png")
+    finally:
+        plt.close(figure)
+
+
+def _draw_panel(
+    axes, groups: dict[str, list[Path | str]], metric: str, x_axis: str, references
+) -> str:
+    """Draws one metric's curves of every group that has it; says how many runs were drawn."""
+    label = metric.replace("_", " ")
+    counts = []
+    for name, runs in groups.items():
+        curves = [curve for curve in (read_curve(run, metric) for run in runs) if curve]
+        if curves:
             epochs, (low, median, high) = aggregate(curves)
             x = epochs
             if x_axis == "env_steps":
@@ -151,19 +180,17 @@ def plot_groups(
                 markersize=3,
                 label=f"{prefix}median of {runs_text}, IQR shaded",
             )
-        for value, text in references:
-            axes.axhline(value, color="0.3", linestyle="--", linewidth=1, label=text or None)
-        axes.set_xlabel(X_AXES[x_axis])
-        axes.set_ylabel(label)
-        if metric.endswith("success_rate"):
-            axes.set_ylim(-0.02, 1.02)
-        axes.set_title(title or f"{label}: median over {', '.join(counts)}")
-        axes.grid(True, alpha=0.3)
-        axes.legend(loc="best", fontsize="small")
-        figure.tight_layout()
-        figure.savefig(output, format="png")
-    finally:
-        plt.close(figure)
+    if not counts:
+        raise PlotError(f"no run logs a value of '{metric}'")
+    for value, text in references:
+        axes.axhline(value, color="0.3", linestyle="--", linewidth=1, label=text or None)
+    axes.set_xlabel(X_AXES[x_axis])
+    axes.set_ylabel(label)
+    if metric.endswith("_rate"):
+        axes.set_ylim(-0.02, 1.02)
+    axes.grid(True, alpha=0.3)
+    axes.legend(loc="best", fontsize="small")
+    return ", ".join(counts)
 
 
 X_AXES = {"epoch": "epoch", "env_steps": "training env steps"}
@@ -196,7 +223,9 @@ def _parse_args(argv: list[str]) -> argparse.Namespace:
     )
     parser.add_argument("-o", "--output", required=True, help="PNG file to write")
     parser.add_argument(
-        "--metric", default=DEFAULT_METRIC, help=f"progress.csv column (default {DEFAULT_METRIC})"
+        "--metric",
+        action="append",
+        help=f"progress.csv column (default {DEFAULT_METRIC}); repeat it for a panel per metric",
     )
     parser.add_argument("--x", dest="x_axis", choices=list(X_AXES), default="epoch")
     parser.add_argument(
@@ -213,6 +242,7 @@ def _parse_args(argv: list[str]) -> argparse.Namespace:
         parser.error("--group takes a label and at least one run")
     if not options.runs and not options.group:
         parser.error("give runs, or --group LABEL RUN_DIR ...")
+    options.metric = options.metric or [DEFAULT_METRIC]
     return options
 
 
@@ -231,7 +261,7 @@ def main(args: list[str] | None = None) -> int:
     except OSError as error:
         print(f"plot: cannot write {options.output}: {error.strerror or error}", file=sys.stderr)
         return 2
-    print(f"plot: wrote {options.output} ({runs} run(s), {options.metric})")
+    print(f"plot: wrote {options.output} ({runs} run(s), {', '.join(options.metric)})")
     return 0
 
 

@@ -18,6 +18,7 @@ environment that serves another learner refuses the reset as busy (:class:`EnvBu
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -284,6 +285,24 @@ class RosVecEnv:
                     f"{self._recover_timeout:.0f} s ({remote.failed})"
                 )
             self._executor.spin_once(timeout_sec=0.1)
+
+    @property
+    def episodes(self) -> np.ndarray:
+        """(num_envs,) int: each environment's number of its current episode, as its last reset
+        answered (the ``episode`` of its ``EpisodeSummary`` once the episode ends).
+        """
+        return np.array([remote.episode for remote in self._remotes], dtype=np.int64)
+
+    def spin_until(self, condition: Callable[[], bool], timeout: float) -> bool:
+        """Serves the node's other callbacks (its own subscriptions) until ``condition()`` holds
+        or ``timeout`` seconds have passed; says whether it holds.
+        """
+        deadline = time.monotonic() + timeout
+        while not condition():
+            if time.monotonic() > deadline:
+                return False
+            self._executor.spin_once(timeout_sec=0.02)
+        return True
 
     @property
     def failed(self) -> np.ndarray:

@@ -1,0 +1,223 @@
+"""The seed report's open question (its sections 4.3 and 7): does HER work as well when the object
+is soft?
+
+Same learner, same budget, same kind of demonstrations for every arm: the best pick-and-place
+setting (preset ``pick_and_place_demos``: DDPG + HER with a behaviour-cloning loss on about 100
+demonstrations of the scripted expert, recorded with the arm's own object), 30 epochs (300k env
+steps) with 2 sim nodes, ``--seeds`` seeds each:
+
+===================  ========================================================================
+``rigid``            PickAndPlace, the rigid 4 cm cube
+``firm``             soft PickAndPlace, the ``firm`` preset (a stiff, heavy control object)
+``ripe``             soft PickAndPlace, the ``tomato`` preset (bruises above ~0.1 MPa)
+``ripe_no_tactile``  as ``ripe``, with the pad forces hidden from the networks
+                     (``ignore_observations:=pad_normal_forces``)
+===================  ========================================================================
+
+Success is at the goal and undamaged. Every run is scored on 100 held-out episodes (reset seeds
+from 12345, never a training seed): success, damage rate and the mean over episodes of each
+episode's peak pad force. It prints a table (median and interquartile range over the seeds) with
+this machine's reference speed and draws the per-epoch test success and damage rate (median +
+IQR) of every arm in one figure (``--plot``). Each arm's demonstrations and each run live in
+``--work``; a run whose directory holds its result is not run again, so the benchmark continues
+where it stopped::
+
+    ./grasp bench soft_her --work runs/soft_her --plot docs/figures/soft_her.png
+    ./grasp bench soft_her --work runs/soft_her --arms ripe ripe_no_tactile --seeds 0
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from machine import reference_line
+from short_training import ROOT, held_out, quartiles, result_groups, short_training
+
+from grasp_interface.domains import isolate
+from grasp_learner.expert import SOFT_GRIPS
+from grasp_learner.plot import plot_groups
+from grasp_learner.run_dir import MANIFEST_FILE
+
+ENVS = 2
+EPOCHS = 30
+PRESET = "pick_and_place_demos"
+RESULT_FILE = "result.json"
+
+
+@dataclass(frozen=True)
+class Arm:
+    """One arm of the experiment: the task and object its sim nodes serve, the learner's
+    parameters beyond the shared preset, and the demonstrations it learns from.
+    """
+
+    task: str
+    soft_object: str | None = None
+    learner: list[str] = field(default_factory=list)
+    demo_episodes: int = 100
+    """Expert episodes recorded; only the successful (and undamaged) ones are kept, so the
+    objects the expert handles less well need more for about 100 demonstrations."""
+
+    @property
+    def sim_params(self) -> list[str]:
+        return [] if self.soft_object is None else [f"soft_object:={self.soft_object}"]
+
+    @property
+    def demos_name(self) -> str:
+        return f"demos-{self.soft_object or 'rigid'}"
+
+
+# The expert's success over 100 seeded episodes: rigid ~1.0, firm 0.94, tomato 0.29.
+ARMS = {
+    "rigid": Arm("pick_and_place"),
+    "firm": Arm("soft_pick_and_place", "firm", demo_episodes=110),
+    "ripe": Arm("soft_pick_and_place", "tomato", demo_episodes=350),
+    "ripe_no_tactile": Arm(
+        "soft_pick_and_place",
+        "tomato",
+        ["ignore_observations:=pad_normal_forces"],
+        demo_episodes=350,
+    ),
+}
+
+
+def sim_options(arm: Arm) -> list[str]:
+    """The launcher's options for the arm's sim nodes."""
+    return [option for param in arm.sim_params for option in ("--sim-param", param)]
+
+
+def demonstrations(arm: Arm, work: Path) -> Path:
+    """The arm's demonstration bag directory, recorded on first use (shared by arms that have
+    the same object).
+    """
+    directory = work / arm.demos_name
+    bags = sorted(directory.glob("*/bags"))
+    if bags:
+        return bags[0]
+    if directory.exists():  # an interrupted recording
+        shutil.rmtree(directory)
+    directory.mkdir(parents=True)
+    grip = [] if arm.soft_object is None else [f"grip:={SOFT_GRIPS[arm.soft_object]}"]
+    command = [
+        sys.executable, str(ROOT / "scripts" / "run_local.py"), "--demonstrate",
+        "--task", arm.task, "--envs", str(ENVS), *sim_options(arm),
+        f"episodes:={arm.demo_episodes}", f"runs_dir:={directory}", *grip,
+    ]  # fmt: skip
+    log = directory / "launcher.log"
+    with log.open("w") as output:
+        status = subprocess.run(command, stdout=output, stderr=subprocess.STDOUT).returncode
+    bags = sorted(directory.glob("*/bags"))
+    if status or not bags:
+        raise RuntimeError(f"recording {arm.demos_name} failed ({status}); log {log}")
+    return bags[0]
+
+
+def run_arm(name: str, seed: int, epochs: int, work: Path) -> dict:
+    """Trains and evaluates one arm and seed, or reads the result of an earlier call."""
+    arm = ARMS[name]
+    directory = work / f"{name}-seed{seed}"
+    result_path = directory / RESULT_FILE
+    if result_path.is_file():
+        result = json.loads(result_path.read_text())
+        if result["epochs"] != epochs:
+            raise SystemExit(
+                f"{directory} was trained for {result['epochs']} epochs, not {epochs}: "
+                "give another --work"
+            )
+        return result
+    bag = demonstrations(arm, work)
+    if directory.exists():  # an interrupted run: start it again from nothing
+        shutil.rmtree(directory)
+    start = time.perf_counter()
+    last = short_training(
+        arm.task,
+        [f"preset:={PRESET}", f"demos:=[{bag}]", f"n_epochs:={epochs}", f"seed:={seed}",
+         *arm.learner],
+        directory,
+        ["--envs", str(ENVS), *sim_options(arm)],
+    )  # fmt: skip
+    (run_dir,) = [path.parent for path in directory.glob("*/config.json")]
+    manifest = json.loads((run_dir / MANIFEST_FILE).read_text())
+    scores = held_out(run_dir, arm.task, arm.sim_params)
+    result = {
+        "arm": name,
+        "seed": seed,
+        "run_dir": run_dir.name,
+        "epochs": epochs,
+        "demonstrations": sum(entry.get("successful", 0) for entry in manifest.get("demos", [])),
+        "env_steps": int(last["env_steps"]),
+        "updates": int(last["updates"]),
+        "train_wall_s": last["wall_time"],
+        "launch_wall_s": time.perf_counter() - start,
+        **{f"held_out_{key}": value for key, value in scores.items()},
+    }
+    result_path.write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+def _summary(values: list[float | None]) -> str:
+    present = [value for value in values if value is not None]
+    if not present:
+        return "n/a"
+    low, median, high = quartiles(present)
+    return f"{median:.2f} [{low:.2f}, {high:.2f}]"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--work", type=Path, default=Path("runs/soft_her"), help="runs go here")
+    parser.add_argument("--arms", nargs="+", choices=list(ARMS), default=list(ARMS))
+    parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
+    parser.add_argument("--epochs", type=int, default=EPOCHS, help=f"per run (default {EPOCHS})")
+    parser.add_argument("--plot", type=Path, help="PNG of the curves (median + IQR per arm)")
+    options = parser.parse_args(argv)
+    domain, _lease = isolate()  # a ROS domain of its own, held until the benchmark ends
+    print(f"ROS domain {domain}")
+    print(reference_line())
+    print(f"{options.epochs} epoch(s) of {PRESET} per run, {ENVS} sim nodes")
+    results: dict[str, list[dict]] = {}
+    for name in options.arms:
+        for seed in options.seeds:
+            result = run_arm(name, seed, options.epochs, options.work)
+            results.setdefault(name, []).append(result)
+            force = result.get("held_out_mean_peak_force")
+            print(
+                f"  {name:15s} seed {seed}: held-out success {result['held_out_success']:.2f}, "
+                f"damage rate {result.get('held_out_damage_rate', 0.0):.2f}, mean peak force "
+                f"{'n/a' if force is None else f'{force:.1f} N'}, "
+                f"{result['train_wall_s'] / 60:.1f} min",
+                flush=True,
+            )
+    print(
+        "\n| arm | seeds | held-out success, median [IQR] | damage rate | mean peak force (N) | "
+        "demonstrations | wall-clock (min, median) |\n|---|---|---|---|---|---|---|"
+    )
+    for name, runs in results.items():
+        minutes = statistics.median(run["train_wall_s"] / 60 for run in runs)
+        print(
+            f"| {name} | {len(runs)} | {_summary([run['held_out_success'] for run in runs])} | "
+            f"{_summary([run.get('held_out_damage_rate') for run in runs])} | "
+            f"{_summary([run.get('held_out_mean_peak_force') for run in runs])} | "
+            f"{', '.join(str(run['demonstrations']) for run in runs)} | {minutes:.1f} |"
+        )
+    if options.plot is not None:
+        plot_groups(
+            result_groups(options.work, results),
+            options.plot,
+            ["test_success_rate", "test_damage_rate"],
+            title=f"Rigid vs soft PickAndPlace, {PRESET}: per-epoch tests (10 episodes)",
+            x_axis="env_steps",
+        )
+        print(f"wrote {options.plot}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
