@@ -28,6 +28,7 @@ import numpy as np
 import psutil
 import rclpy
 from ament_index_python.packages import get_package_prefix
+from machine import reference_line
 
 from grasp_interface.domains import isolate
 from grasp_learner.ros_env import EnvProtocolError, RosVecEnv
@@ -83,6 +84,7 @@ def main() -> int:
     work = options.work or Path(tempfile.mkdtemp(prefix="bench_soak-"))
     work.mkdir(parents=True, exist_ok=True)
     print(f"ROS domain {domain}; logs in {work}", flush=True)
+    print(reference_line(), flush=True)
 
     sim = Path(get_package_prefix("grasp_sim")) / "lib" / "grasp_sim" / "sim_node"
     free_log = (work / "free_sim.log").open("wb")

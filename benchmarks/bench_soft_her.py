@@ -98,7 +98,7 @@ def demonstrations(arm: Arm, work: Path) -> Path:
     the same object).
     """
     directory = work / arm.demos_name
-    bags = sorted(directory.glob("*/bags"))
+    bags = sorted(path for path in directory.glob("*/bags/*") if path.is_dir())
     if bags:
         return bags[0]
     if directory.exists():  # an interrupted recording
@@ -113,7 +113,7 @@ def demonstrations(arm: Arm, work: Path) -> Path:
     log = directory / "launcher.log"
     with log.open("w") as output:
         status = subprocess.run(command, stdout=output, stderr=subprocess.STDOUT).returncode
-    bags = sorted(directory.glob("*/bags"))
+    bags = sorted(path for path in directory.glob("*/bags/*") if path.is_dir())
     if status or not bags:
         raise RuntimeError(f"recording {arm.demos_name} failed ({status}); log {log}")
     return bags[0]

@@ -59,6 +59,8 @@ def test_ctrl_c_stops_both_processes(ros_domain, tmp_path):
     assert not alive
     out = (tmp_path / "out.log").read_text()
     assert "interrupted; stopping" in out and "[sim]: stopping" in out
+    # An interrupted learner still says what crossed DDS and what failures cost.
+    assert re.search(r"\d+ commands sent, \d+ observations received; 0 environment", out), out
 
 
 def test_two_runs_on_one_machine_each_get_a_domain_of_their_own(monkeypatch, tmp_path):

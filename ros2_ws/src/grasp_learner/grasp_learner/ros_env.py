@@ -8,7 +8,10 @@ and their observations reach the policy as one batch. An environment that stops 
 raises :class:`EnvUnavailableError` after a timeout instead of hanging, or, with a
 ``recover_timeout``, costs one episode: its episode is marked failed (:attr:`RosVecEnv.failed`,
 for the caller to drop) while the others step on, and the next reset waits for it to come back
-under its namespace (restarted, or answering again after a hang) before resetting it.
+under its namespace (restarted, or answering again after a hang) before resetting it. An
+environment that ends its episode early (a physics failure: ``terminated`` or ``truncated``
+before the step limit) is not stepped again until the next reset and repeats its last answer,
+as :class:`grasp_learner.vec_env.InProcessVecEnv` does.
 
 Each environment serves one controller at a time (:mod:`grasp_interface.session`): the first
 reset opens a session, every command carries its token, and :meth:`RosVecEnv.close` ends it. An
@@ -66,6 +69,9 @@ class _Remote:
     of another episode (a hung node's late reply) is not this episode's."""
     failed: str = ""
     """Why the current episode was lost; empty while the environment answers."""
+    over: bool = False
+    """The environment ended the current episode (its step limit, or early: a physics failure);
+    it is not stepped again until the next reset."""
     last: GoalObservation | None = None
     """The latest answer, which stands in for a failed environment's until its next reset."""
 
@@ -107,6 +113,9 @@ class RosVecEnv:
         self._recover_timeout = recover_timeout
         self.failures = 0
         """Environment failures so far (each cost the episode it happened in)."""
+        self.physics_failures = 0
+        """Episodes an environment ended early with a physics failure (an object thrown out of
+        the workspace, a non-finite state)."""
         self._remotes = [self._connect_endpoints(ns) for ns in namespaces]
         self.num_envs = len(self._remotes)
         self.commands_sent = 0
@@ -239,6 +248,7 @@ class RosVecEnv:
             if remote.failed:
                 self._node.get_logger().info(f"{self._describe(remote)} is back")
                 remote.failed = ""
+            remote.over = False
             remote.last = answer
         return self._batch(answers)
 
@@ -320,7 +330,7 @@ class RosVecEnv:
                 f"got {actions.shape}"
             )
         for remote, action in zip(self._remotes, actions, strict=False):
-            if remote.failed:
+            if remote.failed or remote.over:
                 continue
             remote.seq += 1
             remote.expected_seq = remote.seq
@@ -336,11 +346,12 @@ class RosVecEnv:
             remote.command_pub.publish(command)
         answers = []
         for remote in self._remotes:
-            if not remote.failed:
+            if not (remote.failed or remote.over):
                 self.commands_sent += 1
                 try:
                     remote.last = self._await_answer(remote)
                     self.observations_received += 1
+                    self._note_end(remote)
                 except EnvUnavailableError as error:
                     if not self._recover_timeout:
                         raise
@@ -349,6 +360,20 @@ class RosVecEnv:
         rewards = np.array([a.reward for a in answers], dtype=np.float64)
         successes = np.array([a.is_success for a in answers], dtype=bool)
         return self._batch(answers), rewards, successes
+
+    def _note_end(self, remote: _Remote) -> None:
+        """Marks an environment whose answer ended its episode; says why when it ended early."""
+        answer = remote.last
+        if not (answer.terminated or answer.truncated):
+            return
+        remote.over = True
+        if answer.status == GoalObservation.STATUS_PHYSICS_ERROR:
+            self.physics_failures += 1
+            self._node.get_logger().warning(
+                f"{self._describe(remote)} ended episode {answer.episode}: "
+                f"{answer.status_message}; its last observation stands for the remaining steps "
+                "until the next reset"
+            )
 
     def _fail(self, remote: _Remote, reason: str) -> None:
         """Gives up the current episode of one environment; the others step on."""

@@ -494,11 +494,6 @@ def main(args: list[str] | None = None) -> int:
             f"done: test success {final:.2f} after {len(history)} epoch(s), {verdict}; "
             f"run saved in {run_dir}"
         )
-        logger.info(
-            f"{env.commands_sent} commands sent, {env.observations_received} observations "
-            f"received; {env.failures} environment failure(s), {trainer.dropped_episodes} "
-            "episode(s) dropped"
-        )
         return 0
     except BaseException as error:  # exit_status re-raises what is none of its kinds
         return exit_status(
@@ -510,6 +505,13 @@ def main(args: list[str] | None = None) -> int:
         )
     finally:
         if env is not None:
+            # Also when stopped or failed: what crossed DDS, and what the run lost to failures.
+            dropped = trainer.dropped_episodes if trainer is not None else 0
+            node.get_logger().info(
+                f"{env.commands_sent} commands sent, {env.observations_received} observations "
+                f"received; {env.failures} environment failure(s), {dropped} episode(s) "
+                f"dropped, {env.physics_failures} ended early by a physics failure"
+            )
             env.close()
         if parallel is not None:
             parallel.close()
