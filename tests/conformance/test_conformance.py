@@ -156,6 +156,7 @@ class Robot:
 
     def gripper(self, client: ActionClient, goal):
         assert client.wait_for_server(timeout_sec=10.0)
+        goal.session = goal.session or self.session
         future = client.send_goal_async(goal)
         rclpy.spin_until_future_complete(self.node, future, timeout_sec=10.0)
         handle = future.result()
@@ -438,6 +439,11 @@ def test_it_serves_one_controller_at_a_time(robot):
     robot.spin_for(0.5)
     assert not [o for o in robot.observations if o.command_seq >= robot.seq - 1]
     np.testing.assert_allclose(robot.ee(), start, atol=TOLERANCE)
+    # Nor are another session's gripper requests: refused, and the fingers stay.
+    width = sum(robot.joint_states[-1].position[7:9])
+    assert robot.gripper(robot.move, Move.Goal(width=0.0, speed=0.1, session=holder + 1)) is None
+    robot.spin_for(0.3)
+    assert abs(sum(robot.joint_states[-1].position[7:9]) - width) < 0.002
     # Released, the robot serves the next controller at once, with a new token.
     release = Reset.Request(session=holder, release=True, client="/conformance")
     assert robot.call(robot.reset_client, release).success

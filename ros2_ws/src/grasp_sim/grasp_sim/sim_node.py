@@ -31,7 +31,7 @@ import time
 import numpy as np
 import rclpy
 from geometry_msgs.msg import PoseStamped
-from rclpy.action import ActionServer
+from rclpy.action import ActionServer, GoalResponse
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
@@ -160,7 +160,9 @@ class SimNode(Node):
             (contract.GRIPPER_MOVE, self._on_gripper_move),
             (contract.GRIPPER_GRASP, self._on_gripper_grasp),
         ):
-            ActionServer(self, action.type, action.name, callback)
+            ActionServer(
+                self, action.type, action.name, callback, goal_callback=self._on_gripper_goal
+            )
         if self._mode == "free_running":
             self.create_timer(spec.control_dt, self._on_tick)
         self._publish_sensors(self.get_clock().now().to_msg(), step=0)
@@ -453,6 +455,15 @@ class SimNode(Node):
             )
 
     # -- gripper actions ------------------------------------------------------------------------
+
+    def _on_gripper_goal(self, goal) -> GoalResponse:
+        """Accepts the gripper requests of the active session only, as commands are."""
+        foreign = self.sessions.admit(int(goal.session))
+        if foreign is None:
+            return GoalResponse.ACCEPT
+        self.commands_rejected += 1
+        self.get_logger().error(f"rejected a gripper request: {foreign}", throttle_duration_sec=1.0)
+        return GoalResponse.REJECT
 
     def _on_gripper_move(self, goal_handle):
         request = goal_handle.request
