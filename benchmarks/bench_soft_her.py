@@ -151,7 +151,9 @@ def run_arm(name: str, seed: int, epochs: int, work: Path) -> dict:
         "seed": seed,
         "run_dir": run_dir.name,
         "epochs": epochs,
-        "demonstrations": sum(entry.get("successful", 0) for entry in manifest.get("demos", [])),
+        "demonstrations": sum(
+            entry.get("successful", 0) for entry in manifest.get("demonstrations", [])
+        ),
         "env_steps": int(last["env_steps"]),
         "updates": int(last["updates"]),
         "train_wall_s": last["wall_time"],

@@ -164,6 +164,10 @@ def test_plot_draws_a_panel_per_metric_and_leaves_out_groups_without_one(tmp_pat
     assert "test_success_rate, test_damage_rate" in capsys.readouterr().out
     (width, height), (wide, high) = _png_size(single), _png_size(double)
     assert high == height and wide == 2 * width
+    # So is a log written before the metric existed, without the column at all.
+    _write_progress(tmp_path / "old", [0.5, 0.7])
+    old = ["--group", "old", str(tmp_path / "old"), "--metric", "test_damage_rate"]
+    assert plot.main([*argv, str(double), *old, "--metric", "test_success_rate"]) == 0
     # A metric no run logs a value of is an error, not an empty panel.
     assert plot.main([str(rigid), "-o", str(single), "--metric", "test_damage_rate"]) == 2
     assert "no run logs a value of 'test_damage_rate'" in capsys.readouterr().err

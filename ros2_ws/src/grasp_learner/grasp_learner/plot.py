@@ -37,12 +37,16 @@ def _progress_path(run: Path) -> Path:
     return run if run.is_file() or run.suffix == ".csv" else run / PROGRESS_FILE
 
 
-def read_curve(run: Path | str, metric: str = DEFAULT_METRIC) -> dict[int, float]:
+def read_curve(
+    run: Path | str, metric: str = DEFAULT_METRIC, missing_ok: bool = False
+) -> dict[int, float]:
     """Reads one run's metric per epoch.
 
     Args:
         run: A run directory (holding ``progress.csv``) or the CSV file itself.
         metric: Column to read.
+        missing_ok: Return no values, rather than raise, if the log has no such column (a
+            log written before the metric existed).
 
     Returns:
         The metric's value for every epoch logged, keyed by epoch; epochs whose cell is empty
@@ -61,6 +65,8 @@ def read_curve(run: Path | str, metric: str = DEFAULT_METRIC) -> dict[int, float
         raise PlotError(f"cannot read {path}: {error.strerror or error}") from None
     if not rows:
         raise PlotError(f"{path} has no epochs logged")
+    if missing_ok and "epoch" in columns and metric not in columns:
+        return {}
     if "epoch" not in columns or metric not in columns:
         missing = metric if "epoch" in columns else "epoch"
         raise PlotError(f"{path} has no '{missing}' column; columns: {columns}")
@@ -160,8 +166,9 @@ def _draw_panel(
     """Draws one metric's curves of every group that has it; says how many runs were drawn."""
     label = metric.replace("_", " ")
     counts = []
-    for name, runs in groups.items():
-        curves = [curve for curve in (read_curve(run, metric) for run in runs) if curve]
+    for index, (name, runs) in enumerate(groups.items()):
+        color = f"C{index}"  # a group keeps its colour in every panel
+        curves = [c for c in (read_curve(run, metric, missing_ok=True) for run in runs) if c]
         if curves:
             epochs, (low, median, high) = aggregate(curves)
             x = epochs
@@ -172,15 +179,19 @@ def _draw_panel(
             runs_text = f"{len(curves)} run" + ("s" if len(curves) != 1 else "")
             counts.append(runs_text)
             prefix = f"{name}: " if name else ""
-            axes.fill_between(x, low, high, alpha=0.25, linewidth=0)
+            axes.fill_between(x, low, high, alpha=0.25, linewidth=0, color=color)
             axes.plot(
                 x,
                 median,
+                color=color,
                 marker="o" if len(x) < 20 else None,
                 markersize=3,
                 label=f"{prefix}median of {runs_text}, IQR shaded",
             )
     if not counts:
+        for runs in groups.values():
+            for run in runs:
+                read_curve(run, metric)  # says what the first log without it lacks
         raise PlotError(f"no run logs a value of '{metric}'")
     for value, text in references:
         axes.axhline(value, color="0.3", linestyle="--", linewidth=1, label=text or None)
