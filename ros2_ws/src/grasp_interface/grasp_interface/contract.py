@@ -129,8 +129,8 @@ class Endpoint:
 
 COMMAND = Endpoint(
     "command", "topic", ArmCommand, LEARNER, CONTROL_QOS,
-    "one control step: a normalised action or absolute joint targets, with a sequence number "
-    "and the session token",
+    "one control step: a normalised action or absolute joint targets, with a sequence number, "
+    "the session token and the episode",
     recorded=True, subscribers=ENVIRONMENT,
 )  # fmt: skip
 OBSERVATION = Endpoint(
