@@ -18,6 +18,8 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.service import Service
 from rclpy.subscription import Subscription
 
+from grasp_interface.process import raise_deferred_interrupt
+
 
 class SubscriptionWaiter:
     """Waits until any of ``subscriptions`` has a message, or one of ``services`` a request.
@@ -47,7 +49,12 @@ class SubscriptionWaiter:
 
         With ``poll_s`` > 0 it first polls without blocking for that long: when the answer is
         due within a millisecond or so, this saves waking a sleeping thread.
+
+        Raises:
+            KeyboardInterrupt: If a stop signal arrived inside a finalizer since the last wait
+                (see :func:`grasp_interface.process.raise_deferred_interrupt`).
         """
+        raise_deferred_interrupt()
         if poll_s > 0.0:
             deadline = time.perf_counter() + poll_s
             while time.perf_counter() < deadline:

@@ -30,6 +30,7 @@ from rclpy.node import Node
 
 from grasp_interface import contract, messages
 from grasp_interface.lockstep import SubscriptionWaiter
+from grasp_interface.process import raise_deferred_interrupt
 from grasp_interface.rewards import DAMAGED
 from grasp_interface.spec import TaskSpec
 from grasp_msgs.msg import ArmCommand, GoalObservation
@@ -154,6 +155,13 @@ class RosVecEnv:
         name = remote.namespace or self._node.get_namespace()
         return f"environment '{name}' (ROS_DOMAIN_ID and namespace must match its sim node)"
 
+    def _spin(self, timeout: float) -> None:
+        """Serve the node's callbacks for up to ``timeout`` seconds, in a loop that waits on the
+        environments: a stop signal that arrived inside a finalizer is raised here.
+        """
+        raise_deferred_interrupt()
+        self._executor.spin_once(timeout_sec=timeout)
+
     def _wait_for_services(self, timeout: float) -> None:
         deadline = time.monotonic() + timeout
         for remote in self._remotes:
@@ -164,7 +172,7 @@ class RosVecEnv:
                             f"no answer from {self._describe(remote)}: service "
                             f"'{client.srv_name}' not available after {timeout:.0f} s"
                         )
-                    self._executor.spin_once(timeout_sec=0.05)
+                    self._spin(0.05)
         # Services are up; make sure the command and observation topics are matched too, so
         # that the first command is not published before the sim subscribes to it.
         for remote in self._remotes:
@@ -177,7 +185,7 @@ class RosVecEnv:
                         f"{self._describe(remote)}: command/observation topics not matched "
                         f"after {timeout:.0f} s"
                     )
-                self._executor.spin_once(timeout_sec=0.05)
+                self._spin(0.05)
 
     def _wait_future(self, remote: _Remote, client, future):
         """Spin until a service call completes, or fail after the step timeout."""
@@ -189,7 +197,7 @@ class RosVecEnv:
                     f"{self._describe(remote)} did not answer '{client.srv_name}' within "
                     f"{self._step_timeout:.0f} s"
                 )
-            self._executor.spin_once(timeout_sec=0.05)
+            self._spin(0.05)
         return future.result()
 
     def _fetch_spec(self) -> TaskSpec:
@@ -294,7 +302,7 @@ class RosVecEnv:
                     f"{self._describe(remote)} did not come back within "
                     f"{self._recover_timeout:.0f} s ({remote.failed})"
                 )
-            self._executor.spin_once(timeout_sec=0.1)
+            self._spin(0.1)
 
     @property
     def episodes(self) -> np.ndarray:
@@ -311,7 +319,7 @@ class RosVecEnv:
         while not condition():
             if time.monotonic() > deadline:
                 return False
-            self._executor.spin_once(timeout_sec=0.02)
+            self._spin(0.02)
         return True
 
     @property

@@ -47,7 +47,7 @@ from grasp_interface.backend import (
 )
 from grasp_interface.lockstep import SubscriptionWaiter
 from grasp_interface.params import declare_parameters
-from grasp_interface.process import init_ros
+from grasp_interface.process import init_ros, raise_deferred_interrupt
 from grasp_interface.session import SessionGate
 from grasp_msgs.action import Grasp, Move
 from grasp_msgs.msg import (
@@ -180,6 +180,7 @@ class SimNode(Node):
         """Serve until shutdown. In lockstep, commands skip the executor (see lockstep.py)."""
         if not self.lockstep:
             while rclpy.ok():
+                raise_deferred_interrupt()
                 executor.spin_once(timeout_sec=0.1)
             return
         waiter = SubscriptionWaiter(
