@@ -57,6 +57,9 @@ def short_training(
     return {key: float(value) for key, value in last.items() if value != ""}
 
 
+HELD_OUT_FILE = "held_out.txt"
+"""What :func:`held_out` leaves in the run directory: the commands it ran and the scores printed."""
+
 HELD_OUT_SEED = 12345
 """First seed of the held-out test episodes: training runs draw their episodes from their own
 seed's stream (seeds 0, 1, 2, ...), never from this one's."""
@@ -81,6 +84,9 @@ def held_out(
     The same as ``ros2 run grasp_learner evaluate RUN_DIR --ros-args -p episodes:=100 -p
     seed:=12345`` against ``ros2 run grasp_sim sim_node --ros-args -p task:=TASK`` (and
     ``sim_params``, ``name:=value`` each, e.g. ``soft_object:=tomato``).
+
+    The commands and the scores they printed are kept in the run directory's ``held_out.txt``,
+    to travel with the run's other files.
 
     Returns:
         ``success`` (rate), and where the object can be damaged ``damage_rate`` and
@@ -116,6 +122,14 @@ def held_out(
         raise RuntimeError(
             f"evaluate {run_dir} failed ({result.returncode}): {result.stderr[-500:]}"
         )
+    shown = _shown_path(run_dir)
+    scored = re.compile(r" over \d+ episodes$")
+    summary = [line for line in result.stdout.splitlines() if scored.search(line)]
+    (run_dir / HELD_OUT_FILE).write_text(
+        f"$ ros2 run grasp_sim sim_node --ros-args {' '.join(params)} &\n"
+        f"$ ros2 run grasp_learner evaluate {shown} --ros-args -p episodes:={episodes} "
+        f"-p seed:={seed}\n" + "".join(f"{line}\n" for line in summary)
+    )
     scores = {"success": float(match.group(1))}
     for key, pattern in (
         ("damage_rate", r"damage rate ([0-9.]+) over"),
@@ -125,6 +139,14 @@ def held_out(
         if found:
             scores[key] = float(found.group(1))
     return scores
+
+
+def _shown_path(path: Path) -> Path:
+    """``path`` as a command run from the current directory would name it: relative where it can."""
+    try:
+        return path.resolve().relative_to(Path.cwd().resolve())
+    except ValueError:
+        return path
 
 
 def quartiles(values: list[float]) -> tuple[float, float, float]:
