@@ -517,8 +517,10 @@ def test_soft_objects_report_damage_with_every_observation(soft_robot):
     robot.damage.clear()
     robot.observations.clear()
     robot.stream([0.0, 0.0, 0.0, 0.0], seconds=0.6)
-    robot.spin_for(0.2)
     stepped = {(o.episode, o.step): o.damaged for o in robot.observations if o.step > 0}
+    # The damage topic has no ordering with the observation topic: the last observations'
+    # reports may still be on their way.
+    robot.spin_for(0.5)
     reports = {(d.episode, d.step): d for d in robot.damage}
     assert len(stepped) >= 10 and set(stepped) <= set(reports)
     for key, damaged in stepped.items():
