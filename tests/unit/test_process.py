@@ -1,7 +1,8 @@
-"""Stop signals: a Ctrl-C that lands inside a finalizer still stops the node at its next wait.
+"""Stop signals: a Ctrl-C stops the node even where its exception is lost.
 
-Python drops an exception raised in ``__del__``; rclpy's futures have one and are freed on every
-service call, so without the deferral a Ctrl-C could be lost and the node would run on.
+Python drops an exception raised in ``__del__`` (rclpy's futures have one and are freed on every
+service call), and code that catches too much drops it silently; the stop stays pending, and
+every wait raises it, until the node has handled it.
 """
 
 from __future__ import annotations
@@ -16,12 +17,12 @@ from grasp_interface import process
 
 @pytest.fixture
 def stop_handler():
-    """The nodes' SIGINT handler, installed for the test only, with nothing deferred."""
+    """The nodes' SIGINT handler, installed for the test only, with nothing pending."""
     previous = signal.signal(signal.SIGINT, process._interrupt)
-    process._deferred_interrupt = False
+    process.interrupt_handled()
     yield
     signal.signal(signal.SIGINT, previous)
-    process._deferred_interrupt = False
+    process.interrupt_handled()
 
 
 class _SignalsItselfWhenFreed:
@@ -34,15 +35,30 @@ def test_a_sigint_inside_a_finalizer_is_raised_at_the_next_wait(stop_handler):
     finalized = _SignalsItselfWhenFreed()
     del finalized  # raising here would be lost ("Exception ignored in ...")
     with pytest.raises(KeyboardInterrupt):
-        process.raise_deferred_interrupt()
-    process.raise_deferred_interrupt()  # raised once: nothing is left deferred
+        process.raise_pending_interrupt()
 
 
 def test_a_sigint_elsewhere_raises_where_it_lands(stop_handler):
     with pytest.raises(KeyboardInterrupt):
         os.kill(os.getpid(), signal.SIGINT)
         sum(range(1000))
-    process.raise_deferred_interrupt()  # nothing was deferred
+
+
+def test_a_swallowed_sigint_is_raised_at_every_wait_until_handled(stop_handler):
+    try:
+        os.kill(os.getpid(), signal.SIGINT)
+        sum(range(1000))
+    except BaseException:  # as a library that catches too much would
+        pass
+    for _ in range(2):
+        with pytest.raises(KeyboardInterrupt):
+            process.raise_pending_interrupt()
+    process.interrupt_handled()
+    process.raise_pending_interrupt()  # the node's shutdown may wait again
+
+
+def test_without_a_signal_nothing_is_pending(stop_handler):
+    process.raise_pending_interrupt()
 
 
 def test_the_lockstep_wait_raises_a_deferred_interrupt(rclpy_node, stop_handler):

@@ -18,7 +18,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.service import Service
 from rclpy.subscription import Subscription
 
-from grasp_interface.process import raise_deferred_interrupt
+from grasp_interface.process import raise_pending_interrupt
 
 
 class SubscriptionWaiter:
@@ -51,10 +51,10 @@ class SubscriptionWaiter:
         due within a millisecond or so, this saves waking a sleeping thread.
 
         Raises:
-            KeyboardInterrupt: If a stop signal arrived inside a finalizer since the last wait
-                (see :func:`grasp_interface.process.raise_deferred_interrupt`).
+            KeyboardInterrupt: If a stop signal arrived that the node has not handled yet
+                (see :func:`grasp_interface.process.raise_pending_interrupt`).
         """
-        raise_deferred_interrupt()
+        raise_pending_interrupt()
         if poll_s > 0.0:
             deadline = time.perf_counter() + poll_s
             while time.perf_counter() < deadline:

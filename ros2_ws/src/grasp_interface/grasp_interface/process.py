@@ -8,37 +8,45 @@ from types import FrameType
 import rclpy
 from rclpy.signals import SignalHandlerOptions
 
-_deferred_interrupt = False
+_pending_interrupt = False
 
 
 def _interrupt(signum: int, frame: FrameType | None) -> None:
-    """Raise ``KeyboardInterrupt`` where the signal lands, unless that is inside a ``__del__``.
+    """Raise ``KeyboardInterrupt`` where the signal lands, unless that is inside a ``__del__``;
+    either way the stop stays pending until the node's handler has taken it.
 
     Python runs a signal handler at whatever bytecode the main thread is at, finalizers
     included, and drops an exception raised in a ``__del__`` (it prints "Exception ignored
     in"). rclpy's futures and tasks have one and are freed on every service call, so a Ctrl-C
-    landing there would leave a node running. It is kept for the next wait instead
-    (:func:`raise_deferred_interrupt`).
+    landing there is not raised at all but left for the next wait. Code that catches more than
+    it should (a library's ``except BaseException`` around an optional import, a ``finally``
+    that returns) can swallow the exception too, and silently: so until the node reports the
+    stop (:func:`interrupt_handled`), every wait raises it again
+    (:func:`raise_pending_interrupt`).
     """
-    global _deferred_interrupt
+    global _pending_interrupt
+    _pending_interrupt = True
     caller = frame
     while caller is not None:
         if caller.f_code.co_name == "__del__":
-            _deferred_interrupt = True
             return
         caller = caller.f_back
     raise KeyboardInterrupt
 
 
-def raise_deferred_interrupt() -> None:
-    """Raise the ``KeyboardInterrupt`` of a stop signal that arrived inside a finalizer.
+def raise_pending_interrupt() -> None:
+    """Raise ``KeyboardInterrupt`` if a stop signal arrived that the node has not handled yet.
 
     Called by the loops that wait on DDS, between waits.
     """
-    global _deferred_interrupt
-    if _deferred_interrupt:
-        _deferred_interrupt = False
+    if _pending_interrupt:
         raise KeyboardInterrupt
+
+
+def interrupt_handled() -> None:
+    """Called where a node takes its ``KeyboardInterrupt``: its shutdown may wait on DDS."""
+    global _pending_interrupt
+    _pending_interrupt = False
 
 
 def init_ros(args: list[str] | None) -> None:

@@ -12,6 +12,7 @@ import sys
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from grasp_interface.process import interrupt_handled
 from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError
 
 ENV_FAILED = 1
@@ -59,6 +60,7 @@ def exit_status(
         print(f"{program}: {error}", file=sys.stderr)  # one line, no traceback
         return BAD_INPUT
     if isinstance(error, (KeyboardInterrupt, ExternalShutdownException)):
+        interrupt_handled()
         if node is not None:
             node.get_logger().info("interrupted; stopping")
         return INTERRUPTED

@@ -30,7 +30,7 @@ from rclpy.node import Node
 
 from grasp_interface import contract, messages
 from grasp_interface.lockstep import SubscriptionWaiter
-from grasp_interface.process import raise_deferred_interrupt
+from grasp_interface.process import raise_pending_interrupt
 from grasp_interface.rewards import DAMAGED
 from grasp_interface.spec import TaskSpec
 from grasp_msgs.msg import ArmCommand, GoalObservation
@@ -157,9 +157,9 @@ class RosVecEnv:
 
     def _spin(self, timeout: float) -> None:
         """Serve the node's callbacks for up to ``timeout`` seconds, in a loop that waits on the
-        environments: a stop signal that arrived inside a finalizer is raised here.
+        environments: a stop signal not handled yet (see grasp_interface.process) is raised here.
         """
-        raise_deferred_interrupt()
+        raise_pending_interrupt()
         self._executor.spin_once(timeout_sec=timeout)
 
     def _wait_for_services(self, timeout: float) -> None:

@@ -47,7 +47,7 @@ from grasp_interface.backend import (
 )
 from grasp_interface.lockstep import SubscriptionWaiter
 from grasp_interface.params import declare_parameters
-from grasp_interface.process import init_ros, raise_deferred_interrupt
+from grasp_interface.process import init_ros, interrupt_handled, raise_pending_interrupt
 from grasp_interface.session import SessionGate
 from grasp_msgs.action import Grasp, Move
 from grasp_msgs.msg import (
@@ -180,7 +180,7 @@ class SimNode(Node):
         """Serve until shutdown. In lockstep, commands skip the executor (see lockstep.py)."""
         if not self.lockstep:
             while rclpy.ok():
-                raise_deferred_interrupt()
+                raise_pending_interrupt()
                 executor.spin_once(timeout_sec=0.1)
             return
         waiter = SubscriptionWaiter(
@@ -655,7 +655,7 @@ def main(args: list[str] | None = None) -> int:
         executor.add_node(node)
         node.serve(executor)
     except (KeyboardInterrupt, ExternalShutdownException):
-        pass
+        interrupt_handled()
     except (ValueError, ParameterException) as error:  # bad parameters: say so in one line
         print(f"sim_node: {error}", file=sys.stderr)
         return 2

@@ -646,7 +646,7 @@ def run(arguments: argparse.Namespace, warn: Warn | None = None) -> int:
     """
     import rclpy
 
-    from grasp_interface.process import init_ros
+    from grasp_interface.process import init_ros, interrupt_handled
 
     warn = warn or print_warning
     try:
@@ -707,6 +707,7 @@ def run(arguments: argparse.Namespace, warn: Warn | None = None) -> int:
         print(f"played {published} messages", flush=True)
         return 0
     except KeyboardInterrupt:
+        interrupt_handled()
         print(f"stopped after {published} messages", flush=True)
         return 0
     except BagError as error:
