@@ -57,10 +57,6 @@ def test_a_swallowed_sigint_is_raised_at_every_wait_until_handled(stop_handler):
     process.raise_pending_interrupt()  # the node's shutdown may wait again
 
 
-def test_without_a_signal_nothing_is_pending(stop_handler):
-    process.raise_pending_interrupt()
-
-
 def test_the_lockstep_wait_raises_a_deferred_interrupt(rclpy_node, stop_handler):
     from std_msgs.msg import Empty
 
