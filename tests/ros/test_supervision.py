@@ -12,8 +12,11 @@ from pathlib import Path
 
 import psutil
 import pytest
+from rclpy.executors import SingleThreadedExecutor
 
 from grasp_bag import read_episodes
+from grasp_interface import contract
+from grasp_msgs.msg import GoalObservation
 from tests.conftest import ROOT
 
 pytestmark = pytest.mark.ros
@@ -59,6 +62,48 @@ def _wait_for(launcher: subprocess.Popen, log: Path, text: str, timeout: float =
         time.sleep(0.1)
 
 
+def _freeze_mid_episode(
+    rclpy_node, launcher: subprocess.Popen, log: Path, namespace: str
+) -> psutil.Process:
+    """Stops (SIGSTOP) the sim node in ``namespace`` at a moment when it owes the learner a step
+    of an episode, after the first epoch, and returns it stopped.
+
+    A node that stops between episodes only delays the next reset (the learner waits for it, as
+    it should) and loses nothing, so the test must not depend on where a signal lands: the frozen
+    node's last observation says whether an episode is under way; if not, it runs on briefly and
+    is frozen again.
+    """
+    observations: list[GoalObservation] = []
+    rclpy_node.create_subscription(
+        GoalObservation,
+        f"/{namespace}/{contract.OBSERVATION.name}",
+        observations.append,
+        contract.OBSERVATION.qos,
+    )
+    executor = SingleThreadedExecutor()
+    executor.add_node(rclpy_node)
+
+    def drain(seconds: float) -> None:
+        deadline = time.monotonic() + seconds
+        while time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.02)
+
+    deadline = time.monotonic() + 120.0
+    while "epoch   1 |" not in log.read_text(errors="replace"):
+        assert launcher.poll() is None and time.monotonic() < deadline, log.read_text()
+        drain(0.1)
+    sim = _sim_of(launcher, namespace)
+    for _ in range(50):
+        sim.send_signal(signal.SIGSTOP)
+        drain(0.3)  # what the node sent before it stopped arrives; nothing after
+        last = observations[-1] if observations else None
+        if last is not None and not (last.terminated or last.truncated):
+            return sim
+        sim.send_signal(signal.SIGCONT)
+        drain(0.15)
+    raise AssertionError(f"/{namespace} was never caught inside an episode\n{log.read_text()}")
+
+
 def _check_the_run(tmp_path: Path, out: str) -> None:
     """The run finished its epochs; every stored episode is whole and the counts add up."""
     (run_dir,) = [path.parent for path in tmp_path.glob("*/config.json")]
@@ -76,11 +121,10 @@ def _check_the_run(tmp_path: Path, out: str) -> None:
     assert "episode(s) dropped" in out and "0 episode(s) dropped" not in out, out
 
 
-def test_a_killed_sim_node_is_restarted_and_costs_one_episode(ros_domain, tmp_path):
+def test_a_killed_sim_node_is_restarted_and_costs_one_episode(rclpy_node, tmp_path):
     launcher = _launch(tmp_path)
     log = tmp_path / "out.log"
-    _wait_for(launcher, log, "epoch   1 |")
-    _sim_of(launcher, "env0").kill()
+    _freeze_mid_episode(rclpy_node, launcher, log, "env0").kill()
     assert launcher.wait(timeout=300) == 0, log.read_text()
     out = log.read_text()
     assert "sim node /env0 exited with status -9; restarting it in 1 s (1 of 5)" in out, out
@@ -90,12 +134,10 @@ def test_a_killed_sim_node_is_restarted_and_costs_one_episode(ros_domain, tmp_pa
     _check_the_run(tmp_path, out)
 
 
-def test_a_hung_sim_node_costs_one_episode_and_is_reset_when_it_answers_again(ros_domain, tmp_path):
+def test_a_hung_sim_node_costs_one_episode_and_is_reset_when_it_answers_again(rclpy_node, tmp_path):
     launcher = _launch(tmp_path)
     log = tmp_path / "out.log"
-    _wait_for(launcher, log, "epoch   1 |")
-    sim = _sim_of(launcher, "env1")
-    sim.send_signal(signal.SIGSTOP)
+    sim = _freeze_mid_episode(rclpy_node, launcher, log, "env1")
     try:
         _wait_for(launcher, log, "its episode is dropped", timeout=30.0)
         time.sleep(4.0)  # the next reset waits for it meanwhile
