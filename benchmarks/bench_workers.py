@@ -8,16 +8,21 @@ each setting with ``--seeds`` seeds through the sim nodes over DDS:
 =================  ===========================================================================
 ``today``          one learner, batch 256, 40 updates per cycle (the ``push`` preset)
 ``batch_2048``     one learner, batch 2048: the averaged gradient of 8 workers, from one buffer
+                   (2 torch threads: the update is the bottleneck here, not the sim nodes)
 ``updates_x2``     one learner, 80 updates per cycle: twice the updates per env step
 ``learners_2``     2 data-parallel learners (one sim node each), gradients averaged
+``hidden_2x16``    one learner with the report's unparallelised networks (its Table 10: 2
+                   layers of 16 units, against Table 11's 3 of 256 with the 8 workers)
 =================  ===========================================================================
 
 Every run is scored on 100 held-out episodes (seed 12345, never a training seed). It prints a
 table (median and interquartile range over the seeds of the held-out success, wall-clock,
 updates) with this machine's reference speed, and writes the curves (median + IQR of the
 per-epoch test success against env steps) to ``--plot``. Each run lives in ``--work`` under its
-setting and seed; a run whose directory holds a finished evaluation is not run again, so the
-benchmark can be continued where it stopped, or a setting added later::
+setting and seed; a run whose directory holds a finished evaluation is not run again, and a run
+that was stopped (Ctrl-C, the end of a session) continues from its last checkpoint exactly
+(``train --resume``), so the benchmark can be continued where it stopped, or a setting added
+later::
 
     ./grasp bench workers --work runs/workers --plot docs/figures/push_workers.png
     ./grasp bench workers --work runs/workers --settings batch_2048 --seeds 0 1
@@ -46,9 +51,13 @@ ENVS = 2
 SETTINGS: dict[str, tuple[list[str], list[str]]] = {
     # name: (learner parameters, launcher options)
     "today": ([], []),
-    "batch_2048": (["batch_size:=2048"], []),
+    # At batch 2048 the update, not the sim nodes, holds the run up (117 ms an update on one
+    # thread, against 2 % of a core for each sim node), so it gets the otherwise idle second
+    # core: threads change the wall-clock, not the algorithm.
+    "batch_2048": (["batch_size:=2048", "torch_threads:=2"], []),
     "updates_x2": (["n_batches:=80"], []),
     "learners_2": ([], ["--learners", "2"]),
+    "hidden_2x16": (["hidden_sizes:=[16,16]"], []),
 }
 RESULT_FILE = "result.json"
 
@@ -60,22 +69,34 @@ def epochs_for(env_steps: int) -> int:
     return max(1, math.ceil(env_steps / per_epoch))
 
 
+def resumable(directory: Path) -> Path | None:
+    """The run in a setting's directory that was stopped after a checkpoint, if there is one."""
+    runs = [path.parent for path in directory.glob("*/config.json")]
+    if len(runs) == 1 and any(runs[0].glob("checkpoint*.pt")):
+        return runs[0]
+    return None
+
+
 def run_setting(name: str, seed: int, epochs: int, work: Path) -> dict:
     """Trains and evaluates one setting and seed, or reads the result of an earlier call."""
     directory = work / f"{name}-seed{seed}"
     result_path = directory / RESULT_FILE
     if result_path.is_file():
         return json.loads(result_path.read_text())
-    if directory.exists():  # an interrupted run: start it again from nothing
+    earlier = resumable(directory)
+    if earlier is None and directory.exists():  # stopped before its first checkpoint
         shutil.rmtree(directory)
-    directory.mkdir(parents=True)
+    directory.mkdir(parents=True, exist_ok=True)
     params, launcher = SETTINGS[name]
+    if earlier is not None:
+        print(f"  {name:11s} seed {seed}: continuing {earlier}", flush=True)
     start = time.perf_counter()
     last = short_training(
         TASK,
         [f"n_epochs:={epochs}", f"seed:={seed}", *params],
         directory,
         ["--envs", str(ENVS), *launcher],
+        resume=earlier,
     )
     (run_dir,) = [path.parent for path in directory.glob("*/config.json")]
     result = {

@@ -28,26 +28,31 @@ def short_training(
     params: list[str],
     runs_dir: Path,
     launcher_args: list[str] | None = None,
+    resume: Path | None = None,
 ) -> dict[str, float]:
     """Runs one training to its end and returns its last progress row.
 
     Args:
         task: The sim nodes' task; the learner uses the task's preset unless ``params`` name one.
         params: Learner parameters, ``name:=value`` (``n_epochs:=...`` keeps it short).
-        runs_dir: An empty directory for the run.
+        runs_dir: An empty directory for the run, or the one that holds ``resume``.
         launcher_args: Options of ``run_local.py`` before the task (``--envs 2``, ``--record``).
+        resume: A run directory in ``runs_dir`` with a checkpoint: continue it exactly
+            (``train --resume``) to the end ``params`` set, instead of starting a new run. Its
+            saved hyperparameters stand; of ``params`` only those a resume may change count.
 
     Returns:
         The last epoch's record, as floats: ``env_steps_per_s``, ``updates``, ``wall_time``...
     """
+    start = ["--resume", str(resume)] if resume is not None else []
     command = [
-        sys.executable, str(ROOT / "scripts" / "run_local.py"), *(launcher_args or []),
+        sys.executable, str(ROOT / "scripts" / "run_local.py"), *(launcher_args or []), *start,
         "--task", task, f"preset:={task}", "success_target:=none", f"runs_dir:={runs_dir}",
         *params,
     ]  # fmt: skip
     runs_dir.mkdir(parents=True, exist_ok=True)
     log = runs_dir / "launcher.log"  # what the nodes said, for when a run fails
-    with log.open("w") as output:
+    with log.open("a" if resume is not None else "w") as output:
         status = subprocess.run(command, stdout=output, stderr=subprocess.STDOUT).returncode
     if status:
         tail = "".join(log.read_text(errors="replace").splitlines(keepends=True)[-20:])
