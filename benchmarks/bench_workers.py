@@ -2,7 +2,7 @@
 
 The report trained DDPG + HER with 8 MPI workers whose gradients were averaged: every update
 saw 8 x 256 transitions, and the workers collected 8 times the episodes per cycle. This
-benchmark separates the factors on Push at equal env steps (``--env-steps``, 100k by default),
+benchmark separates the factors on Push at equal env steps (``--env-steps``, 150k by default),
 each setting with ``--seeds`` seeds through the sim nodes over DDS:
 
 =================  ===========================================================================
@@ -118,7 +118,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--work", type=Path, default=Path("runs/workers"), help="runs go here")
     parser.add_argument("--settings", nargs="+", choices=list(SETTINGS), default=list(SETTINGS))
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
-    parser.add_argument("--env-steps", type=int, default=100_000)
+    parser.add_argument("--env-steps", type=int, default=150_000)
     parser.add_argument("--plot", type=Path, help="PNG of the curves (median + IQR per setting)")
     options = parser.parse_args(argv)
     domain, _lease = isolate()  # a ROS domain of its own, held until the benchmark ends

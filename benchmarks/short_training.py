@@ -53,7 +53,17 @@ def short_training(
     runs_dir.mkdir(parents=True, exist_ok=True)
     log = runs_dir / "launcher.log"  # what the nodes said, for when a run fails
     with log.open("a" if resume is not None else "w") as output:
-        status = subprocess.run(command, stdout=output, stderr=subprocess.STDOUT).returncode
+        launcher = subprocess.Popen(command, stdout=output, stderr=subprocess.STDOUT)
+        try:
+            status = launcher.wait()
+        except KeyboardInterrupt:
+            # subprocess.run would kill the launcher a quarter of a second after a Ctrl-C,
+            # leaving its nodes (each in a session of its own) running without it. The launcher
+            # takes one stop signal (a terminal's Ctrl-C may have sent it already) and stops
+            # them in a bounded time; the run's last checkpoint is then what a resume continues.
+            launcher.send_signal(signal.SIGINT)
+            launcher.wait()
+            raise
     if status:
         tail = "".join(log.read_text(errors="replace").splitlines(keepends=True)[-20:])
         raise RuntimeError(f"training exited with status {status} (log {log}):\n{tail}")
