@@ -88,10 +88,8 @@ def _freeze_mid_episode(
         while time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.02)
 
-    deadline = time.monotonic() + 120.0
-    while "epoch   1 |" not in log.read_text(errors="replace"):
-        assert launcher.poll() is None and time.monotonic() < deadline, log.read_text()
-        drain(0.1)
+    # Unspun meanwhile, the subscription keeps the newest observations (keep-last history).
+    _wait_for(launcher, log, "epoch   1 |")
     sim = _sim_of(launcher, namespace)
     for _ in range(50):
         sim.send_signal(signal.SIGSTOP)
