@@ -198,10 +198,13 @@ def test_env_sh_leaves_a_real_ros2_in_charge(tmp_path):
 def test_env_sh_puts_the_stand_in_on_the_path_once(tmp_path):
     if shutil.which("ros2", path=BASE_PATH):
         pytest.skip("a real ros2 is installed on the system PATH")
-    found, path, first = _sourced(BASE_PATH, 'command -v ros2; echo "$PATH"; ros2 --help | head -1')
+    # The help goes to a file, not through `| head`: a failing stand-in then fails the script
+    # (its status is the script's) and the assertion shows its stderr.
+    helped = tmp_path / "help.txt"
+    found, path = _sourced(BASE_PATH, f'command -v ros2; echo "$PATH"; ros2 --help > "{helped}"')
     assert found == str(ROOT / "scripts" / "bin" / "ros2")
     assert path.split(":").count(str(ROOT / "scripts" / "bin")) == 1
-    assert first.startswith("usage: ros2")
+    assert helped.read_text().startswith("usage: ros2")
     # A real ros2 put first later (sourcing /opt/ros/jazzy after env.sh) takes over, and
     # sourcing env.sh again does not put the stand-in back in front of it.
     fake = tmp_path / "ros2-install"
