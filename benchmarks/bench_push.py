@@ -1,9 +1,10 @@
-"""The seed report's open question: what made its 8 parallel workers necessary beyond Reach?
+"""Push at equal env steps: what made the report's 8 workers necessary, and which settings matter.
 
 The report trained DDPG + HER with 8 MPI workers whose gradients were averaged: every update
 saw 8 x 256 transitions, and the workers collected 8 times the episodes per cycle. This
 benchmark separates the factors on Push at equal env steps (``--env-steps``, 150k by default),
-each setting with ``--seeds`` seeds through the sim nodes over DDS:
+each setting with ``--seeds`` seeds through the sim nodes over DDS. The report's open question
+(its section 7), the default ``--settings``:
 
 =================  ===========================================================================
 ``today``          one learner, batch 256, 40 updates per cycle (the ``push`` preset)
@@ -15,6 +16,16 @@ each setting with ``--seeds`` seeds through the sim nodes over DDS:
                    layers of 16 units, against Table 11's 3 of 256 with the 8 workers)
 =================  ===========================================================================
 
+Learner settings that differ between the paper's Table 11 and later DDPG + HER code (mrl's
+benchmarks use all three), each against ``today``:
+
+=================  ===========================================================================
+``layer_norm``     layer normalisation of every hidden layer of both networks
+``action_l2_0.01`` action L2 weight 0.01 instead of 1.0 (the actions' penalty in the actor loss)
+``explore_less``   random-action rate 0.2 and noise 0.1 instead of 0.3 and 0.2
+``mrl``            all three together
+=================  ===========================================================================
+
 Every run is scored on 100 held-out episodes (seed 12345, never a training seed). It prints a
 table (median and interquartile range over the seeds of the held-out success, wall-clock,
 updates) with this machine's reference speed, and writes the curves (median + IQR of the
@@ -24,8 +35,8 @@ that was stopped (Ctrl-C, the end of a session) continues from its last checkpoi
 (``train --resume``), so the benchmark can be continued where it stopped, or a setting added
 later::
 
-    ./grasp bench workers --work runs/workers --plot docs/figures/push_workers.png
-    ./grasp bench workers --work runs/workers --settings batch_2048 --seeds 0 1
+    ./grasp bench push --work runs/push --plot docs/figures/push_workers.png
+    ./grasp bench push --work runs/push --settings mrl layer_norm --seeds 0 1 2
 """
 
 from __future__ import annotations
@@ -58,7 +69,12 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
     "updates_x2": (["n_batches:=80"], []),
     "learners_2": ([], ["--learners", "2"]),
     "hidden_2x16": (["hidden_sizes:=[16,16]"], []),
+    "layer_norm": (["layer_norm:=true"], []),
+    "action_l2_0.01": (["action_l2:=0.01"], []),
+    "explore_less": (["random_eps:=0.2", "noise_eps:=0.1"], []),
+    "mrl": (["layer_norm:=true", "action_l2:=0.01", "random_eps:=0.2", "noise_eps:=0.1"], []),
 }
+WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2x16"]
 RESULT_FILE = "result.json"
 
 
@@ -89,7 +105,7 @@ def run_setting(name: str, seed: int, epochs: int, work: Path) -> dict:
     directory.mkdir(parents=True, exist_ok=True)
     params, launcher = SETTINGS[name]
     if earlier is not None:
-        print(f"  {name:11s} seed {seed}: continuing {earlier}", flush=True)
+        print(f"  {name:14s} seed {seed}: continuing {earlier}", flush=True)
     start = time.perf_counter()
     last = short_training(
         TASK,
@@ -115,8 +131,8 @@ def run_setting(name: str, seed: int, epochs: int, work: Path) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--work", type=Path, default=Path("runs/workers"), help="runs go here")
-    parser.add_argument("--settings", nargs="+", choices=list(SETTINGS), default=list(SETTINGS))
+    parser.add_argument("--work", type=Path, default=Path("runs/push"), help="runs go here")
+    parser.add_argument("--settings", nargs="+", choices=list(SETTINGS), default=WORKERS_QUESTION)
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
     parser.add_argument("--env-steps", type=int, default=150_000)
     parser.add_argument("--plot", type=Path, help="PNG of the curves (median + IQR per setting)")
@@ -132,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
             result = run_setting(name, seed, epochs, options.work)
             results.setdefault(name, []).append(result)
             print(
-                f"  {name:11s} seed {seed}: held-out success {result['held_out_success']:.2f}, "
+                f"  {name:14s} seed {seed}: held-out success {result['held_out_success']:.2f}, "
                 f"{result['env_steps']} env steps, {result['updates']} updates, "
                 f"{result['train_wall_s'] / 60:.1f} min",
                 flush=True,
