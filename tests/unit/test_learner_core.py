@@ -111,7 +111,9 @@ def test_presets_present_and_reach_is_small() -> None:
     presets = load_presets()
     assert {"her_paper", "reach", "push", "slide", "pick_and_place"} <= set(presets)
     for name in ("push", "slide", "pick_and_place"):  # the paper's values, overlapped
-        assert make_config(name, {}) == dataclasses.replace(DDPGHERConfig(), overlap_updates=True)
+        assert make_config(name, {}) == dataclasses.replace(
+            DDPGHERConfig(), overlap_updates=True, success_window=5
+        )
     reach = make_config("reach", {})
     assert max(reach.hidden_sizes) <= 64
     assert reach.n_cycles < DDPGHERConfig().n_cycles
@@ -794,6 +796,25 @@ def test_trainer_stop_after_an_epoch_ends_the_run() -> None:
     history = trainer.run()
     assert len(history) == 1 and records == history
     assert trainer.env_steps == history[0]["env_steps"]
+
+
+@pytest.mark.parametrize(("window", "epochs"), [(1, 1), (3, 5)])
+def test_success_target_pools_the_last_window_of_epochs(
+    window: int, epochs: int, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Epoch test rates 1.0, 0.6, 1.0, 1.0, 1.0: one epoch's sample meets 0.9 at once; the mean
+    # of three (0.87, 0.87, then 1.0) only at the fifth epoch.
+    config = small_config(n_epochs=8, n_cycles=1, success_target=0.9, success_window=window)
+    trainer = Trainer(InProcessVecEnv(PointGoalEnv, 1), config, sparse_reward)
+    rates = iter([1.0, 0.6, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0])
+    monkeypatch.setattr(trainer, "_test", lambda: (next(rates), 0.0))
+    history = trainer.run()
+    assert len(history) == epochs and trainer.target_reached()
+
+
+def test_success_window_must_be_positive() -> None:
+    with pytest.raises(ValueError, match="success_window"):
+        validate(dataclasses.replace(DDPGHERConfig(), success_window=0))
 
 
 def test_trainer_stop_during_a_rollout_returns_without_the_partial_epoch() -> None:

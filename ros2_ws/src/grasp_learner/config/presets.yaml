@@ -54,9 +54,15 @@ reach:
 # changing what is learnt, so left at the paper's values until a learning run says otherwise:
 # actor_update_interval 2 (1.68x updates/s), batch 128 (1.48x updates/s, 0.99x samples/s), and
 # 2 torch threads (1.31x alone, but the second core is the sim nodes' under overlap_updates).
+#
+# The stop rule pools 5 epochs' test episodes (50): one epoch's 10 are too few to stop on, as
+# Push's consecutive epochs showed 0.3-0.8 on one run (a policy that succeeds 80 % of the time
+# shows 9 or 10 of 10 in 38 % of epochs, 45 of 50 in 5 %). Reach keeps one epoch: its runs go
+# from 0 to 1.0 within a few epochs.
 object_tasks: &object_tasks
   <<: *her_paper
   overlap_updates: true
+  success_window: 5
 
 push:
   <<: *object_tasks

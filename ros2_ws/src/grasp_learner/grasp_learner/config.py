@@ -105,8 +105,14 @@ class DDPGHERConfig:
             (``cuda:N``) when a CUDA GPU is present. The replay buffer, HER sampling and the
             normaliser statistics stay on the CPU; evaluation always acts on the CPU.
         seed: Seed of every random stream of the run (torch and the numpy generators).
-        success_target: Stop after the first epoch whose test success rate is at least this
-            value, in (0, 1]; ``None`` disables early stopping and runs all epochs.
+        success_target: Stop after the first epoch at which the test success rate (over
+            the last ``success_window`` epochs) is at least this value, in (0, 1]; ``None``
+            disables early stopping and runs all epochs.
+        success_window: Epochs whose test episodes the stop rule pools: the mean test
+            success of the last ``success_window`` epochs (``success_window *
+            n_test_rollouts`` episodes) must reach ``success_target``. One epoch's 10
+            episodes are a small sample: a policy that succeeds on 80 % of episodes shows 9 or
+            10 of 10 in 38 % of epochs, and 45 or more of 50 (5 epochs) in 5 %.
     """
 
     hidden_sizes: tuple[int, ...] = (256, 256, 256)
@@ -145,6 +151,7 @@ class DDPGHERConfig:
     device: str = "cpu"
     seed: int = 0
     success_target: float | None = 0.95
+    success_window: int = 1
 
     @property
     def ignored_observations(self) -> tuple[str, ...]:
@@ -270,6 +277,7 @@ FIELD_BOUNDS: dict[str, Bounds] = {
     "torch_threads": _POSITIVE,
     "seed": _NON_NEGATIVE,
     "success_target": Bounds(0.0, 1.0, low_open=True),
+    "success_window": _POSITIVE,
 }
 """The allowed values of every numeric field (None is valid too where the field's type has it)."""
 

@@ -485,11 +485,13 @@ def main(args: list[str] | None = None) -> int:
         if run_log is not None:
             run_log.close()
         final = history[-1]["test_success_rate"] if history else 0.0
-        target = node.config.success_target
+        target, window = node.config.success_target, node.config.success_window
         if target is None:
             verdict = "no target"
         else:
-            verdict = f"target {target:.2f} " + ("reached" if final >= target else "not reached")
+            pooled = f" over the last {window} epochs" if window > 1 else ""
+            reached = "reached" if trainer.target_reached() else "not reached"
+            verdict = f"target {target:.2f}{pooled} {reached}"
         logger.info(
             f"done: test success {final:.2f} after {len(history)} epoch(s), {verdict}; "
             f"run saved in {run_dir}"

@@ -46,7 +46,7 @@ READABLE_CHECKPOINT_VERSIONS = (2, CHECKPOINT_VERSION)
 BUFFER_POLICIES = ("full", "none")
 """What a checkpoint keeps of the replay buffer: every stored episode, or nothing."""
 
-RESUME_MAY_CHANGE = ("n_epochs", "success_target", "device")
+RESUME_MAY_CHANGE = ("n_epochs", "success_target", "success_window", "device")
 """Config fields that may differ from the checkpoint's on resume: when to stop, and where the
 networks live (a run started on a CPU may go on on a GPU, or back)."""
 
@@ -283,7 +283,8 @@ class Trainer:
         return boundary and self.parallel.any(self._stop_requested)
 
     def run(self) -> list[dict[str, Any]]:
-        """Trains until ``n_epochs`` epochs, the success target, or :meth:`stop`.
+        """Trains until ``n_epochs`` epochs, the success target (see ``success_window``), or
+        :meth:`stop`.
 
         After :meth:`resume` it continues with the epoch after the checkpoint's; a run whose
         last record already met the success target returns at once.
@@ -303,7 +304,7 @@ class Trainer:
         start = time.perf_counter()
         elapsed_before = self.elapsed
         history = self.history
-        if self._target_reached():
+        if self.target_reached():
             return history
         if config.n_rollouts_per_cycle == 0 and self.buffer.n_episodes == 0:
             raise ValueError(
@@ -371,7 +372,7 @@ class Trainer:
                 self.save(self.checkpoint_dir)
             if self.log is not None:
                 self.log(record)
-            if self._target_reached():
+            if self.target_reached():
                 break
         return history
 
@@ -461,14 +462,17 @@ class Trainer:
             update_stats.append(self._update())
         return True
 
-    def _target_reached(self) -> bool:
-        """Whether the last completed epoch met the success target."""
-        target = self.config.success_target
-        return (
-            bool(self.history)
-            and target is not None
-            and (self.history[-1]["test_success_rate"] >= target)
-        )
+    def target_reached(self) -> bool:
+        """Whether the test success of the last ``success_window`` epochs met the target.
+
+        Every epoch tests the same number of episodes, so their pooled rate is the mean of the
+        epochs' rates. Fewer epochs than the window never meet it.
+        """
+        target, window = self.config.success_target, self.config.success_window
+        if target is None or len(self.history) < window:
+            return False
+        recent = [record["test_success_rate"] for record in self.history[-window:]]
+        return float(np.mean(recent)) >= target
 
     def state_dict(self) -> dict[str, Any]:
         """Everything needed to continue training exactly, as tensors and plain data.
