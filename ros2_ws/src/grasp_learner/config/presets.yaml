@@ -64,6 +64,10 @@ object_tasks: &object_tasks
   overlap_updates: true
   success_window: 5
 
+# Measured on Push at 150k env steps and not taken (`./grasp bench push`, 2 seeds, 100 held-out
+# episodes): later code's settings together (layer_norm, action_l2 0.01, random_eps 0.2,
+# noise_eps 0.1): median 0.29 against 0.27; batch 2048: 0.40 against 0.27 at twice the
+# wall-clock, its two seeds 0.58 and 0.22.
 push:
   <<: *object_tasks
 slide:
