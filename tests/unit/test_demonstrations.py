@@ -447,8 +447,13 @@ def test_data_parallel_learners_each_sample_their_own_demonstrations(tmp_path: P
 
 def test_pick_and_place_demos_preset_is_pick_and_place_with_demonstrations() -> None:
     config = make_config("pick_and_place_demos", {})
+    # Demonstrations instead of grasp starts: both supply episodes with the object in the air.
     assert config == dataclasses.replace(
-        make_config("pick_and_place", {}), demo_batch_size=128, bc_weight=1000.0, q_filter=True
+        make_config("pick_and_place", {}),
+        grasp_start_fraction=0.0,
+        demo_batch_size=128,
+        bc_weight=1000.0,
+        q_filter=True,
     )
     for field, value in (("demo_batch_size", 0), ("bc_weight", -1.0)):
         with pytest.raises(ValueError, match=field):

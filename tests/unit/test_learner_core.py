@@ -110,10 +110,12 @@ def test_her_paper_preset_is_exactly_the_defaults() -> None:
 def test_presets_present_and_reach_is_small() -> None:
     presets = load_presets()
     assert {"her_paper", "reach", "push", "slide", "pick_and_place"} <= set(presets)
-    for name in ("push", "slide", "pick_and_place"):  # the paper's values, overlapped
-        assert make_config(name, {}) == dataclasses.replace(
-            DDPGHERConfig(), overlap_updates=True, success_window=5
-        )
+    object_tasks = dataclasses.replace(DDPGHERConfig(), overlap_updates=True, success_window=5)
+    for name in ("push", "slide"):  # the paper's values, overlapped
+        assert make_config(name, {}) == object_tasks
+    assert make_config("pick_and_place", {}) == dataclasses.replace(
+        object_tasks, grasp_start_fraction=0.5
+    )
     reach = make_config("reach", {})
     assert max(reach.hidden_sizes) <= 64
     assert reach.n_cycles < DDPGHERConfig().n_cycles

@@ -72,22 +72,30 @@ push:
   <<: *object_tasks
 slide:
   <<: *object_tasks
+# PickAndPlace from scratch: half the training episodes start with the cube already held
+# between the fingers (grasp_start_fraction, as Andrychowicz et al. 2017 did), test episodes
+# never. Why: with sparse rewards exploration alone rarely lifts the cube, so HER has few
+# episodes with the object in the air to relabel; episodes that start held supply them from the
+# first epoch, and the policy then learns to grasp towards them. Measured (2 sim nodes, 100
+# held-out episodes, 50 epochs = 500k env steps): seeds 0, 1 0.81, 0.98 (33, 50 min); without
+# grasp starts 0.4 test success after 910k. docs/results/pick_and_place_grasp_start.
 pick_and_place:
   <<: *object_tasks
-# Soft fruit (the sim node's soft_object): the same learner as the rigid cube, so that a
-# difference in learning is the object's; `preset:=pick_and_place_demos` with soft demonstrations
-# likewise.
+  grasp_start_fraction: 0.5
+# Soft fruit (the sim node's soft_object): the rigid cube's learner without grasp starts, which
+# no soft run has measured; the soft experiment used `preset:=pick_and_place_demos` with soft
+# demonstrations, the rigid cube's learner from demonstrations.
 soft_pick_and_place:
   <<: *object_tasks
 
 # PickAndPlace learning from demonstrations as in Nair et al. (2018), "Overcoming Exploration in
-# Reinforcement Learning with Demonstrations": the pick_and_place preset, and every update also
-# draws 128 transitions from the demonstration bags (`train --demos BAG ...`) with a
-# behaviour-cloning term in the actor loss, Q-filtered. Why: with sparse rewards the object is
-# rarely lifted by exploration alone, so without demonstrations HER has little in the air to
-# relabel (the pick_and_place preset reaches 0.4 test success after 910k env steps on 2 cores).
+# Reinforcement Learning with Demonstrations": the object tasks' learner without grasp starts,
+# and every update also draws 128 transitions from the demonstration bags (`train --demos BAG
+# ...`) with a behaviour-cloning term in the actor loss, Q-filtered. Why: with sparse rewards the
+# object is rarely lifted by exploration alone, so without demonstrations (or grasp starts) HER
+# has little in the air to relabel (0.4 test success after 910k env steps on 2 cores).
 # bc_weight 1000 is their lambda_2 * N_D / lambda_1 = 0.0078 * 128 / 1e-3 (see DDPGHERConfig).
-# Without --demos it trains exactly as pick_and_place. Measured (2 cores, 2 sim nodes, 100
+# Without --demos it trains as pick_and_place without grasp starts. Measured (2 cores, 2 sim nodes, 100
 # scripted demonstrations, 30 epochs = 300k env steps), on 100 held-out episodes: seeds 0, 1, 2
 # 0.90, 0.93, 0.86 (29-35 min of training), against 0.4 test success after 910k without
 # demonstrations. docs/results holds the runs.
