@@ -71,3 +71,40 @@ def test_the_lockstep_wait_raises_a_deferred_interrupt(rclpy_node, stop_handler)
     del finalized
     with pytest.raises(KeyboardInterrupt):
         waiter.wait(timeout_s=0.0)
+
+
+class _HandleInterruptedInConversion:
+    """What rclpy's take does when a stop signal lands while it converts the message: pybind11
+    reports the KeyboardInterrupt raised in that Python code as a RuntimeError."""
+
+    def take_message(self, msg_type, raw):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            sum(range(1000))
+        except KeyboardInterrupt:
+            raise RuntimeError("Unable to convert call argument '0' to Python object") from None
+
+
+class _HandleThatFails:
+    def take_message(self, msg_type, raw):
+        raise RuntimeError("some other failure")
+
+
+@pytest.mark.parametrize(
+    ("handle", "raised"),
+    [(_HandleInterruptedInConversion(), KeyboardInterrupt), (_HandleThatFails(), RuntimeError)],
+)
+def test_a_take_interrupted_in_conversion_raises_the_stop(rclpy_node, stop_handler, handle, raised):
+    from types import SimpleNamespace
+
+    from std_msgs.msg import Empty
+
+    from grasp_interface.lockstep import SubscriptionWaiter
+
+    subscription = rclpy_node.create_subscription(
+        Empty, "interrupted_take_probe", lambda message: None, 1
+    )
+    waiter = SubscriptionWaiter(rclpy_node.context, [subscription])
+    waiter._subscriptions[0] = SimpleNamespace(handle=handle, msg_type=Empty, raw=False)
+    with pytest.raises(raised):
+        waiter.take(0)

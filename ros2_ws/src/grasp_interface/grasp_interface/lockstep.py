@@ -77,7 +77,18 @@ class SubscriptionWaiter:
         return indices, service_ready
 
     def take(self, index: int):
-        """Take one message from subscription ``index``, or ``None`` if there is none."""
+        """Take one message from subscription ``index``, or ``None`` if there is none.
+
+        Raises:
+            KeyboardInterrupt: If a stop signal arrived while the message was converted.
+        """
         subscription = self._subscriptions[index]
-        taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+        try:
+            taken = subscription.handle.take_message(subscription.msg_type, subscription.raw)
+        except RuntimeError:
+            # The conversion to a Python message runs Python code inside pybind11: a stop
+            # signal's KeyboardInterrupt raised there comes out as pybind11's "Unable to
+            # convert call argument" RuntimeError. The stop is still pending: raise it.
+            raise_pending_interrupt()
+            raise
         return None if taken is None else taken[0]
