@@ -219,7 +219,9 @@ def run_demonstrations(
 def _wait_for_recorders(node: Node, recorders: int, timeout: float) -> None:
     """Waits until ``recorders`` subscribers listen to what a recorder must hear of this node:
     its episode events, its run manifest (once published) and its commands (besides the
-    environment's own subscription).
+    environment's own subscription); and until the graph shows as many on the environments'
+    observations besides this node's own, which a recorder that has just started may not have
+    subscribed to yet (its first episode would then miss its first steps).
 
     Raises:
         EnvUnavailableError: If they are not all there within ``timeout`` seconds.
@@ -237,6 +239,11 @@ def _wait_for_recorders(node: Node, recorders: int, timeout: float) -> None:
             for name, count in needed.items()
             if publisher.topic_name.endswith("/" + name)
             and publisher.get_subscription_count() < count
+        ] + [
+            subscription.topic_name
+            for subscription in node.subscriptions
+            if subscription.topic_name.endswith("/" + contract.OBSERVATION.name)
+            and node.count_subscribers(subscription.topic_name) < recorders + 1
         ]
         if not missing:
             return
