@@ -120,6 +120,15 @@ class Robot:
         while time.monotonic() < deadline:
             rclpy.spin_once(self.node, timeout_sec=0.005)
 
+    def served(self, seq: int, timeout: float = 2.0) -> bool:
+        """Whether an observation answering command ``seq`` arrives within ``timeout`` seconds."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any(o.command_seq == seq for o in self.observations):
+                return True
+            rclpy.spin_once(self.node, timeout_sec=0.005)
+        return any(o.command_seq == seq for o in self.observations)
+
     def call(self, client, request, timeout: float = 10.0):
         assert client.wait_for_service(timeout_sec=30.0), client.srv_name
         future = client.call_async(request)
@@ -472,7 +481,8 @@ def test_a_command_of_an_earlier_episode_is_dropped(robot):
     np.testing.assert_allclose(robot.ee(), start, atol=TOLERANCE)
     # The current episode's commands are served as ever.
     robot.stream([1.0, 0.0, 0.0, 0.0], seconds=0.3)
-    assert robot.observations[-1].command_seq == robot.seq
+    # The answer to the last command may still be on its way: a loaded machine lags a period.
+    assert robot.served(robot.seq), f"command {robot.seq} of the current episode not served"
     assert robot.ee()[0] > start[0] + 0.01
 
 
