@@ -12,6 +12,7 @@ import time
 import psutil
 import pytest
 
+from grasp_learner.checkpoint import load_checkpoint
 from tests.conftest import ROOT
 
 pytestmark = pytest.mark.ros
@@ -104,7 +105,9 @@ def test_a_dead_learner_stops_the_sims_and_says_how_to_resume(ros_domain, tmp_pa
     assert hint, out
     command = shlex.split(hint.group(1))
     assert command[3] == str(run_dir)
-    epochs = len((run_dir / "progress.csv").read_text().splitlines()) - 1
+    # The learner may die between an epoch's checkpoint and its progress row: the checkpoint
+    # is what a resume continues from (and rewrites progress.csv to match).
+    epochs = load_checkpoint(run_dir / "checkpoint.pt")["counters"]["epoch"]
     # The printed command, run as printed (plus a shorter run), continues the same run.
     resumed = subprocess.run(
         [str(ROOT / command[0]), *command[1:], f"n_epochs:={epochs + 1}"],
