@@ -77,8 +77,9 @@ slide:
 # never. Why: with sparse rewards exploration alone rarely lifts the cube, so HER has few
 # episodes with the object in the air to relabel; episodes that start held supply them from the
 # first epoch, and the policy then learns to grasp towards them. Measured (2 sim nodes, 100
-# held-out episodes, 50 epochs = 500k env steps): seeds 0, 1 0.81, 0.98 (33, 50 min); without
-# grasp starts 0.4 test success after 910k. docs/results/pick_and_place_grasp_start.
+# held-out episodes): seeds 0, 1 1.00, 0.99 after 70 epochs = 700k env steps (55, 72 min), 0.81,
+# 0.98 after 50; without grasp starts 0.4 test success after 910k.
+# docs/results/pick_and_place_grasp_start.
 pick_and_place:
   <<: *object_tasks
   grasp_start_fraction: 0.5
