@@ -123,11 +123,11 @@ class Robot:
     def served(self, seq: int, timeout: float = 2.0) -> bool:
         """Whether an observation answering command ``seq`` arrives within ``timeout`` seconds."""
         deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if any(o.command_seq == seq for o in self.observations):
-                return True
+        while not any(o.command_seq == seq for o in self.observations):
+            if time.monotonic() > deadline:
+                return False
             rclpy.spin_once(self.node, timeout_sec=0.005)
-        return any(o.command_seq == seq for o in self.observations)
+        return True
 
     def call(self, client, request, timeout: float = 10.0):
         assert client.wait_for_service(timeout_sec=30.0), client.srv_name

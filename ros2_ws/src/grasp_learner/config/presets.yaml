@@ -96,10 +96,10 @@ soft_pick_and_place:
 # object is rarely lifted by exploration alone, so without demonstrations (or grasp starts) HER
 # has little in the air to relabel (0.4 test success after 910k env steps on 2 cores).
 # bc_weight 1000 is their lambda_2 * N_D / lambda_1 = 0.0078 * 128 / 1e-3 (see DDPGHERConfig).
-# Without --demos it trains as pick_and_place without grasp starts. Measured (2 cores, 2 sim nodes, 100
-# scripted demonstrations, 30 epochs = 300k env steps), on 100 held-out episodes: seeds 0, 1, 2
-# 0.90, 0.93, 0.86 (29-35 min of training), against 0.4 test success after 910k without
-# demonstrations. docs/results holds the runs.
+# Without --demos it trains as pick_and_place without grasp starts. Measured (2 cores, 2 sim
+# nodes, 100 scripted demonstrations, 30 epochs = 300k env steps), on 100 held-out episodes:
+# seeds 0, 1, 2 0.90, 0.93, 0.86 (29-35 min of training), against 0.4 test success after 910k
+# without demonstrations. docs/results holds the runs.
 pick_and_place_demos:
   <<: *object_tasks
   demo_batch_size: 128
