@@ -223,6 +223,38 @@ def test_reset_with_grasp_start_holds_the_object_at_the_gripper(start_node, rclp
         push.close()
 
 
+def test_reset_with_contact_start_puts_the_gripper_beside_the_cube(start_node, rclpy_node):
+    from grasp_learner.ros_env import EnvProtocolError, RosVecEnv
+
+    start_node("grasp_sim", "sim_node", "--ros-args", "-r", "__ns:=/env0", "-p", "task:=push")
+    start_node("grasp_sim", "sim_node", "--ros-args", "-r", "__ns:=/env1",
+               "-p", "task:=pick_and_place")  # fmt: skip
+    env = RosVecEnv(rclpy_node, ["env0"], connect_timeout=30.0)
+    try:
+        plain = env.reset(seeds=[5])
+        beside = env.reset(seeds=[5], contact_start=[True])
+        np.testing.assert_array_equal(beside["desired_goal"], plain["desired_goal"])
+        cube = beside["achieved_goal"][0]
+        np.testing.assert_array_equal(cube, plain["achieved_goal"][0])
+        ee = beside["observation"][0, :3]
+        # level with the cube's centre, a few centimetres to one side (base frame)
+        assert abs(ee[2] - cube[2]) < 0.001 and 0.03 < np.linalg.norm((ee - cube)[:2]) < 0.07
+        assert np.linalg.norm(plain["observation"][0, :3] - cube) > 0.1
+        towards = np.append((cube - ee)[:2] / np.linalg.norm((cube - ee)[:2]), 0.0)
+        for _ in range(2):
+            batch, _, _ = env.step(towards[None, :])
+        assert np.linalg.norm(batch["achieved_goal"][0] - cube) > 0.02  # pushed at once
+    finally:
+        env.close()
+    pick = RosVecEnv(rclpy_node, ["env1"], connect_timeout=30.0)
+    try:
+        with pytest.raises(EnvProtocolError, match="refused reset: contact_start refused: task "
+                           "'pick_and_place' has a gripper that opens"):  # fmt: skip
+            pick.reset(seeds=[5], contact_start=[True])
+    finally:
+        pick.close()
+
+
 def test_a_crushed_fruit_is_damaged_in_every_message_and_for_the_learner(start_node, rclpy_node):
     from grasp_learner.ros_env import RosVecEnv
     from grasp_msgs.msg import Damage

@@ -150,6 +150,7 @@ class RobotBackend(abc.ABC):
         goal: Sequence[float] | None = None,
         object_position: Sequence[float] | None = None,
         grasp_start: bool = False,
+        contact_start: bool = False,
     ) -> Observation:
         """Start an episode from the neutral pose.
 
@@ -161,6 +162,10 @@ class RobotBackend(abc.ABC):
             grasp_start: Start with the object already held between the closed fingers,
                 settled so that it stays there without commands (``Reset.grasp_start``): for
                 tasks with an object and a gripper that opens; the goal is sampled as usual.
+            contact_start: Start with the closed gripper at rest beside the object, a few
+                millimetres from one of its sides (``Reset.contact_start``), instead of in the
+                neutral pose: for tasks with an object and a blocked gripper. Not together
+                with ``grasp_start``.
 
         Returns:
             The first observation.
@@ -168,8 +173,10 @@ class RobotBackend(abc.ABC):
         Raises:
             ValueError: If an option is malformed or cannot be served: an override of the
                 wrong shape or out of reach, or ``grasp_start`` on a task without an object or
-                with a blocked gripper. A real robot's driver that cannot put the object into
-                the gripper by itself refuses ``grasp_start`` this way too. The reason reaches
+                with a blocked gripper, ``contact_start`` on a task without an object or with a
+                gripper that opens, or both at once. A real robot's driver that cannot put the
+                object into the gripper (or the gripper beside the object) by itself refuses
+                ``grasp_start`` (``contact_start``) this way too. The reason reaches
                 the caller as the ``Reset`` response's message.
         """
 

@@ -92,6 +92,11 @@ class DDPGHERConfig:
             (2017) started half of their pick-and-place training episodes so. Only for tasks
             with an object and a gripper that opens (PickAndPlace): the others refuse such a
             reset. 0 draws nothing, so a run is what it would be without the field.
+        contact_start_fraction: Fraction of the training episodes that start with the closed
+            gripper beside the object (``Reset.contact_start``) instead of in the neutral pose,
+            drawn as ``grasp_start_fraction`` is (from the same number, so the two together
+            must not exceed 1); test episodes never do. Only for tasks with an object and a
+            blocked gripper (Push, Slide). 0 for both draws nothing.
         replay_strategy: HER goal relabelling: ``"future"`` or ``"none"`` (plain replay).
         replay_k: Relabelled-to-original ratio; ``future_p = 1 - 1 / (1 + replay_k)``.
         n_epochs: Maximum number of epochs.
@@ -143,6 +148,7 @@ class DDPGHERConfig:
     random_eps: float = 0.3
     noise_eps: float = 0.2
     grasp_start_fraction: float = 0.0
+    contact_start_fraction: float = 0.0
     replay_strategy: str = "future"
     replay_k: int = 4
     n_epochs: int = 50
@@ -271,6 +277,7 @@ FIELD_BOUNDS: dict[str, Bounds] = {
     "random_eps": _FRACTION,
     "noise_eps": _NON_NEGATIVE,
     "grasp_start_fraction": _FRACTION,
+    "contact_start_fraction": _FRACTION,
     "replay_k": _NON_NEGATIVE,
     "n_epochs": _POSITIVE,
     "n_workers": _POSITIVE,
@@ -409,6 +416,11 @@ def validate(config: DDPGHERConfig) -> None:
     require(
         config.replay_strategy in REPLAY_STRATEGIES,
         f"replay_strategy must be one of {list(REPLAY_STRATEGIES)}, got {config.replay_strategy!r}",
+    )
+    require(
+        config.grasp_start_fraction + config.contact_start_fraction <= 1.0,
+        "grasp_start_fraction + contact_start_fraction must be <= 1, got "
+        f"{config.grasp_start_fraction} + {config.contact_start_fraction}",
     )
     require(
         DEVICE_PATTERN.fullmatch(config.device) is not None,

@@ -33,6 +33,7 @@ from grasp_interface.lockstep import SubscriptionWaiter
 from grasp_interface.process import raise_pending_interrupt
 from grasp_interface.rewards import DAMAGED
 from grasp_interface.spec import TaskSpec
+from grasp_learner.vec_env import reset_lists
 from grasp_msgs.msg import ArmCommand, GoalObservation
 from grasp_msgs.srv import GetTaskSpec, Reset
 
@@ -217,7 +218,10 @@ class RosVecEnv:
     # -- VecGoalEnv -----------------------------------------------------------------------------
 
     def reset(
-        self, seeds: list[int | None] | None = None, grasp_start: list[bool] | None = None
+        self,
+        seeds: list[int | None] | None = None,
+        grasp_start: list[bool] | None = None,
+        contact_start: list[bool] | None = None,
     ) -> dict[str, np.ndarray]:
         """Start a new episode in every environment and return the batched first observation.
 
@@ -228,25 +232,26 @@ class RosVecEnv:
             seeds: One seed per environment, or None for unseeded resets.
             grasp_start: One flag per environment, sent as ``Reset.grasp_start``: start with the
                 object held in the closed gripper. None sends false to all.
+            contact_start: One flag per environment, sent as ``Reset.contact_start``: start
+                with the closed gripper beside the object. None sends false to all.
 
         Raises:
             ValueError: If a list's length is not ``num_envs``.
             EnvProtocolError: If an environment refuses the reset (e.g. a grasp start on a task
-                without an object or with a blocked gripper), with its message.
+                without an object or with a blocked gripper, a contact start with a gripper
+                that opens), with its message.
             EnvUnavailableError: If an environment does not answer (or come back in time).
         """
-        seeds = seeds if seeds is not None else [None] * self.num_envs
-        grasp_start = grasp_start if grasp_start is not None else [False] * self.num_envs
-        for name, values in (("seeds", seeds), ("grasp_start flags", grasp_start)):
-            if len(values) != self.num_envs:
-                raise ValueError(f"got {len(values)} {name} for {self.num_envs} environments")
+        seeds, grasp_start, contact_start = reset_lists(
+            self.num_envs, seeds, grasp_start, contact_start
+        )
         deadline = time.monotonic() + self._recover_timeout
         while True:
             for remote in self._remotes:
                 if remote.failed:
                     self._wait_until_back(remote, deadline)
             try:
-                answers = self._reset_all(seeds, grasp_start)
+                answers = self._reset_all(seeds, grasp_start, contact_start)
                 break
             except EnvUnavailableError as error:
                 if not self._recover_timeout or time.monotonic() > deadline:
@@ -260,12 +265,17 @@ class RosVecEnv:
             remote.last = answer
         return self._batch(answers)
 
-    def _reset_all(self, seeds: list, grasp_start: list) -> list[GoalObservation]:
+    def _reset_all(
+        self, seeds: list, grasp_start: list, contact_start: list
+    ) -> list[GoalObservation]:
         futures = []
-        for remote, seed, grasp in zip(self._remotes, seeds, grasp_start, strict=True):
+        for remote, seed, grasp, contact in zip(
+            self._remotes, seeds, grasp_start, contact_start, strict=True
+        ):
             request = Reset.Request(
                 seed=-1 if seed is None else int(seed),
                 grasp_start=bool(grasp),
+                contact_start=bool(contact),
                 session=remote.session,
                 client=self._node.get_fully_qualified_name(),
             )

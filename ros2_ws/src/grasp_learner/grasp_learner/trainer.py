@@ -635,11 +635,18 @@ class Trainer:
         n, horizon = self.env.num_envs, spec.max_episode_steps
         seeds = self.env_rng.integers(0, SEED_BOUND, size=n).tolist()
         grasp_fraction = 0.0 if deterministic else self.config.grasp_start_fraction
-        if grasp_fraction > 0.0:
-            # Drawn after the seeds and only when asked for, so that runs without grasp starts
-            # draw exactly what they always did; the generator's state is checkpointed.
-            grasp_start = (self.env_rng.random(n) < grasp_fraction).tolist()
-            obs_dict = self.env.reset(seeds=seeds, grasp_start=grasp_start)
+        contact_fraction = 0.0 if deterministic else self.config.contact_start_fraction
+        if grasp_fraction > 0.0 or contact_fraction > 0.0:
+            # Drawn after the seeds and only when asked for, so that runs without special starts
+            # draw exactly what they always did; the generator's state is checkpointed. One
+            # number per episode picks its start: [0, grasp) held, then [grasp, grasp + contact)
+            # beside the object.
+            draws = self.env_rng.random(n)
+            starts = {"grasp_start": (draws < grasp_fraction).tolist()}
+            if contact_fraction > 0.0:
+                beside = (draws >= grasp_fraction) & (draws < grasp_fraction + contact_fraction)
+                starts["contact_start"] = beside.tolist()
+            obs_dict = self.env.reset(seeds=seeds, **starts)
         else:
             obs_dict = self.env.reset(seeds=seeds)
         obs = np.zeros((n, horizon + 1, spec.observation_dim), dtype=np.float32)

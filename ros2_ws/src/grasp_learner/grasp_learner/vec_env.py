@@ -61,7 +61,10 @@ class VecGoalEnv(Protocol):
     spec: GoalEnvSpec
 
     def reset(
-        self, seeds: list[int | None] | None = None, grasp_start: list[bool] | None = None
+        self,
+        seeds: list[int | None] | None = None,
+        grasp_start: list[bool] | None = None,
+        contact_start: list[bool] | None = None,
     ) -> Observation:
         """Starts a new episode in every copy.
 
@@ -69,14 +72,17 @@ class VecGoalEnv(Protocol):
             seeds: One seed per copy, or None for unseeded resets.
             grasp_start: One flag per copy: start that copy's episode with the object held in
                 the closed gripper (the ``Reset`` service's ``grasp_start``); None for none.
+            contact_start: One flag per copy: start that copy's episode with the closed
+                gripper beside the object (``Reset.contact_start``); None for none.
 
         Returns:
             The first observations, (num_envs, dim) arrays.
 
         Raises:
             ValueError: If a list's length is not ``num_envs``. A copy that refuses a grasp
-                start (a task without an object, or with a blocked gripper) raises too: a
-                ``ValueError`` in this process, ``EnvProtocolError`` over ROS.
+                start (a task without an object, or with a blocked gripper) or a contact start
+                (with a gripper that opens) raises too: a ``ValueError`` in this process,
+                ``EnvProtocolError`` over ROS.
         """
         ...
 
@@ -103,7 +109,8 @@ class GoalEnv(Protocol):
         """Starts an episode and returns the first observation dict.
 
         An environment that can start episodes with the object in the gripper (as
-        :class:`grasp_sim.env.GoalEnvCore` can) also takes ``grasp_start=True``; it is only
+        :class:`grasp_sim.env.GoalEnvCore` can) also takes ``grasp_start=True``, and one that
+        can start with the gripper beside the object ``contact_start=True``; they are only
         passed when asked for.
         """
         ...
@@ -111,6 +118,30 @@ class GoalEnv(Protocol):
     def step(self, action: np.ndarray) -> StepResult:
         """Returns ``(obs, reward, terminated, truncated, info)``; info has ``is_success``."""
         ...
+
+
+def reset_lists(
+    num_envs: int,
+    seeds: list[int | None] | None,
+    grasp_start: list[bool] | None,
+    contact_start: list[bool] | None,
+) -> tuple[list[int | None], list[bool], list[bool]]:
+    """The per-copy lists of :meth:`VecGoalEnv.reset`, defaults filled in.
+
+    Raises:
+        ValueError: If a list's length is not ``num_envs``.
+    """
+    seeds = [None] * num_envs if seeds is None else seeds
+    grasp_start = [False] * num_envs if grasp_start is None else grasp_start
+    contact_start = [False] * num_envs if contact_start is None else contact_start
+    for name, values in (
+        ("seeds", seeds),
+        ("grasp_start flags", grasp_start),
+        ("contact_start flags", contact_start),
+    ):
+        if len(values) != num_envs:
+            raise ValueError(f"got {len(values)} {name} for {num_envs} environments")
+    return seeds, grasp_start, contact_start
 
 
 class InProcessVecEnv:
@@ -137,30 +168,29 @@ class InProcessVecEnv:
         self._ended: list[StepResult | None] = [None] * num_envs
 
     def reset(
-        self, seeds: list[int | None] | None = None, grasp_start: list[bool] | None = None
+        self,
+        seeds: list[int | None] | None = None,
+        grasp_start: list[bool] | None = None,
+        contact_start: list[bool] | None = None,
     ) -> Observation:
-        """Resets every copy, with its own seed and grasp-start flag if given.
+        """Resets every copy, with its own seed and start flags if given.
 
         A copy flagged for a grasp start is reset with ``reset(seed=..., grasp_start=True)``,
-        the others with ``reset(seed=...)`` alone (see :meth:`VecGoalEnv.reset`).
+        one flagged for a contact start with ``reset(seed=..., contact_start=True)``, the others
+        with ``reset(seed=...)`` alone (see :meth:`VecGoalEnv.reset`).
         """
-        if seeds is None:
-            seeds = [None] * self.num_envs
-        if grasp_start is None:
-            grasp_start = [False] * self.num_envs
-        if len(seeds) != self.num_envs:
-            raise ValueError(f"got {len(seeds)} seeds for {self.num_envs} environments")
-        if len(grasp_start) != self.num_envs:
-            raise ValueError(
-                f"got {len(grasp_start)} grasp_start flags for {self.num_envs} environments"
-            )
+        seeds, grasp_start, contact_start = reset_lists(
+            self.num_envs, seeds, grasp_start, contact_start
+        )
         self._ended = [None] * self.num_envs
         observations = []
-        for env, seed, grasp in zip(self.envs, seeds, grasp_start, strict=True):
-            if grasp:
-                observations.append(env.reset(seed=seed, grasp_start=True))
-            else:
-                observations.append(env.reset(seed=seed))
+        for env, seed, grasp, contact in zip(
+            self.envs, seeds, grasp_start, contact_start, strict=True
+        ):
+            starts = {"grasp_start": True} if grasp else {}
+            if contact:
+                starts["contact_start"] = True
+            observations.append(env.reset(seed=seed, **starts))
         return _stack(observations)
 
     def step(self, actions: np.ndarray) -> tuple[Observation, np.ndarray, np.ndarray]:

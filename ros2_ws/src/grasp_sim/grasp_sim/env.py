@@ -198,6 +198,7 @@ class GoalEnvCore:
         goal: Sequence[float] | np.ndarray | None = None,
         object_position: Sequence[float] | np.ndarray | None = None,
         grasp_start: bool = False,
+        contact_start: bool = False,
     ) -> Observation:
         """Starts an episode from the neutral pose with a newly sampled goal.
 
@@ -212,6 +213,10 @@ class GoalEnvCore:
                 tasks with an object and a gripper that opens (PickAndPlace; see
                 :meth:`grasp_sim.tasks.PickAndPlace.place_in_gripper`). The goal and the
                 object's start are sampled as without it; one more number is drawn after them.
+            contact_start: Start with the closed gripper beside the object instead of in the
+                neutral pose, for tasks with an object and a blocked gripper (Push, Slide; see
+                :meth:`grasp_sim.tasks.ObjectTask.place_beside_object`); sampled as
+                ``grasp_start`` is. Not together with ``grasp_start``.
 
         Returns:
             The first observation.
@@ -220,14 +225,22 @@ class GoalEnvCore:
             ValueError: If an override has the wrong shape, is not finite, or (for the object)
                 lies outside the workspace or the task has no object; or if ``grasp_start`` is
                 asked of a task without an object or with a blocked gripper, or with an object
-                position where the object cannot be held. Nothing is reset then.
+                position where the object cannot be held; the same for ``contact_start`` on a
+                task without an object or with a gripper that opens; or if both are asked for.
+                Nothing is reset then.
         """
         goal_array = self.validate_point("goal", goal, self._spec.goal_dim)
         object_array = self.validate_point("object_position", object_position, 3)
         if not isinstance(grasp_start, bool | np.bool_):
             raise ValueError(f"grasp_start must be a bool, got {grasp_start!r}")
+        if not isinstance(contact_start, bool | np.bool_):
+            raise ValueError(f"contact_start must be a bool, got {contact_start!r}")
+        if grasp_start and contact_start:
+            raise ValueError("grasp_start and contact_start exclude each other: ask for one")
         if grasp_start:
             self._task.validate_grasp_start(object_array)
+        if contact_start:
+            self._task.validate_contact_start(object_array)
         if object_array is not None:
             if not isinstance(self._task, ObjectTask):
                 raise ValueError(f"task {self._spec.task!r} has no object to place")
@@ -245,6 +258,8 @@ class GoalEnvCore:
         self._task.reset(self._rng, goal_array, object_array)
         if grasp_start:
             self._task.place_in_gripper(self._rng, object_array)
+        if contact_start:
+            self._task.place_beside_object(self._rng, object_array)
         self._obs = self._observe()
         self._step_count = 0
         self._episode += 1

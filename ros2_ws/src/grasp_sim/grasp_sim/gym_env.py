@@ -48,7 +48,7 @@ VARIANTS = {
     "JointsDense": {"reward_type": "dense", "control_mode": "joints"},
 }
 """Environment id suffixes and the keyword arguments they stand for."""
-RESET_OPTIONS = ("goal", "object_position", "grasp_start")
+RESET_OPTIONS = ("goal", "object_position", "grasp_start", "contact_start")
 """The keys :meth:`GraspGoalEnv.reset` takes in ``options``."""
 
 
@@ -127,8 +127,10 @@ class GraspGoalEnv(gymnasium.Env):
         Args:
             seed: Seeds the episode sampling; the same seed and actions reproduce an episode.
             options: Optional ``"goal"`` and ``"object_position"`` overrides in the base frame,
-                and ``"grasp_start"`` (start with the object held in the closed gripper; tasks
-                with an object and a gripper that opens), as for the ROS ``reset`` service.
+                ``"grasp_start"`` (start with the object held in the closed gripper; tasks
+                with an object and a gripper that opens) and ``"contact_start"`` (start with
+                the closed gripper beside the object; tasks whose gripper stays closed), as for
+                the ROS ``reset`` service.
 
         Returns:
             The first observation and an info dictionary with ``"is_success"``.
@@ -147,6 +149,7 @@ class GraspGoalEnv(gymnasium.Env):
             goal=options.get("goal"),
             object_position=options.get("object_position"),
             grasp_start=options.get("grasp_start", False),
+            contact_start=options.get("contact_start", False),
         )
         success = bool(
             rewards.is_success(

@@ -72,6 +72,7 @@ class PyBulletBackend(RobotBackend):
         goal: Sequence[float] | None = None,
         object_position: Sequence[float] | None = None,
         grasp_start: bool = False,
+        contact_start: bool = False,
     ) -> Observation:
         frames, goal_dim = self._frames, self._spec.goal_dim
         goal_array = GoalEnvCore.validate_point("goal", goal, goal_dim)
@@ -83,6 +84,7 @@ class PyBulletBackend(RobotBackend):
             if object_array is None
             else frames.position_to_world(object_array),
             grasp_start=grasp_start,
+            contact_start=contact_start,
         )
         return frames.observation(obs)
 

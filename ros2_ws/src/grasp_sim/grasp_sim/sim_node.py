@@ -276,6 +276,7 @@ class SimNode(Node):
                 goal=goal,
                 object_position=object_position,
                 grasp_start=bool(request.grasp_start),
+                contact_start=bool(request.contact_start),
             )
         except ValueError as error:
             self.get_logger().error(f"rejected reset: {error}")

@@ -204,6 +204,47 @@ class Task(abc.ABC):
         del rng
         self.validate_grasp_start(object_position)
 
+    @classmethod
+    def contact_start_refusal(cls) -> str | None:
+        """Why an episode of this task cannot start with the gripper beside the object.
+
+        Returns:
+            The reason, or ``None`` when :meth:`place_beside_object` can start one.
+        """
+        if not cls.has_object:
+            return f"task {cls.name!r} has no object to start beside"
+        return f"task {cls.name!r} has no contact-start episodes"
+
+    def validate_contact_start(self, object_position: np.ndarray | None) -> None:
+        """Checks that an episode can start with the gripper beside the object, before any reset.
+
+        Args:
+            object_position: The reset's object override, already checked as a point, or
+                ``None``.
+
+        Raises:
+            ValueError: With :meth:`contact_start_refusal`'s reason, or if the override lies
+                where the gripper cannot be put beside the object.
+        """
+        del object_position
+        raise ValueError(f"contact_start refused: {self.contact_start_refusal()}")
+
+    def place_beside_object(
+        self, rng: np.random.Generator, object_position: np.ndarray | None = None
+    ) -> None:
+        """Moves the closed gripper next to the object after :meth:`reset`; see subclasses.
+
+        Args:
+            rng: The environment's random generator.
+            object_position: The reset's object override; already checked by
+                :meth:`validate_contact_start`.
+
+        Raises:
+            ValueError: As :meth:`validate_contact_start`, for tasks without contact starts.
+        """
+        del rng
+        self.validate_contact_start(object_position)
+
     def step_physics(self) -> None:
         """Advances the physics by one control step; tasks that watch every substep override it."""
         self._sim.step()
@@ -407,6 +448,86 @@ class ObjectTask(Task):
         distance = float(np.linalg.norm(np.asarray(position) - self._table_centre))
         return distance <= self.max_object_distance and position[2] >= self._floor_z
 
+    # -- contact starts (tasks whose gripper stays closed) ---------------------------------------
+
+    object_half_footprint: ClassVar[tuple[float, float]]
+    """Half the object's extent along the world x and y axes in metres, upright at yaw 0."""
+    CONTACT_GAP = 0.005
+    """Distance in metres between the closed fingers and the object's side in a contact start."""
+    FINGERS_HALF_FOOTPRINT = (0.0146, 0.0305)
+    """Half the closed fingers' extent along the world x and y axes in metres, about the end
+    effector, with the gripper pointing down (the Panda model's finger collision shapes)."""
+    CONTACT_REACH = 0.77
+    """Horizontal distance in metres from the robot base within which a contact start places
+    the end effector: the arm reaches about 0.78 m at the object's height with the gripper
+    pointing down."""
+
+    @classmethod
+    def contact_start_refusal(cls) -> str | None:
+        if not cls.block_gripper:
+            return (
+                f"task {cls.name!r} has a gripper that opens: contact starts are for tasks "
+                "whose fingers stay closed (its object can start held instead, grasp_start)"
+            )
+        return None
+
+    def validate_contact_start(self, object_position: np.ndarray | None) -> None:
+        refusal = self.contact_start_refusal()
+        if refusal is not None:
+            raise ValueError(f"contact_start refused: {refusal}")
+        # The tolerance forgives the rounding of a frame change, not a position.
+        inside = object_position is None or self.object_range.contains(object_position, 1e-9)
+        if not inside:
+            # No numbers: the caller may have given them in another frame.
+            raise ValueError(
+                "object_position with contact_start lies outside the object's start area: "
+                "the gripper is put beside an object resting where episodes start it"
+            )
+
+    def place_beside_object(
+        self, rng: np.random.Generator, object_position: np.ndarray | None = None
+    ) -> None:
+        """Starts the episode with the closed gripper beside the object, both at rest.
+
+        A direction in the table plane is drawn uniformly; the end effector is placed at the
+        object's centre height, along that direction from the object's centre, as close as it
+        can be with :attr:`CONTACT_GAP` between the fingers and the object (their footprints,
+        both axis-aligned, kept apart); along the opposite direction where that place lies
+        beyond :attr:`CONTACT_REACH`. An action towards the object then moves it within a
+        step or two, which episodes from the neutral pose, high above the table, rarely do by
+        chance: the replay buffer gets trajectories where the object moves for HER to relabel
+        from the first epoch. The object's start and the goal are the ones :meth:`reset`
+        sampled (or the override).
+
+        Args:
+            rng: The environment's random generator; the direction is drawn after the goal and
+                the start, so that those are the same with and without a contact start.
+            object_position: The reset's object override; already checked by
+                :meth:`validate_contact_start`.
+        """
+        del object_position  # reset() has put the object there
+        angle = rng.uniform(0.0, 2.0 * math.pi)
+        direction = np.array([math.cos(angle), math.sin(angle)])
+        clearance = (
+            np.asarray(self.object_half_footprint)
+            + np.asarray(self.FINGERS_HALF_FOOTPRINT)
+            + self.CONTACT_GAP
+        )
+        # Footprints separate once the distance along either axis exceeds that axis' clearance.
+        with np.errstate(divide="ignore"):
+            distance = float(np.min(clearance / np.abs(direction)))
+        centre = self._object_position[:2]
+        base = np.asarray(self._robot.base_position[:2])
+        beside = centre + distance * direction
+        if np.linalg.norm(beside - base) > self.CONTACT_REACH:
+            # Beyond the arm's reach (an object near the far edge): the opposite side, nearer
+            # the base, is within it for every start in the object's range.
+            beside = centre - distance * direction
+        ee = np.array([beside[0], beside[1], self._object_position[2]])
+        self._robot.place(ee, 0.0)
+        self._robot.update_state()
+        self.update_state()
+
 
 class Push(ObjectTask):
     """Push a 40 mm cube across the table to a goal on the table; the gripper stays closed.
@@ -432,6 +553,8 @@ class Push(ObjectTask):
     OBJECT_SIZE = 0.04
     object_range = SamplingBox.rectangle((0.0, 0.0, OBJECT_SIZE / 2), 0.3, 0.3)
     goal_range = SamplingBox.rectangle((0.0, 0.0, OBJECT_SIZE / 2), 0.3, 0.3)
+
+    object_half_footprint = (OBJECT_SIZE / 2, OBJECT_SIZE / 2)
 
     def _create_object(self) -> None:
         half = (self.OBJECT_SIZE / 2,) * 3
@@ -473,6 +596,7 @@ class Slide(ObjectTask):
     max_object_distance = 2.5
     object_range = SamplingBox.rectangle((0.0, 0.0, PUCK_HEIGHT / 2), 0.1, 0.1)
     goal_range = SamplingBox.rectangle((0.4, 0.0, PUCK_HEIGHT / 2), 0.3, 0.3)
+    object_half_footprint = (PUCK_RADIUS, PUCK_RADIUS)
 
     def _create_object(self) -> None:
         start = self.object_range.low
