@@ -7,7 +7,8 @@ each setting with ``--seeds`` seeds through the sim nodes over DDS. The report's
 (its section 7), the default ``--settings``:
 
 =================  ===========================================================================
-``today``          one learner, batch 256, 40 updates per cycle (the ``push`` preset)
+``today``          one learner, batch 256, 40 updates per cycle (the ``push`` preset without
+                   contact starts, as every setting of this table and the next)
 ``batch_2048``     one learner, batch 2048: the averaged gradient of 8 workers, from one buffer
                    (2 torch threads: the update is the bottleneck here, not the sim nodes)
 ``updates_x2``     one learner, 80 updates per cycle: twice the updates per env step
@@ -25,6 +26,15 @@ benchmarks use all three), each against ``today``:
 ``explore_less``   random-action rate 0.2 and noise 0.1 instead of 0.3 and 0.2
 ``mrl``            all three together
 =================  ===========================================================================
+
+The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
+
+======================  ======================================================================
+``contact_starts``      the ``push`` preset: half the training episodes start with the closed
+                        gripper beside the cube (``contact_start_fraction`` 0.5; test episodes
+                        never do)
+``contact_updates_x2``  contact starts and 80 updates per cycle
+======================  ======================================================================
 
 Every run is scored on 100 held-out episodes (seed 12345, never a training seed). It prints a
 table (median and interquartile range over the seeds of the held-out success, wall-clock,
@@ -59,20 +69,27 @@ from grasp_learner.plot import plot_groups
 
 TASK = "push"
 ENVS = 2
+# The push preset as it was before contact starts (Table 11's values): the baseline of the
+# workers question and of the later code's settings, so that their runs stay what they measured.
+WITHOUT_CONTACT = ["contact_start_fraction:=0"]
+MRL = ["layer_norm:=true", "action_l2:=0.01", "random_eps:=0.2", "noise_eps:=0.1"]
 SETTINGS: dict[str, tuple[list[str], list[str]]] = {
     # name: (learner parameters, launcher options)
-    "today": ([], []),
+    "today": (WITHOUT_CONTACT, []),
     # At batch 2048 the update, not the sim nodes, holds the run up (117 ms an update on one
     # thread, against 2 % of a core for each sim node), so it gets the otherwise idle second
     # core: threads change the wall-clock, not the algorithm.
-    "batch_2048": (["batch_size:=2048", "torch_threads:=2"], []),
-    "updates_x2": (["n_batches:=80"], []),
-    "learners_2": ([], ["--learners", "2"]),
-    "hidden_2x16": (["hidden_sizes:=[16,16]"], []),
-    "layer_norm": (["layer_norm:=true"], []),
-    "action_l2_0.01": (["action_l2:=0.01"], []),
-    "explore_less": (["random_eps:=0.2", "noise_eps:=0.1"], []),
-    "mrl": (["layer_norm:=true", "action_l2:=0.01", "random_eps:=0.2", "noise_eps:=0.1"], []),
+    "batch_2048": ([*WITHOUT_CONTACT, "batch_size:=2048", "torch_threads:=2"], []),
+    "updates_x2": ([*WITHOUT_CONTACT, "n_batches:=80"], []),
+    "learners_2": (WITHOUT_CONTACT, ["--learners", "2"]),
+    "hidden_2x16": ([*WITHOUT_CONTACT, "hidden_sizes:=[16,16]"], []),
+    "layer_norm": ([*WITHOUT_CONTACT, "layer_norm:=true"], []),
+    "action_l2_0.01": ([*WITHOUT_CONTACT, "action_l2:=0.01"], []),
+    "explore_less": ([*WITHOUT_CONTACT, "random_eps:=0.2", "noise_eps:=0.1"], []),
+    "mrl": ([*WITHOUT_CONTACT, *MRL], []),
+    # The push preset as shipped (contact_start_fraction 0.5).
+    "contact_starts": ([], []),
+    "contact_updates_x2": (["n_batches:=80"], []),
 }
 WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2x16"]
 RESULT_FILE = "result.json"

@@ -64,12 +64,19 @@ object_tasks: &object_tasks
   overlap_updates: true
   success_window: 5
 
-# Measured on Push at 150k env steps and not taken (`./grasp bench push`, 2 seeds, 100 held-out
-# episodes): later code's settings together (layer_norm, action_l2 0.01, random_eps 0.2,
-# noise_eps 0.1): median 0.29 against 0.27; batch 2048: 0.40 against 0.27 at twice the
-# wall-clock, its two seeds 0.58 and 0.22.
+# Push: half the training episodes start with the closed gripper at rest beside the cube
+# (contact_start_fraction), test episodes never. Why: from the neutral pose, 20 cm above the
+# table, exploration seldom touches the cube, and HER can only relabel goals the cube reached;
+# episodes that start beside it move it from the first epoch. Measured at 150k env steps
+# (`./grasp bench push --settings contact_starts today`, 2 sim nodes, 100 held-out episodes):
+# seeds 0, 1, 2 0.70, 0.60, 0.61 (median 0.61) against 0.30, 0.24 without. With 80 updates per
+# cycle as well, seed 0 0.78 at 1.75x the wall-clock (`contact_updates_x2`): not taken before
+# more seeds say so. Measured without contact starts and not taken (2 seeds): later code's
+# settings together (layer_norm, action_l2 0.01, random_eps 0.2, noise_eps 0.1): median 0.29
+# against 0.27; batch 2048: 0.40 against 0.27 at twice the wall-clock, its seeds 0.58 and 0.22.
 push:
   <<: *object_tasks
+  contact_start_fraction: 0.5
 slide:
   <<: *object_tasks
 # PickAndPlace from scratch: half the training episodes start with the cube already held
