@@ -24,10 +24,18 @@ def test_train_publishes_episode_events_and_manifest(start_node, rclpy_node, tmp
     rclpy_node.create_subscription(
         EpisodeEvent, contract.EPISODE_EVENTS.name, events.append, contract.EVENT_QOS
     )
-    start_node("grasp_sim", "sim_node")
     learner = start_node(
         "grasp_learner", "train", "--ros-args", *SHORT, "-p", f"runs_dir:={tmp_path / 'runs'}"
     )
+    # The learner announces its first episode as soon as the sim node answers, and the topic
+    # keeps nothing for late subscribers: the sim node starts once this probe has discovered
+    # the learner's publisher, the learner discovering the sim node only after that.
+    deadline = time.monotonic() + 30.0
+    while rclpy_node.count_publishers(contract.EPISODE_EVENTS.name) == 0:
+        assert learner.popen.poll() is None, learner.output()
+        assert time.monotonic() < deadline, "the learner never published episode events"
+        time.sleep(0.05)
+    start_node("grasp_sim", "sim_node")
     executor = SingleThreadedExecutor()
     executor.add_node(rclpy_node)
     manifests: list[String] = []

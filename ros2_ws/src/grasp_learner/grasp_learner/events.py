@@ -25,13 +25,17 @@ class EpisodeEvents:
     Args:
         node: The learner's node; events go to its ``episode_events`` topic.
         namespaces: The environments' namespaces, in the order of the vectorised env's copies.
-        task: The task they serve.
+        task: The task they serve; a learner that learns it from the environments sets
+            :attr:`task` once connected, before the first episode.
+
+    Attributes:
+        task: The task every event names.
     """
 
-    def __init__(self, node: Node, namespaces: list[str], task: str) -> None:
+    def __init__(self, node: Node, namespaces: list[str], task: str = "") -> None:
         self._node = node
         self._namespaces = [namespace.strip("/") for namespace in namespaces]
-        self._task = task
+        self.task = task
         self._publisher = contract.create_publisher(node, contract.EPISODE_EVENTS)
         self._episodes = [0] * len(namespaces)
         self._seeds: list[int] = [-1] * len(namespaces)
@@ -74,7 +78,7 @@ class EpisodeEvents:
         msg.phase = EpisodeEvent.PHASE_EVAL if deterministic else EpisodeEvent.PHASE_TRAIN
         msg.episode = self._episodes[index]
         msg.env_namespace = self._namespaces[index]
-        msg.task = self._task
+        msg.task = self.task
         msg.seed = self._seeds[index]
         for name, value in end.items():
             setattr(msg, name, value)

@@ -23,6 +23,16 @@ INTERRUPTED = 130
 """Exit status of an interrupted run (128 + SIGINT, as a shell reports it)."""
 
 
+def _interrupt_in_c(error: BaseException) -> bool:
+    """Whether ``error`` is a Ctrl-C that landed in Python code called back from C or C++.
+
+    rclpy's take_response builds the response message by calling Python; a ``KeyboardInterrupt``
+    raised there comes back as a ``SystemError`` ("returned a result with an exception set")
+    whose cause is the interrupt.
+    """
+    return isinstance(error, SystemError) and isinstance(error.__cause__, KeyboardInterrupt)
+
+
 def exit_status(
     program: str,
     node: Node | None,
@@ -59,7 +69,7 @@ def exit_status(
     if isinstance(error, bad_input):
         print(f"{program}: {error}", file=sys.stderr)  # one line, no traceback
         return BAD_INPUT
-    if isinstance(error, (KeyboardInterrupt, ExternalShutdownException)):
+    if isinstance(error, (KeyboardInterrupt, ExternalShutdownException)) or _interrupt_in_c(error):
         interrupt_handled()
         if node is not None:
             node.get_logger().info("interrupted; stopping")

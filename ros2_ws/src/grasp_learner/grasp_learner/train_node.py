@@ -382,6 +382,9 @@ def main(args: list[str] | None = None) -> int:
             f"preset '{node.preset}', waiting for {len(node.namespaces)} environment(s) "
             f"{node.namespaces}"
         )
+        # Created before connecting, so that a recorder has matched it by the first episode (the
+        # topic keeps nothing for late subscribers); the task is the environments'.
+        events = EpisodeEvents(node, node.namespaces)
         env = RosVecEnv(
             node,
             node.namespaces,
@@ -393,6 +396,7 @@ def main(args: list[str] | None = None) -> int:
             recover_timeout=node.recover_timeout if node.world_size == 1 else 0.0,
         )
         spec = env.spec
+        events.task = spec.task
         logger.info(f"connected: task '{spec.task}' ({spec.reward_type} reward)")
         reward_fn = make_reward_fn(spec.reward_type, spec.distance_threshold, spec.damage_penalty)
         demos, demo_bags = None, []
@@ -453,7 +457,7 @@ def main(args: list[str] | None = None) -> int:
             reward_fn,
             checkpoint_dir=run_dir,
             parallel=parallel,
-            episodes=EpisodeEvents(node, node.namespaces, spec.task),
+            episodes=events,
         )
         if demos is not None:
             trainer.load_demonstrations(demos)
