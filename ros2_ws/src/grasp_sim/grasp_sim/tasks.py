@@ -524,8 +524,7 @@ class ObjectTask(Task):
             # the base, is within it for every start in the object's range.
             beside = centre - distance * direction
         ee = np.array([beside[0], beside[1], self._object_position[2]])
-        self._robot.place(ee, 0.0)
-        self._robot.update_state()
+        self._robot.place(ee, 0.0)  # refreshes the robot's cached state
         self.update_state()
 
 
