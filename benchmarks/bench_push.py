@@ -34,6 +34,9 @@ The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
                         gripper beside the cube (``contact_start_fraction`` 0.5; test episodes
                         never do)
 ``contact_updates_x2``  contact starts and 80 updates per cycle
+``contact_0.8``         four in five training episodes start beside the cube
+``contact_polyak_0.8``  contact starts, and targets that move 20 % of the way to the networks
+                        at each cycle's end instead of 5 % (a target lag of ~5 cycles, not ~20)
 ======================  ======================================================================
 
 Every run is scored on 100 held-out episodes (seed 12345, never a training seed). It prints a
@@ -90,6 +93,8 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
     # The push preset as shipped (contact_start_fraction 0.5).
     "contact_starts": ([], []),
     "contact_updates_x2": (["n_batches:=80"], []),
+    "contact_0.8": (["contact_start_fraction:=0.8"], []),
+    "contact_polyak_0.8": (["polyak:=0.8"], []),
 }
 WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2x16"]
 RESULT_FILE = "result.json"
