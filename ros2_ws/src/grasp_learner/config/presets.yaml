@@ -70,9 +70,10 @@ object_tasks: &object_tasks
 # episodes that start beside it move it from the first epoch. Measured at 150k env steps
 # (`./grasp bench push --settings contact_starts today`, 2 sim nodes, 100 held-out episodes):
 # seeds 0, 1, 2 0.70, 0.60, 0.61 (median 0.61) against 0.30, 0.24 without. With 80 updates per
-# cycle as well, seeds 0, 1 0.78, 0.68 at 1.3-1.75x the wall-clock (`contact_updates_x2`): +0.08
-# each, short of 0.90, so not yet taken. Not taken (seed 0): contact_start_fraction 0.8, 0.69;
-# polyak 0.8, 0.56. Measured without contact starts and not taken (2 seeds): later code's
+# cycle as well, seeds 0, 1, 2 0.78, 0.68, 0.83 (median 0.78) at 1.15-1.75x the wall-clock
+# (`contact_updates_x2`), short of 0.90; not yet taken: the wall-clock comparison with SB3
+# (`bench sb3`) ran at 40 and would need rerunning. Not taken (seed 0): contact_start_fraction 0.8,
+# 0.69; polyak 0.8, 0.56. Measured without contact starts and not taken (2 seeds): later code's
 # settings together (layer_norm, action_l2 0.01, random_eps 0.2, noise_eps 0.1): median 0.29
 # against 0.27; batch 2048: 0.40 against 0.27 at twice the wall-clock, its seeds 0.58 and 0.22.
 push:
