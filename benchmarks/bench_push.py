@@ -39,6 +39,13 @@ The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
                         at each cycle's end instead of 5 % (a target lag of ~5 cycles, not ~20)
 ======================  ======================================================================
 
+=============================  ===============================================================
+``contact_critic_x4``          contact starts, 160 critic updates per cycle and an actor step in
+                               every second one (80 actor steps per cycle)
+``contact_x2_explore_less``    contact starts, 80 updates per cycle, random-action rate 0.2 and
+                               noise 0.1: less exploration once the cube moves anyway
+=============================  ===============================================================
+
 Every run is scored on 100 held-out episodes (seed 12345, never a training seed). It prints a
 table (median and interquartile range over the seeds of the held-out success, wall-clock,
 updates) with this machine's reference speed, and writes the curves (median + IQR of the
@@ -95,6 +102,8 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
     "contact_updates_x2": (["n_batches:=80"], []),
     "contact_0.8": (["contact_start_fraction:=0.8"], []),
     "contact_polyak_0.8": (["polyak:=0.8"], []),
+    "contact_critic_x4": (["n_batches:=160", "actor_update_interval:=2"], []),
+    "contact_x2_explore_less": (["n_batches:=80", "random_eps:=0.2", "noise_eps:=0.1"], []),
 }
 WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2x16"]
 RESULT_FILE = "result.json"
