@@ -29,22 +29,20 @@ benchmarks use all three), each against ``today``:
 
 The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
 
-======================  ======================================================================
-``contact_starts``      the ``push`` preset: half the training episodes start with the closed
-                        gripper beside the cube (``contact_start_fraction`` 0.5; test episodes
-                        never do)
-``contact_updates_x2``  contact starts and 80 updates per cycle
-``contact_0.8``         four in five training episodes start beside the cube
-``contact_polyak_0.8``  contact starts, and targets that move 20 % of the way to the networks
-                        at each cycle's end instead of 5 % (a target lag of ~5 cycles, not ~20)
-======================  ======================================================================
-
-=============================  ===============================================================
-``contact_critic_x4``          contact starts, 160 critic updates per cycle and an actor step in
-                               every second one (80 actor steps per cycle)
-``contact_x2_explore_less``    contact starts, 80 updates per cycle, random-action rate 0.2 and
-                               noise 0.1: less exploration once the cube moves anyway
-=============================  ===============================================================
+===========================  =================================================================
+``contact_starts``           the ``push`` preset: half the training episodes start with the
+                             closed gripper beside the cube (``contact_start_fraction`` 0.5;
+                             test episodes never do)
+``contact_updates_x2``       contact starts and 80 updates per cycle
+``contact_0.8``              four in five training episodes start beside the cube
+``contact_polyak_0.8``       contact starts, and targets that move 20 % of the way to the
+                             networks at each cycle's end instead of 5 % (a target lag of ~5
+                             cycles, not ~20)
+``contact_critic_x4``        contact starts, 160 critic updates per cycle and an actor step in
+                             every second one (80 actor steps per cycle)
+``contact_x2_explore_less``  contact starts, 80 updates per cycle, random-action rate 0.2 and
+                             noise 0.1: less exploration once the cube moves anyway
+===========================  =================================================================
 
 Every run is scored on 100 held-out episodes (seed 12345, never a training seed). It prints a
 table (median and interquartile range over the seeds of the held-out success, wall-clock,
