@@ -260,7 +260,10 @@ def main(argv: list[str] | None = None) -> int:
         sim_params += ["-p", f"reward_type:={options.reward_type}"]
     for param in options.sim_param:
         sim_params += ["-p", param]
-    learner_params = [arg for p in options.params for arg in ("-p", p)]
+    # With a recorder the learners wait for it before their first episode (a name:=value given
+    # here still wins).
+    learner_params = ["-p", "recorders:=1"] if options.record is not None else []
+    learner_params += [arg for p in options.params for arg in ("-p", p)]
     if options.demonstrate:
         learner_params += ["-p", f"task:={options.task}"]
     per_learner = options.envs // options.learners

@@ -245,7 +245,9 @@ def _fixtures(start_node, rclpy_node, beside: Beside, tmp_path: Path) -> dict[st
     runs = tmp_path / "runs"
     # Records the run's episodes into <run dir>/bags, where the run manifest points it.
     recorder = _start_recorder(start_node, rclpy_node)
-    learner = start_node("grasp_learner", "train", *TINY_RUN, "-p", f"runs_dir:={runs}")
+    learner = start_node(
+        "grasp_learner", "train", *TINY_RUN, "-p", f"runs_dir:={runs}", "-p", "recorders:=1"
+    )
     assert learner.popen.wait(timeout=300) == 0, learner.output()
     time.sleep(1.0)  # the last episode summaries in flight
     assert recorder.stop() == 0, recorder.output()

@@ -72,9 +72,11 @@ def test_records_the_episodes_of_a_training_run(start_node, rclpy_node, tmp_path
         "-p", "bag_name:=eval", "-p", "max_episodes_per_file:=1", count=2,
     )  # fmt: skip
     learner = start_node(
-        "grasp_learner", "train", "--ros-args", *SHORT, "-p", f"runs_dir:={tmp_path / 'runs'}"
-    )
+        "grasp_learner", "train", "--ros-args", *SHORT, "-p", f"runs_dir:={tmp_path / 'runs'}",
+        "-p", "recorders:=2",
+    )  # fmt: skip
     assert learner.popen.wait(timeout=300) == 0, learner.output()
+    assert "waiting for 2 recorder(s)" in learner.output()
     time.sleep(1.0)  # the last summaries and events in flight
     for recorder in (everything, evaluation):
         assert recorder.stop() == 0, recorder.output()
@@ -126,6 +128,34 @@ def test_records_the_episodes_of_a_training_run(start_node, rclpy_node, tmp_path
     )  # fmt: skip
     assert info.returncode == 0, info.stderr
     assert "Episodes:   7" in info.stdout and "/observation" in info.stdout
+
+
+def test_the_recorder_follows_episodes_once_it_has_matched_the_environments(
+    start_node, rclpy_node, tmp_path
+):
+    recorder = start_node(
+        "grasp_bag", "record", "--ros-args", "-p", "env_namespaces:=[env3]",
+        "-p", f"output_dir:={tmp_path}",
+    )  # fmt: skip
+    recorder.wait_for_output("recording", timeout=60.0)
+    _wait_for_subscriptions(rclpy_node, ["/env3/observation", "/run_manifest"], 1)
+    time.sleep(2.0)  # no environment yet: no episode events
+    assert rclpy_node.count_subscribers("/episode_events") == 0
+
+    start_node("grasp_sim", "sim_node", "--ros-args", "-r", "__ns:=/env3")
+    recorder.wait_for_output("matched the publishers of environment(s) ['env3']", timeout=60.0)
+    _wait_for_subscriptions(rclpy_node, ["/episode_events"], 1)
+    # With the sim there but no recorder for it, the learner stops before its run begins.
+    assert recorder.stop() == 0, recorder.output()
+    learner = start_node(
+        "grasp_learner", "train", "--ros-args", *SHORT, "-p", "env_namespaces:=[env3]",
+        "-p", f"runs_dir:={tmp_path / 'runs'}", "-p", "recorders:=1",
+        "-p", "connect_timeout:=4.0",
+    )  # fmt: skip
+    assert learner.popen.wait(timeout=120) == 1, learner.output()
+    out = learner.output()
+    assert "1 recorder(s) expected" in out and "recorders:=0" in out and "Traceback" not in out
+    assert not (tmp_path / "runs").exists()
 
 
 def test_a_killed_recorder_loses_at_most_a_second(start_node, rclpy_node, tmp_path):

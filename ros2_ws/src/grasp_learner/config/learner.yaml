@@ -27,6 +27,11 @@
     # (163 and 165), so it is off by default.
     # range: 0.0..
     lockstep_poll: 0.0
+    # Recorders (`ros2 run grasp_bag record`) to wait for, up to connect_timeout, before the
+    # first episode, so that none goes unrecorded; ./grasp train --record sets 1. 0 starts at
+    # once.
+    # range: 0..
+    recorders: 0
     # Run directory to continue from its checkpoint ("" starts a new run); same as --resume.
     resume: ""
     # Where each run writes its config, progress log and policy; a new subfolder per run.

@@ -37,7 +37,7 @@ from grasp_interface import contract, messages
 from grasp_interface.params import load_parameters
 from grasp_interface.process import init_ros
 from grasp_interface.spec import ObservationField
-from grasp_learner.events import EpisodeEvents, publish_manifest
+from grasp_learner.events import EpisodeEvents, publish_manifest, wait_for_recorders
 from grasp_learner.exits import exit_status
 from grasp_learner.expert import TASKS, ScriptedExpert
 from grasp_learner.ros_env import EnvUnavailableError, RosVecEnv
@@ -216,46 +216,6 @@ def run_demonstrations(
     return np.concatenate(successes)
 
 
-def _wait_for_recorders(node: Node, recorders: int, timeout: float) -> None:
-    """Waits until ``recorders`` subscribers listen to what a recorder must hear of this node:
-    its episode events, its run manifest (once published) and its commands (besides the
-    environment's own subscription); and until the graph shows as many on the environments'
-    observations besides this node's own, which a recorder that has just started may not have
-    subscribed to yet (its first episode would then miss its first steps).
-
-    Raises:
-        EnvUnavailableError: If they are not all there within ``timeout`` seconds.
-    """
-    needed = {
-        contract.EPISODE_EVENTS.name: recorders,
-        contract.RUN_MANIFEST.name: recorders,
-        contract.COMMAND.name: recorders + 1,
-    }
-    deadline = time.monotonic() + timeout
-    while True:
-        missing = [
-            publisher.topic_name
-            for publisher in node.publishers
-            for name, count in needed.items()
-            if publisher.topic_name.endswith("/" + name)
-            and publisher.get_subscription_count() < count
-        ] + [
-            subscription.topic_name
-            for subscription in node.subscriptions
-            if subscription.topic_name.endswith("/" + contract.OBSERVATION.name)
-            and node.count_subscribers(subscription.topic_name) < recorders + 1
-        ]
-        if not missing:
-            return
-        if time.monotonic() > deadline:
-            raise EnvUnavailableError(
-                f"{recorders} recorder(s) expected, but '{missing[0]}' has too few subscribers "
-                f"after {timeout:.0f} s: start `ros2 run grasp_bag record` in this namespace "
-                "(or set -p recorders:=0)"
-            )
-        time.sleep(0.05)
-
-
 def _wait_for_acknowledgements(node: Node) -> None:
     """Lets a recorder receive the last events before the process goes."""
     for publisher in node.publishers:
@@ -285,7 +245,7 @@ def main(args: list[str] | None = None) -> int:
         if node.recorders:
             # Before the run directory exists: without a recorder the run leaves nothing behind.
             logger.info(f"waiting for {node.recorders} recorder(s)")
-            _wait_for_recorders(node, node.recorders, node.connect_timeout)
+            wait_for_recorders(node, node.recorders, node.connect_timeout)
         run_dir = new_run_dir(node.runs_dir, f"{spec.task}-demo")
         write_json(
             run_dir,
@@ -301,7 +261,7 @@ def main(args: list[str] | None = None) -> int:
         write_json(run_dir, MANIFEST_FILE, manifest)
         publish_manifest(node, {**manifest, "run_dir": str(run_dir.resolve())})
         if node.recorders:
-            _wait_for_recorders(node, node.recorders, node.connect_timeout)  # its manifest too
+            wait_for_recorders(node, node.recorders, node.connect_timeout)  # its manifest too
         total = -(-node.episodes // env.num_envs) * env.num_envs
         logger.info(
             f"run directory {run_dir}; {total} episode(s) over {env.num_envs} environment(s)"

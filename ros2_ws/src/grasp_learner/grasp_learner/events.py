@@ -3,12 +3,14 @@
 The environments know their own episodes (each publishes an ``EpisodeSummary`` when one ends),
 but only the learner knows which are training and which are evaluation episodes, and which run
 they belong to. :class:`EpisodeEvents` publishes a ``grasp_msgs/EpisodeEvent`` per environment at
-the start and at the end of every rollout; :func:`publish_manifest` latches the run's manifest.
+the start and at the end of every rollout; :func:`publish_manifest` latches the run's manifest;
+:func:`wait_for_recorders` holds the first episode back until the recorders listen.
 """
 
 from __future__ import annotations
 
 import json
+import time
 from typing import Any
 
 import numpy as np
@@ -16,6 +18,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from grasp_interface import contract
+from grasp_learner.ros_env import EnvUnavailableError
 from grasp_msgs.msg import EpisodeEvent
 
 
@@ -101,3 +104,41 @@ def publish_manifest(node: Node, manifest: dict[str, Any]) -> Any:
     publisher = contract.create_publisher(node, contract.RUN_MANIFEST)
     publisher.publish(String(data=json.dumps(manifest, sort_keys=True)))
     return publisher
+
+
+def wait_for_recorders(node: Node, recorders: int, timeout: float) -> None:
+    """Waits until ``recorders`` recorders have matched what they must hear of ``node``: its
+    episode events, its run manifest (once published) and its commands (which the environments
+    subscribe to as well).
+
+    A recorder subscribes to the episode events only once it has matched the environments'
+    publishers (``grasp_bag``'s ``record``), so a matched events subscription is a recorder that
+    records the next episode from its first step. The counts are this node's publishers' own
+    matches, not the graph's: discovery pairs the processes one by one.
+
+    Raises:
+        EnvUnavailableError: If they are not all matched within ``timeout`` seconds.
+    """
+    needed = {
+        contract.EPISODE_EVENTS.name: recorders,
+        contract.RUN_MANIFEST.name: recorders,
+        contract.COMMAND.name: recorders + 1,
+    }
+    deadline = time.monotonic() + timeout
+    while True:
+        missing = [
+            publisher.topic_name
+            for publisher in node.publishers
+            for name, count in needed.items()
+            if publisher.topic_name.endswith("/" + name)
+            and publisher.get_subscription_count() < count
+        ]
+        if not missing:
+            return
+        if time.monotonic() > deadline:
+            raise EnvUnavailableError(
+                f"{recorders} recorder(s) expected, but '{missing[0]}' has too few subscribers "
+                f"after {timeout:.0f} s: start `ros2 run grasp_bag record` in this namespace "
+                "(or set -p recorders:=0)"
+            )
+        time.sleep(0.05)

@@ -41,7 +41,7 @@ from grasp_interface.spec import TaskSpec
 from grasp_learner import distributed
 from grasp_learner.checkpoint import CheckpointError
 from grasp_learner.config import FIELD_BOUNDS, FIELD_DESCRIPTIONS, DDPGHERConfig, make_config
-from grasp_learner.events import EpisodeEvents, publish_manifest
+from grasp_learner.events import EpisodeEvents, publish_manifest, wait_for_recorders
 from grasp_learner.exits import exit_status
 from grasp_learner.ros_env import RosVecEnv
 from grasp_learner.run_dir import (
@@ -158,6 +158,7 @@ class TrainNode(Node):
         self.step_timeout = float(self.get_parameter("step_timeout").value)
         self.recover_timeout = float(self.get_parameter("recover_timeout").value)
         self.lockstep_poll = float(self.get_parameter("lockstep_poll").value)
+        self.recorders = int(self.get_parameter("recorders").value)
         self.runs_dir = Path(self.get_parameter("runs_dir").value)
         self.world_size = int(self.get_parameter("world_size").value)
         self.rank = int(self.get_parameter("rank").value)
@@ -417,6 +418,10 @@ def main(args: list[str] | None = None) -> int:
                     f"{with_demos} of {parallel.world_size} learners have demonstrations: give "
                     "all of them the same demos, or none"
                 )
+        if node.recorders:
+            # Before a new run directory exists: without its recorder the run leaves nothing.
+            logger.info(f"waiting for {node.recorders} recorder(s)")
+            wait_for_recorders(node, node.recorders, node.connect_timeout)
         manifest = None
         if node.resume_dir is not None:
             run_dir = node.resume_dir
@@ -451,6 +456,8 @@ def main(args: list[str] | None = None) -> int:
                     "config": node.config_dict(),
                 },
             )
+        if node.recorders:
+            wait_for_recorders(node, node.recorders, node.connect_timeout)  # the manifest too
         trainer = Trainer(
             env,
             node.config,

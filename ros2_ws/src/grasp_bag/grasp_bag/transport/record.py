@@ -8,6 +8,12 @@ time as log time and the publisher's source timestamp as publish time, and write
 :class:`grasp_bag.BagWriter` to ``<output_dir>/<bag_name>`` (by default under the run
 directory the manifest names).
 
+The recorder subscribes to the episode events only once it has matched the publishers of every
+environment it records (and a little longer, for their side to match it too): a learner that
+waits for a recorder (the ``recorders`` parameter of ``train`` and ``demonstrate``) waits for
+that subscription, so its first episode is recorded from its first step. Discovery pairs the
+processes one by one, so the learner seeing the recorder does not mean the sim node has.
+
 An episode of environment ``ns`` opens at the learner's START event for ``ns`` and closes once
 both its END event and the environment's ``EpisodeSummary`` arrived (the environment publishes
 its last observation before that step's sensors and summary, so the END can come first), or at
@@ -72,6 +78,12 @@ KINDS = {
 # at a few thousand messages per second fills a few dozen per take period.
 RELIABLE_DEPTH = 2000
 BEST_EFFORT_DEPTH = 200
+# Seconds between the recorder matching the environments' publishers and it following the
+# episode events: the publishers' side of each match comes from their own process's discovery.
+MATCH_SETTLE_S = 0.5
+# Seconds a publisher that the graph shows but that never matches (incompatible QoS) may hold
+# back the episode events once every environment's observations are matched.
+MATCH_PATIENCE_S = 10.0
 
 
 def record_parameters() -> dict[str, ParameterInfo]:
@@ -383,8 +395,11 @@ class RecordNode(Node):
             for topic in topics:
                 kind = KINDS.get(topic.name, "other")
                 self._subscribe(topic, "env", namespace=namespace, kind=kind)
-        self._subscribe(contract.EPISODE_EVENTS, "event")
         self._subscribe(contract.RUN_MANIFEST, "manifest")
+        # The episode events follow once the environments are matched (_follow_events).
+        self._following_events = False
+        self._matched_since: float | None = None
+        self._observations_since: float | None = None
         # The executor serves only the parameter services (`ros2 param describe /recorder`),
         # whenever a request interrupts the wait for messages.
         self._executor = SingleThreadedExecutor(context=self.context)
@@ -411,7 +426,8 @@ class RecordNode(Node):
         )
         self.get_logger().info(
             f"recording {len(topics)} topics of environment(s) {self._namespaces} "
-            f"({self._mode} episodes) to {where}"
+            f"({self._mode} episodes) to {where}, from the first episode that starts once their "
+            "publishers are matched"
         )
 
     def _param(self, name: str):
@@ -455,9 +471,55 @@ class RecordNode(Node):
 
     # -- the loop -------------------------------------------------------------------------------
 
+    def _unmatched(self) -> list[str]:
+        """The environment topics with a publisher in the graph that this recorder has not
+        matched yet; an environment's observation topic until it has a publisher at all.
+        """
+        missing = []
+        for entry in self._subscribed:
+            if entry.role != "env":
+                continue
+            needed = self.count_publishers(entry.topic)
+            if entry.kind == "observation":
+                needed = max(needed, 1)
+            if entry.subscription.get_publisher_count() < needed:
+                missing.append(entry.topic)
+        return missing
+
+    def _follow_events(self, now: float) -> None:
+        """Subscribe to the episode events once the environments' publishers are matched."""
+        missing = self._unmatched()
+        observations = {e.topic for e in self._subscribed if e.kind == "observation"}
+        self._matched_since = None if missing else (self._matched_since or now)
+        if observations & set(missing):
+            self._observations_since = None
+        else:
+            self._observations_since = self._observations_since or now
+        if self._matched_since is None or now - self._matched_since < MATCH_SETTLE_S:
+            waited = now - (self._observations_since or now)
+            if waited < MATCH_PATIENCE_S or not missing:
+                return
+            self.get_logger().warning(
+                f"{', '.join(missing)}: publishers not matched after {waited:.0f} s (an "
+                "incompatible QoS?), recording without them"
+            )
+        self._subscribe(contract.EPISODE_EVENTS, "event")
+        self._waiter = SubscriptionWaiter(
+            self.context,
+            [entry.subscription for entry in self._subscribed],
+            services=list(self.services),
+        )
+        self._following_events = True
+        self.get_logger().info(
+            f"matched the publishers of environment(s) {self._namespaces}: following the "
+            "learner's episode events"
+        )
+
     def run(self) -> None:
         """Record until :attr:`stop_requested` (set by SIGINT/SIGTERM) or shutdown."""
         while rclpy.ok() and not self.stop_requested:
+            if not self._following_events:
+                self._follow_events(time.monotonic())
             ready, requested = self._waiter.wait(timeout_s=0.1)
             if requested:
                 self._executor.spin_once(timeout_sec=0.0)
