@@ -118,6 +118,7 @@ def test_sim_node_parameters_are_described_with_ranges(start_node, rclpy_node):
     [
         ("grasp_sim", "sim_node", "task:=juggle", "juggle"),
         ("grasp_sim", "sim_node", "pose_rate:=30.0", "pose_rate"),
+        ("grasp_sim", "sim_node", "contact_start_aim:=0.5", "needs contact starts"),
         ("grasp_learner", "train", "preset:=nonsense", "nonsense"),
         ("grasp_learner", "train", "gamma:=1.5", "gamma"),
         ("grasp_bag", "record", "episodes:=sometimes", "sometimes"),

@@ -104,6 +104,61 @@ def test_objects_at_the_corners_of_their_range_get_a_reachable_side(core: GoalEn
                 assert footprint_gaps(core, obs).max() > 0.0
 
 
+@pytest.mark.parametrize("task", ["push", "slide"])
+def test_aimed_contact_starts_put_the_gripper_on_the_side_away_from_the_goal(task: str) -> None:
+    plain, aimed, half = (
+        GoalEnvCore(task),
+        *(GoalEnvCore(task, contact_start_aim=a) for a in (1, 0.5)),
+    )
+    try:
+        behind = 0
+        half_behind = 0
+        for seed in range(30):
+            # The seed's goal and start are the same, aimed or not.
+            default = plain.reset(seed=seed, contact_start=True)
+            obs = aimed.reset(seed=seed, contact_start=True)
+            np.testing.assert_array_equal(obs["desired_goal"], default["desired_goal"])
+            np.testing.assert_array_equal(obs["achieved_goal"], default["achieved_goal"])
+            ee, start = obs["observation"][EE][:2], obs["observation"][OBJECT][:2]
+            away = start - obs["desired_goal"][:2]
+            cosine = np.dot(ee - start, away) / np.linalg.norm(ee - start) / np.linalg.norm(away)
+            # Along the goal-to-object line (the fingers' footprint: within a few degrees),
+            # unless the arm does not reach that side.
+            behind += cosine > 0.99
+            assert cosine > 0.99 or cosine < -0.99, (seed, cosine)
+            assert footprint_gaps(aimed, obs).max() == pytest.approx(
+                ObjectTask.CONTACT_GAP, abs=0.0015
+            )
+            obs = half.reset(seed=seed, contact_start=True)
+            ee, start = obs["observation"][EE][:2], obs["observation"][OBJECT][:2]
+            cosine = np.dot(ee - start, away) / np.linalg.norm(ee - start) / np.linalg.norm(away)
+            half_behind += cosine > 0.99
+        assert behind >= 25
+        assert 5 <= half_behind <= 25  # about half aimed, the rest any direction
+        # Pushing straight on moves the object towards its goal.
+        obs = aimed.reset(seed=3, contact_start=True)
+        start, goal = obs["observation"][OBJECT], obs["desired_goal"]
+        towards = start - obs["observation"][EE]
+        towards[2] = 0.0
+        for _ in range(3):
+            obs, *_ = aimed.step(towards / np.linalg.norm(towards))
+        moved = obs["observation"][OBJECT]
+        assert np.linalg.norm(moved - goal) < np.linalg.norm(start - goal) - 0.02
+    finally:
+        for env in (plain, aimed, half):
+            env.close()
+
+
+def test_contact_aim_is_a_share_of_the_contact_starts_of_tasks_that_have_them() -> None:
+    for aim in (-0.1, 1.5, float("nan")):
+        with pytest.raises(ValueError, match="contact_start_aim must lie in"):
+            GoalEnvCore("push", contact_start_aim=aim)
+    for task in ("reach", "pick_and_place"):
+        with pytest.raises(ValueError, match="contact_start_aim needs contact starts"):
+            GoalEnvCore(task, contact_start_aim=0.5)
+    GoalEnvCore("reach", contact_start_aim=0.0).close()
+
+
 @pytest.mark.parametrize(
     ("task", "reason"),
     [

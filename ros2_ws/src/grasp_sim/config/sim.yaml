@@ -8,6 +8,12 @@
     # soft_pick_and_place only: the fruit, a preset of config/soft_objects.yaml (firm, tomato,
     # peach, strawberry); empty for the task's default (tomato).
     soft_object: ""
+    # push and slide: the share of contact starts (Reset's contact_start, which the learner asks
+    # for) that put the closed gripper on the side of the object away from the goal, so that
+    # pushing straight on moves it towards the goal; the others face a direction drawn
+    # uniformly. 0 for the other tasks.
+    # range: 0.0..1.0
+    contact_start_aim: 0.0
     # sparse: -(d > 0.05 m); dense: -d, d the goal distance in metres.
     reward_type: sparse
     # What the task's normalised actions move: ee (end-effector displacement) or joints.

@@ -75,10 +75,14 @@ class GoalEnvCore:
         soft_object: The soft task's object, a preset of ``config/soft_objects.yaml``
             (``None``: :attr:`~grasp_sim.tasks.SoftPickAndPlace.DEFAULT_OBJECT`); only for
             soft tasks.
+        contact_start_aim: Share of the contact starts (:meth:`reset`'s ``contact_start``) that put
+            the gripper on the side of the object away from the goal, in [0, 1]; above 0 only
+            for tasks with contact starts.
 
     Raises:
         ValueError: If the task, the reward type, the control mode or the soft object is
-            unknown, or a soft object is given for a rigid task.
+            unknown, a soft object is given for a rigid task, or ``contact_start_aim`` lies outside
+            [0, 1] or is given for a task without contact starts.
     """
 
     GRIPPER_SETTLE_TIME = 1.0
@@ -94,6 +98,7 @@ class GoalEnvCore:
         reward_type: str = "sparse",
         control_mode: str = "ee",
         soft_object: str | None = None,
+        contact_start_aim: float = 0.0,
     ) -> None:
         try:
             task_cls = TASKS[task]
@@ -105,12 +110,19 @@ class GoalEnvCore:
         if soft_object is not None and not soft:
             raise ValueError(f"task {task!r} has no soft object: soft_object must not be given")
         task_options = {"soft_object": soft_object} if soft and soft_object is not None else {}
+        if not 0.0 <= contact_start_aim <= 1.0:  # also refuses NaN
+            raise ValueError(f"contact_start_aim must lie in [0, 1], got {contact_start_aim}")
+        refusal = task_cls.contact_start_refusal()
+        if contact_start_aim > 0.0 and refusal is not None:
+            raise ValueError(f"contact_start_aim needs contact starts: {refusal}")
         self._sim = PyBullet(timestep=TIMESTEP, n_substeps=N_SUBSTEPS)
         try:
             self._robot = Panda(
                 self._sim, block_gripper=task_cls.block_gripper, control_mode=control_mode
             )
             self._task = task_cls(self._sim, self._robot, **task_options)
+            if contact_start_aim > 0.0:
+                self._task.contact_aim = float(contact_start_aim)
             self._initial_state = self._sim.save_state()
         except BaseException:
             self._sim.close()

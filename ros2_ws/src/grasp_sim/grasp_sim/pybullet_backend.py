@@ -40,9 +40,14 @@ class PyBulletBackend(RobotBackend):
         reward_type: str,
         control_mode: str = "ee",
         soft_object: str | None = None,
+        contact_start_aim: float = 0.0,
     ) -> None:
         self._env = GoalEnvCore(
-            task=task, reward_type=reward_type, control_mode=control_mode, soft_object=soft_object
+            task=task,
+            reward_type=reward_type,
+            control_mode=control_mode,
+            soft_object=soft_object,
+            contact_start_aim=contact_start_aim,
         )
         core_spec = self._env.spec
         self._frames = WorldToBase(

@@ -66,12 +66,17 @@ N_ARM_JOINTS = 7
 
 
 def make_backend(
-    task: str, reward_type: str, control_mode: str, soft_object: str = ""
+    task: str,
+    reward_type: str,
+    control_mode: str,
+    soft_object: str = "",
+    contact_start_aim: float = 0.0,
 ) -> RobotBackend:
     """The PyBullet simulation (imported here so the node module itself needs no pybullet).
 
     ``soft_object`` names the soft task's fruit; empty leaves the task's default (and is the only
-    value a rigid task takes).
+    value a rigid task takes). ``contact_start_aim`` is the share of contact starts that put the
+    gripper on the side of the object away from the goal.
     """
     from grasp_sim.pybullet_backend import PyBulletBackend
 
@@ -80,6 +85,7 @@ def make_backend(
         reward_type=reward_type,
         control_mode=control_mode,
         soft_object=soft_object or None,
+        contact_start_aim=contact_start_aim,
     )
 
 
@@ -105,7 +111,11 @@ class SimNode(Node):
         if self._mode not in MODES:
             raise ValueError(f"mode must be one of {MODES}, got '{self._mode}'")
         self._backend = backend or make_backend(
-            param("task"), param("reward_type"), param("control_mode"), param("soft_object")
+            param("task"),
+            param("reward_type"),
+            param("control_mode"),
+            param("soft_object"),
+            param("contact_start_aim"),
         )
         spec = self._backend.spec
         self._spec_msg = messages.spec_to_msg(spec, self._backend.observation_layout())

@@ -461,6 +461,9 @@ class ObjectTask(Task):
     """Horizontal distance in metres from the robot base within which a contact start places
     the end effector: the arm reaches about 0.78 m at the object's height with the gripper
     pointing down."""
+    contact_aim = 0.0
+    """Share of the contact starts whose gripper lies on the side of the object away from the
+    goal (see :meth:`place_beside_object`); the environment sets it."""
 
     @classmethod
     def contact_start_refusal(cls) -> str | None:
@@ -489,7 +492,9 @@ class ObjectTask(Task):
     ) -> None:
         """Starts the episode with the closed gripper beside the object, both at rest.
 
-        A direction in the table plane is drawn uniformly; the end effector is placed at the
+        A direction in the table plane is drawn uniformly, or, in :attr:`contact_aim` of the
+        starts, it is the one from the goal to the object (pushing straight on then moves the
+        object towards the goal); the end effector is placed at the
         object's centre height, along that direction from the object's centre, as close as it
         can be with :attr:`CONTACT_GAP` between the fingers and the object (their footprints,
         both axis-aligned, kept apart); along the opposite direction where that place lies
@@ -506,8 +511,13 @@ class ObjectTask(Task):
                 :meth:`validate_contact_start`.
         """
         del object_position  # reset() has put the object there
-        angle = rng.uniform(0.0, 2.0 * math.pi)
-        direction = np.array([math.cos(angle), math.sin(angle)])
+        away = self._object_position[:2] - self._goal[:2]
+        # No draw without aimed starts: their episodes stay what they were.
+        if self.contact_aim > 0.0 and rng.uniform() < self.contact_aim and away.any():
+            direction = away / np.linalg.norm(away)
+        else:
+            angle = rng.uniform(0.0, 2.0 * math.pi)
+            direction = np.array([math.cos(angle), math.sin(angle)])
         clearance = (
             np.asarray(self.object_half_footprint)
             + np.asarray(self.FINGERS_HALF_FOOTPRINT)
