@@ -45,6 +45,9 @@ The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
 ``contact_aimed_x2``         contact starts, 80 updates per cycle, and half the contact starts
                              on the side of the cube away from the goal (the sim nodes'
                              ``contact_start_aim`` 0.5)
+``contact_x2_movement``      contact starts, 80 updates per cycle, and half of every batch drawn
+                             from episodes in proportion to how far their cube moved
+                             (``movement_priority`` 0.5)
 ===========================  =================================================================
 
 Every run is scored on 100 held-out episodes (seed 12345, never a training seed). It prints a
@@ -106,6 +109,7 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
     "contact_critic_x4": (["n_batches:=160", "actor_update_interval:=2"], []),
     "contact_x2_explore_less": (["n_batches:=80", "random_eps:=0.2", "noise_eps:=0.1"], []),
     "contact_aimed_x2": (["n_batches:=80"], ["--sim-param", "contact_start_aim:=0.5"]),
+    "contact_x2_movement": (["n_batches:=80", "movement_priority:=0.5"], []),
 }
 WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2x16"]
 RESULT_FILE = "result.json"

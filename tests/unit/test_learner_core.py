@@ -30,7 +30,13 @@ from grasp_learner.config import (
     validate,
 )
 from grasp_learner.ddpg import DDPGAgent
-from grasp_learner.her import EpisodeBatch, HerReplayBuffer, TransitionBatch
+from grasp_learner.her import (
+    MAX_STEP_MOVEMENT,
+    EpisodeBatch,
+    HerReplayBuffer,
+    TransitionBatch,
+    episode_movement,
+)
 from grasp_learner.normalizer import RunningNormalizer
 from grasp_learner.trainer import Trainer, observation_index
 from grasp_learner.vec_env import InProcessVecEnv
@@ -412,6 +418,57 @@ def test_buffer_round_trip_keeps_the_slots_and_the_write_position() -> None:
     assert partial.n_episodes == 3
     with pytest.raises(ValueError, match="no write position"):
         restored.load_state_dict({k: v for k, v in state.items() if k != "next_slot"})
+
+
+def moving_episode(horizon: int, offset: float, step: float) -> EpisodeBatch:
+    """An episode whose achieved goal starts at ``(offset, 0)`` and moves ``step`` m a step
+    along y.
+    """
+    episode = line_episode(horizon, offset)
+    ag = episode.ag.copy()
+    ag[0, :, 0] = offset
+    ag[0, :, 1] = step * np.arange(horizon + 1)
+    return episode._replace(ag=ag)
+
+
+def test_episode_movement_sums_each_steps_move_clipped() -> None:
+    ag = np.zeros((3, 5, 2))
+    ag[1, :, 0] = 0.01 * np.arange(5)  # 4 steps of 1 cm
+    ag[2, 2:, 1] = 3.0  # one jump of 3 m: a glitch counts MAX_STEP_MOVEMENT
+    np.testing.assert_allclose(episode_movement(ag), [0.0, 0.04, MAX_STEP_MOVEMENT])
+
+
+def test_movement_priority_draws_episodes_by_how_far_their_goal_moved() -> None:
+    horizon, n = 4, 40_000
+    steps = (0.0, 0.01, 0.03, 1.0)  # moves of 0, 0.04, 0.12 and (clipped) 0.2 m
+    moved = np.array([0.0, 0.04, 0.12, 4 * MAX_STEP_MOVEMENT])
+    shares = {}
+    for priority in (0.0, 0.5, 1.0):
+        buffer = HerReplayBuffer(2, 2, 1, horizon, 100, exact_reward, 0.0, priority)
+        for index, step in enumerate(steps):
+            buffer.store_episodes(moving_episode(horizon, 100.0 * index, step))
+        drawn = (buffer.sample(n, np.random.default_rng(9)).ag[:, 0] // 100).astype(int)
+        shares[priority] = np.bincount(drawn, minlength=4) / n
+        # The movements come back from the saved episodes: a restored buffer draws the same.
+        restored = HerReplayBuffer(2, 2, 1, horizon, 100, exact_reward, 0.0, priority)
+        restored.load_state_dict(buffer.state_dict())
+        np.testing.assert_array_equal(
+            restored.sample(64, np.random.default_rng(10)).ag,
+            buffer.sample(64, np.random.default_rng(10)).ag,
+        )
+    by_movement = moved / moved.sum()
+    np.testing.assert_allclose(shares[0.0], 0.25, atol=0.01)
+    np.testing.assert_allclose(shares[1.0], by_movement, atol=0.01)
+    assert shares[1.0][0] == 0.0  # an episode whose goal never moved, never by movement
+    np.testing.assert_allclose(shares[0.5], 0.5 * 0.25 + 0.5 * by_movement, atol=0.01)
+    # Nothing moved yet: uniform.
+    still = HerReplayBuffer(2, 2, 1, horizon, 100, exact_reward, 0.0, 1.0)
+    for index in range(4):
+        still.store_episodes(moving_episode(horizon, 100.0 * index, 0.0))
+    drawn = (still.sample(n, np.random.default_rng(11)).ag[:, 0] // 100).astype(int)
+    np.testing.assert_allclose(np.bincount(drawn, minlength=4) / n, 0.25, atol=0.01)
+    with pytest.raises(ValueError, match="movement_priority must be in"):
+        HerReplayBuffer(2, 2, 1, horizon, 100, exact_reward, 0.0, 1.5)
 
 
 def test_sample_for_normalizer_draws_relabelled_goals_from_given_episodes() -> None:
@@ -963,3 +1020,12 @@ def test_ignored_observation_fields_are_never_seen_by_the_networks() -> None:
         observation_index(small_config(ignore_observations="tactile"), layout)
     with pytest.raises(ValueError, match="names its fields"):
         observation_index(config, None)
+
+
+def test_movement_priority_is_the_replay_buffers_and_not_the_demonstrations() -> None:
+    config = small_config(movement_priority=0.5)
+    trainer = Trainer(InProcessVecEnv(PointGoalEnv, 1), config, sparse_reward)
+    assert trainer.buffer.movement_priority == 0.5
+    assert trainer._new_buffer(n_episodes=4).movement_priority == 0.0
+    with pytest.raises(ValueError, match="movement_priority"):
+        make_config("push", {"movement_priority": 1.5})

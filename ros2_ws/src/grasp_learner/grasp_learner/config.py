@@ -99,6 +99,10 @@ class DDPGHERConfig:
             blocked gripper (Push, Slide). 0 for both draws nothing.
         replay_strategy: HER goal relabelling: ``"future"`` or ``"none"`` (plain replay).
         replay_k: Relabelled-to-original ratio; ``future_p = 1 - 1 / (1 + replay_k)``.
+        movement_priority: Share of each sampled batch whose episodes are drawn in proportion
+            to how far their achieved goal moved (the object, in the object tasks), the rest
+            uniformly (``grasp_learner.her``); 0 samples uniformly and draws nothing more.
+            The demonstration buffer always samples uniformly.
         n_epochs: Maximum number of epochs.
         n_workers: Number of parallel environment instances (the vectorised env's num_envs).
         torch_threads: Threads torch may use for the network computations.
@@ -151,6 +155,7 @@ class DDPGHERConfig:
     contact_start_fraction: float = 0.0
     replay_strategy: str = "future"
     replay_k: int = 4
+    movement_priority: float = 0.0
     n_epochs: int = 50
     n_workers: int = 1
     torch_threads: int = 1
@@ -279,6 +284,7 @@ FIELD_BOUNDS: dict[str, Bounds] = {
     "grasp_start_fraction": _FRACTION,
     "contact_start_fraction": _FRACTION,
     "replay_k": _NON_NEGATIVE,
+    "movement_priority": _FRACTION,
     "n_epochs": _POSITIVE,
     "n_workers": _POSITIVE,
     "torch_threads": _POSITIVE,

@@ -13,6 +13,13 @@ replaced by ``ag[f]`` for ``f`` uniform in ``[t + 1, T]`` (an achieved goal late
 episode). Its reward is then recomputed by the task's reward function on ``ag[t + 1]`` and the
 (possibly relabelled) desired goal, with ``{"damaged": damaged[t]}`` as its ``info``: the goal
 term follows the new goal, the damage term stays the transition's own.
+
+Episodes are drawn uniformly; with ``movement_priority`` > 0 that share of each batch draws them
+in proportion to how far their achieved goal travelled instead (each step's move clipped at
+:data:`MAX_STEP_MOVEMENT`). Where the achieved goal is the object's position that favours the
+episodes in which the object moved, much as energy-based prioritisation does (Zhao and Tresp,
+2018: trajectories sampled by the object's energy gain): an episode whose object stayed put
+relabels to goals where it already is, and teaches nothing about moving it.
 """
 
 from __future__ import annotations
@@ -23,6 +30,10 @@ import numpy as np
 
 from grasp_interface.episodes import EpisodeBatch
 from grasp_interface.rewards import RewardFn
+
+MAX_STEP_MOVEMENT = 0.05
+"""Metres of one step's achieved-goal move that count towards an episode's movement: faster
+moves (1.25 m/s at 25 Hz: a physics glitch, a dropped object) count this much."""
 
 
 class TransitionBatch(NamedTuple):
@@ -56,9 +67,12 @@ class HerReplayBuffer:
             kept, the oldest overwritten first.
         reward_fn: The task's vectorised reward function.
         future_p: Probability that a sampled transition's goal is relabelled.
+        movement_priority: Share of each sampled batch whose episodes are drawn in proportion
+            to their achieved goal's movement (the rest uniformly); 0 draws every one uniformly.
 
     Raises:
-        ValueError: If the buffer cannot hold one episode or future_p is not in [0, 1].
+        ValueError: If the buffer cannot hold one episode, or future_p or movement_priority
+            is not in [0, 1].
     """
 
     def __init__(
@@ -70,6 +84,7 @@ class HerReplayBuffer:
         buffer_size: int,
         reward_fn: RewardFn,
         future_p: float,
+        movement_priority: float = 0.0,
     ) -> None:
         if buffer_size < episode_length:
             raise ValueError(
@@ -77,15 +92,20 @@ class HerReplayBuffer:
             )
         if not 0.0 <= future_p <= 1.0:
             raise ValueError(f"future_p must be in [0, 1], got {future_p}")
+        if not 0.0 <= movement_priority <= 1.0:
+            raise ValueError(f"movement_priority must be in [0, 1], got {movement_priority}")
         self.T = episode_length
         self.capacity = buffer_size // episode_length
         self.reward_fn = reward_fn
         self.future_p = future_p
+        self.movement_priority = movement_priority
         self._obs = np.zeros((self.capacity, self.T + 1, obs_dim), dtype=np.float32)
         self._ag = np.zeros((self.capacity, self.T + 1, goal_dim), dtype=np.float32)
         self._g = np.zeros((self.capacity, self.T, goal_dim), dtype=np.float32)
         self._actions = np.zeros((self.capacity, self.T, action_dim), dtype=np.float32)
         self._damaged = np.zeros((self.capacity, self.T), dtype=bool)
+        # Each slot's achieved-goal movement (m): derived from _ag, so never saved.
+        self._movement = np.zeros(self.capacity, dtype=np.float64)
         self._n_stored = 0
         self._next = 0
 
@@ -131,11 +151,13 @@ class HerReplayBuffer:
         self._g[slots] = batch.g
         self._actions[slots] = batch.actions
         self._damaged[slots] = damaged
+        self._movement[slots] = episode_movement(batch.ag)
         self._next = int((self._next + n) % self.capacity)
         self._n_stored = min(self._n_stored + n, self.capacity)
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> TransitionBatch:
-        """Samples transitions uniformly from the stored episodes, with HER relabelling.
+        """Samples transitions from the stored episodes, with HER relabelling: episodes
+        uniformly or (``movement_priority`` of them) by movement, steps uniformly.
 
         Args:
             batch_size: Number of transitions.
@@ -149,7 +171,7 @@ class HerReplayBuffer:
         """
         if self._n_stored == 0:
             raise ValueError("cannot sample from an empty buffer")
-        episodes = rng.integers(0, self._n_stored, size=batch_size)
+        episodes = self._draw_episodes(batch_size, rng)
         t, goals = self._draw_goals(self._ag, self._g, episodes, batch_size, rng)
         next_ag = self._ag[episodes, t + 1]
         info = {"damaged": self._damaged[episodes, t]}
@@ -245,6 +267,22 @@ class HerReplayBuffer:
             )
         )
 
+    def _draw_episodes(self, n_samples: int, rng: np.random.Generator) -> np.ndarray:
+        """Slots of ``n_samples`` stored episodes, each drawn in proportion to movement with
+        probability ``movement_priority`` (uniformly while nothing has moved), else uniformly.
+        """
+        episodes = rng.integers(0, self._n_stored, size=n_samples)
+        if self.movement_priority == 0.0:  # no further draw: a run is what it was before
+            return episodes
+        by_movement = rng.random(n_samples) < self.movement_priority
+        cumulative = np.cumsum(self._movement[: self._n_stored])
+        if cumulative[-1] > 0.0:
+            points = rng.random(int(by_movement.sum())) * cumulative[-1]
+            # side="right": an episode that did not move (an empty interval) is never drawn.
+            drawn = np.searchsorted(cumulative, points, side="right")
+            episodes[by_movement] = np.minimum(drawn, self._n_stored - 1)
+        return episodes
+
     def _draw_goals(
         self,
         ag: np.ndarray,
@@ -272,3 +310,17 @@ class HerReplayBuffer:
         future = rng.integers(t[relabel] + 1, self.T + 1)
         goals[relabel] = ag[episodes[relabel], future]
         return t, goals
+
+
+def episode_movement(ag: np.ndarray) -> np.ndarray:
+    """How far each episode's achieved goal travelled, in metres (the goal's units).
+
+    Args:
+        ag: Achieved goals, (episodes, T + 1, goal_dim).
+
+    Returns:
+        (episodes,) the sum over steps of each step's move, clipped at
+        :data:`MAX_STEP_MOVEMENT`.
+    """
+    steps = np.linalg.norm(np.diff(np.asarray(ag, dtype=np.float64), axis=1), axis=2)
+    return np.minimum(steps, MAX_STEP_MOVEMENT).sum(axis=1)

@@ -177,7 +177,9 @@ class Trainer:
         """An empty replay buffer for this environment and config.
 
         Args:
-            n_episodes: Capacity in episodes; ``config.buffer_size`` transitions by default.
+            n_episodes: Capacity in episodes (the demonstration buffer, sampled uniformly);
+                by default ``config.buffer_size`` transitions, sampled with the config's
+                ``movement_priority``.
         """
         spec = self.env.spec
         return HerReplayBuffer(
@@ -192,6 +194,7 @@ class Trainer:
             ),
             reward_fn=self.reward_fn,
             future_p=self.config.future_p,
+            movement_priority=self.config.movement_priority if n_episodes is None else 0.0,
         )
 
     def prefill(self, episodes: EpisodeBatch, updates: int = 0) -> None:
