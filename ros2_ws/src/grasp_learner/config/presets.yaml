@@ -75,7 +75,9 @@ object_tasks: &object_tasks
 # (`bench sb3`) ran at 40 and would need rerunning. Not taken (seed 0): contact_start_fraction 0.8,
 # 0.69; polyak 0.8, 0.56; 80 updates with random_eps 0.2 and noise_eps 0.1, 0.68. Not taken (3
 # seeds): 160 critic updates per cycle, actor_update_interval 2 (`contact_critic_x4`), 0.76, 0.88,
-# 0.78, the median of 80 updates at 1.0-1.5x its wall-clock. Measured without contact starts
+# 0.78, the median of 80 updates at 1.0-1.5x its wall-clock. 80 updates with movement_priority
+# 0.5 (`contact_x2_movement`), 0.83, 0.79, 0.86 (median 0.83), better on every seed at the same
+# wall-clock; not yet taken, as 80 updates. Measured without contact starts
 # and not taken (2 seeds): later code's settings together (layer_norm, action_l2 0.01,
 # random_eps 0.2, noise_eps 0.1): median 0.29 against 0.27; batch 2048: 0.40 against 0.27 at
 # twice the wall-clock, its seeds 0.58 and 0.22.
