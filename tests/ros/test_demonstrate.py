@@ -108,7 +108,9 @@ def test_a_sim_serving_another_task_is_refused(start_node, tmp_path):
 
 
 def test_without_a_recorder_it_stops_unless_told_none_is_needed(start_node, tmp_path):
-    start_node("grasp_sim", "sim_node", "--ros-args", "-p", "task:=push")
+    start_node(
+        "grasp_sim", "sim_node", "--ros-args", "-p", "task:=push", "-p", "contact_start_aim:=0.5"
+    )
     runs = ["-p", "task:=push", "-p", f"runs_dir:={tmp_path / 'runs'}", "-p", "episodes:=2"]
     rc, out = _demonstrate(start_node, *runs, "-p", "connect_timeout:=3.0", timeout=120)
     assert rc == 1, out
@@ -118,7 +120,10 @@ def test_without_a_recorder_it_stops_unless_told_none_is_needed(start_node, tmp_
     assert rc == 0, out
     assert "over 2 episodes" in out and len(_EPISODE_LINE.findall(out)) == 2
     (run_dir,) = (tmp_path / "runs").iterdir()
-    assert run_dir.name.endswith("-push-demo") and (run_dir / "manifest.json").is_file()
+    assert run_dir.name.endswith("-push-demo")
+    manifest = json.loads((run_dir / "manifest.json").read_text())
+    (environment,) = manifest["environments"]
+    assert environment["parameters"]["contact_start_aim"] == 0.5, environment
 
 
 def test_bad_parameters_and_a_missing_sim_are_one_line_errors(start_node, tmp_path):

@@ -73,7 +73,7 @@ def _call(node, client, request, timeout: float = 10.0):
 
 def test_training_traffic_flows_both_ways(start_node, rclpy_node, tmp_path):
     probe = TrafficProbe(rclpy_node)
-    sim = start_node("grasp_sim", "sim_node")
+    sim = start_node("grasp_sim", "sim_node", "--ros-args", "-p", "seed:=7")
     _wait_for_sim(rclpy_node)
     # Let the probe's subscriptions match the sim's publisher before the learner starts.
     probe.spin_while(lambda: True, timeout=1.0)
@@ -115,6 +115,12 @@ def test_training_traffic_flows_both_ways(start_node, rclpy_node, tmp_path):
     manifest = json.loads(next(tmp_path.glob("*/manifest.json")).read_text())
     assert manifest["seed"] == 0 and manifest["task"] == "reach"
     assert manifest["packages"]["torch"] and manifest["git_revision"]
+    assert isinstance(manifest["git_dirty"], bool)
+    # The environment's own settings travel with the run: the sim node's parameters.
+    (environment,) = manifest["environments"]
+    assert environment["namespace"] == "" and environment["node"] == "/sim"
+    assert environment["parameters"]["seed"] == 7 and environment["parameters"]["task"] == "reach"
+    assert environment["parameters"]["camera_eye"] == [1.5, 0.0, 0.6]
     events = list(tmp_path.glob("*/tensorboard/events.out.tfevents.*"))
     assert events and events[0].stat().st_size > 0
 

@@ -18,12 +18,7 @@ phase whose episodes ``train --bags`` and ``train --demos`` read.
 
 from __future__ import annotations
 
-import importlib.metadata
-import os
-import platform
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +36,7 @@ from grasp_learner.events import EpisodeEvents, publish_manifest, wait_for_recor
 from grasp_learner.exits import exit_status
 from grasp_learner.expert import TASKS, ScriptedExpert
 from grasp_learner.ros_env import EnvUnavailableError, RosVecEnv
-from grasp_learner.run_dir import CONFIG_FILE, MANIFEST_FILE, new_run_dir, write_json
+from grasp_learner.run_dir import CONFIG_FILE, MANIFEST_FILE, new_run_dir, provenance, write_json
 from grasp_msgs.srv import GetTaskSpec
 
 PACKAGE = "grasp_learner"
@@ -131,24 +126,16 @@ def _observation_layout(node: Node, namespace: str, timeout: float) -> list[Obse
         helper.destroy_node()
 
 
-def _manifest(node: DemonstrateNode, spec) -> dict:
-    """What reproduces this demonstration: seed, task, expert settings, versions, revision."""
-    versions = {}
-    for package in MANIFEST_PACKAGES:
-        try:
-            versions[package] = importlib.metadata.version(package)
-        except importlib.metadata.PackageNotFoundError:
-            versions[package] = None
-    revision = None
-    # An installed copy lives outside the checkout; the set-up scripts say where that is.
-    for where in (os.environ.get("GRASP_ROOT"), str(Path(__file__).resolve().parent)):
-        if where and revision is None:
-            revision = _git_revision(where)
+def _manifest(node: DemonstrateNode, spec, env: RosVecEnv) -> dict:
+    """What reproduces this demonstration: seed, task, expert settings, the environments'
+    parameters, versions, revision.
+    """
     return {
         "seed": node.seed,
         "task": spec.task,
         "observation_frame": spec.goal_frame_id,
         "env_namespaces": node.namespaces,
+        "environments": env.environment_parameters(),
         "demonstration": {
             "expert": "scripted",
             "episodes": node.episodes,
@@ -156,22 +143,8 @@ def _manifest(node: DemonstrateNode, spec) -> dict:
             **({"grip": node.grip} if spec.task == "soft_pick_and_place" else {}),
             "seed_range": [DEMO_SEED_LOW, DEMO_SEED_HIGH],
         },
-        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "python": platform.python_version(),
-        "packages": versions,
-        "git_revision": revision,
-        "ros_domain_id": os.environ.get("ROS_DOMAIN_ID"),
+        **provenance(MANIFEST_PACKAGES),
     }
-
-
-def _git_revision(where: str) -> str | None:
-    try:
-        result = subprocess.run(
-            ["git", "-C", where, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return result.stdout.strip() or None
 
 
 def run_demonstrations(
@@ -257,7 +230,7 @@ def main(args: list[str] | None = None) -> int:
                 "env_namespaces": node.namespaces,
             },
         )
-        manifest = _manifest(node, spec)
+        manifest = _manifest(node, spec, env)
         write_json(run_dir, MANIFEST_FILE, manifest)
         publish_manifest(node, {**manifest, "run_dir": str(run_dir.resolve())})
         if node.recorders:

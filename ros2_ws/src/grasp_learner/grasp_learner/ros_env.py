@@ -25,8 +25,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from rcl_interfaces.srv import GetParameters, ListParameters
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
 
 from grasp_interface import contract, messages
 from grasp_interface.lockstep import SubscriptionWaiter
@@ -76,6 +78,13 @@ class _Remote:
     it is not stepped again until the next reset."""
     last: GoalObservation | None = None
     """The latest answer, which stands in for a failed environment's until its next reset."""
+
+
+def _json_value(value):
+    """A parameter's value as JSON holds it (array parameters arrive as array.array)."""
+    if isinstance(value, (bool, int, float, str)) or value is None:
+        return value
+    return [item[0] if isinstance(item, bytes) else item for item in value]
 
 
 def _on_observation(remote: _Remote, msg: GoalObservation) -> None:
@@ -214,6 +223,61 @@ class RosVecEnv:
         except ValueError as error:
             raise EnvProtocolError(f"a malformed observation layout: {error}") from None
         return specs[0]
+
+    def environment_parameters(self) -> list[dict]:
+        """Each environment's node and its ROS parameters, for a run's manifest.
+
+        The environments' settings (a sim node's task options, a driver's limits) are not
+        the learner's, yet they change what a run learns; a run's files name them through this.
+        The node is the one serving the environment's task-spec service; every rclpy or rclcpp
+        node answers parameter queries. An environment whose node cannot be found or does not
+        answer within the step timeout is listed with ``parameters`` None and the reason.
+        """
+        return [self._parameters_of(remote) for remote in self._remotes]
+
+    def _parameters_of(self, remote: _Remote) -> dict:
+        entry = {"namespace": remote.namespace, "node": None, "parameters": None}
+        service = self._node.resolve_service_name(remote.spec_client.srv_name)
+        owners = [
+            (name, namespace)
+            for name, namespace in self._node.get_node_names_and_namespaces()
+            if any(
+                served == service
+                for served, _ in self._node.get_service_names_and_types_by_node(name, namespace)
+            )
+        ]
+        if len(owners) != 1:
+            entry["error"] = f"{len(owners)} nodes serve '{service}'"
+            return entry
+        name, namespace = owners[0]
+        node_name = namespace.rstrip("/") + "/" + name
+        entry["node"] = node_name
+        listing = self._node.create_client(ListParameters, f"{node_name}/list_parameters")
+        getting = self._node.create_client(GetParameters, f"{node_name}/get_parameters")
+        try:
+            deadline = time.monotonic() + self._step_timeout
+            while not (listing.service_is_ready() and getting.service_is_ready()):
+                if time.monotonic() > deadline:
+                    entry["error"] = f"'{node_name}' serves no parameter services"
+                    return entry
+                self._spin(0.05)
+            names = self._wait_future(
+                remote, listing, listing.call_async(ListParameters.Request())
+            ).result.names
+            values = self._wait_future(
+                remote, getting, getting.call_async(GetParameters.Request(names=names))
+            ).values
+        except EnvUnavailableError as error:
+            entry["error"] = str(error)
+            return entry
+        finally:
+            self._node.destroy_client(listing)
+            self._node.destroy_client(getting)
+        entry["parameters"] = {
+            key: _json_value(parameter_value_to_python(value))
+            for key, value in sorted(zip(names, values, strict=True))
+        }
+        return entry
 
     # -- VecGoalEnv -----------------------------------------------------------------------------
 

@@ -3,7 +3,8 @@ read them. This module is the one place their names are spelt::
 
     runs/<date>-<task>/
         config.json          preset, hyperparameters, task spec, env namespaces, world size
-        manifest.json        what reproduces the run: seed, package versions, source revision
+        manifest.json        what reproduces the run: seed, package versions, source revision,
+                             the environments' parameters
         progress.csv         one row per completed epoch
         checkpoint.pt        everything needed to resume exactly (checkpoint.rank<N>.pt: rank N)
         agent.pt             the agent alone, for evaluation
@@ -12,7 +13,11 @@ read them. This module is the one place their names are spelt::
 
 from __future__ import annotations
 
+import importlib.metadata
 import json
+import os
+import platform
+import subprocess
 import time
 from pathlib import Path
 from typing import Any
@@ -21,7 +26,8 @@ CONFIG_FILE = "config.json"
 """Preset, hyperparameters, task spec, environment namespaces and world size of the run."""
 
 MANIFEST_FILE = "manifest.json"
-"""Seed, task, preset, package versions and source revision: what reproduces the run."""
+"""Seed, task, preset, package versions, source revision and the environments' parameters:
+what reproduces the run."""
 
 PROGRESS_FILE = "progress.csv"
 """One row per completed epoch, the trainer's record."""
@@ -71,3 +77,42 @@ def read_json(run_dir: Path, name: str) -> Any:
 def write_json(run_dir: Path, name: str, data: Any) -> None:
     """Writes ``data`` as the JSON file ``name`` of a run directory."""
     (Path(run_dir) / name).write_text(json.dumps(data, indent=2))
+
+
+def provenance(packages: tuple[str, ...]) -> dict[str, Any]:
+    """The manifest entries every run shares: when it started, the Python and ``packages``'
+    versions, the source revision (and whether the tree had changes not committed), the domain.
+    """
+    versions = {}
+    for package in packages:
+        try:
+            versions[package] = importlib.metadata.version(package)
+        except importlib.metadata.PackageNotFoundError:
+            versions[package] = None
+    revision, dirty = None, None
+    # An installed copy lives outside the checkout; the set-up scripts say where that is.
+    for where in (os.environ.get("GRASP_ROOT"), str(Path(__file__).resolve().parent)):
+        if where and revision is None:
+            revision = _git(where, "rev-parse", "HEAD")
+            if revision is not None:
+                status = _git(where, "status", "--porcelain", "--untracked-files=no")
+                dirty = None if status is None else bool(status)
+    return {
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+        "python": platform.python_version(),
+        "packages": versions,
+        "git_revision": revision,
+        "git_dirty": dirty,
+        "ros_domain_id": os.environ.get("ROS_DOMAIN_ID"),
+    }
+
+
+def _git(where: str, *args: str) -> str | None:
+    """The output of a git command in ``where``, or None where it fails (no git, no checkout)."""
+    try:
+        result = subprocess.run(
+            ["git", "-C", where, *args], capture_output=True, text=True, timeout=5
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return result.stdout.strip() if result.returncode == 0 else None

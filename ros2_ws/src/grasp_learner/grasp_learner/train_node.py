@@ -13,12 +13,7 @@ from __future__ import annotations
 import argparse
 import csv
 import dataclasses
-import importlib.metadata
-import os
-import platform
-import subprocess
 import sys
-import time
 import typing
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -51,6 +46,7 @@ from grasp_learner.run_dir import (
     TENSORBOARD_DIR,
     checkpoint_file,
     new_run_dir,
+    provenance,
     read_json,
     write_json,
 )
@@ -228,21 +224,10 @@ def load_demonstrations(
     return episodes, loaded
 
 
-def _manifest(node: TrainNode, spec, demonstrations: list[dict]) -> dict:
-    """What reproduces this run: seed, task, preset, package versions, source revision, and
-    the demonstration bags with the number of episodes taken from each.
+def _manifest(node: TrainNode, spec, demonstrations: list[dict], env: RosVecEnv) -> dict:
+    """What reproduces this run: seed, task, preset, package versions, source revision, the
+    environments' parameters, and the demonstration bags with the episodes taken from each.
     """
-    versions = {}
-    for package in MANIFEST_PACKAGES:
-        try:
-            versions[package] = importlib.metadata.version(package)
-        except importlib.metadata.PackageNotFoundError:
-            versions[package] = None
-    # An installed copy lives outside the checkout; the set-up scripts say where that is.
-    revision = None
-    for where in (os.environ.get("GRASP_ROOT"), str(Path(__file__).resolve().parent)):
-        if where and revision is None:
-            revision = _git_revision(where)
     return {
         "seed": node.config.seed,
         "task": spec.task,
@@ -250,23 +235,10 @@ def _manifest(node: TrainNode, spec, demonstrations: list[dict]) -> dict:
         "preset": node.preset,
         "env_namespaces": node.namespaces,
         "world_size": node.world_size,
-        "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
-        "python": platform.python_version(),
-        "packages": versions,
-        "git_revision": revision,
-        "ros_domain_id": os.environ.get("ROS_DOMAIN_ID"),
+        "environments": env.environment_parameters(),
+        **provenance(MANIFEST_PACKAGES),
         "demonstrations": demonstrations,
     }
-
-
-def _git_revision(where: str) -> str | None:
-    try:
-        result = subprocess.run(
-            ["git", "-C", where, "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5
-        )
-    except (OSError, subprocess.SubprocessError):
-        return None
-    return result.stdout.strip() or None
 
 
 # TensorBoard tags, grouped the usual way: charts/ for outcomes, losses/ for the optimisation.
@@ -438,7 +410,7 @@ def main(args: list[str] | None = None) -> int:
                     "world_size": node.world_size,
                 },
             )
-            manifest = _manifest(node, spec, demo_bags)
+            manifest = _manifest(node, spec, demo_bags, env)
             write_json(run_dir, MANIFEST_FILE, manifest)
         if parallel is not None and node.resume_dir is None:
             run_dir = Path(parallel.broadcast_object(str(run_dir) if main_rank else None))
