@@ -118,7 +118,7 @@ def test_training_traffic_flows_both_ways(start_node, rclpy_node, tmp_path):
     assert isinstance(manifest["git_dirty"], bool)
     # The environment's own settings travel with the run: the sim node's parameters.
     (environment,) = manifest["environments"]
-    assert environment["namespace"] == "" and environment["node"] == "/sim"
+    assert environment["namespace"] == "" and environment["node"] == "/sim", environment
     assert environment["parameters"]["seed"] == 7 and environment["parameters"]["task"] == "reach"
     assert environment["parameters"]["camera_eye"] == [1.5, 0.0, 0.6]
     events = list(tmp_path.glob("*/tensorboard/events.out.tfevents.*"))

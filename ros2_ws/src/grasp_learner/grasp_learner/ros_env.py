@@ -238,14 +238,11 @@ class RosVecEnv:
     def _parameters_of(self, remote: _Remote) -> dict:
         entry = {"namespace": remote.namespace, "node": None, "parameters": None}
         service = self._node.resolve_service_name(remote.spec_client.srv_name)
-        owners = [
-            (name, namespace)
-            for name, namespace in self._node.get_node_names_and_namespaces()
-            if any(
-                served == service
-                for served, _ in self._node.get_service_names_and_types_by_node(name, namespace)
-            )
-        ]
+        # Which node owns an endpoint reaches the graph apart from the endpoint itself (rmw's
+        # discovery-info topic), so a service already answering may have no owner yet.
+        deadline = time.monotonic() + self._step_timeout
+        while not (owners := self._service_owners(service)) and time.monotonic() < deadline:
+            self._spin(0.05)
         if len(owners) != 1:
             entry["error"] = f"{len(owners)} nodes serve '{service}'"
             return entry
@@ -255,7 +252,6 @@ class RosVecEnv:
         listing = self._node.create_client(ListParameters, f"{node_name}/list_parameters")
         getting = self._node.create_client(GetParameters, f"{node_name}/get_parameters")
         try:
-            deadline = time.monotonic() + self._step_timeout
             while not (listing.service_is_ready() and getting.service_is_ready()):
                 if time.monotonic() > deadline:
                     entry["error"] = f"'{node_name}' serves no parameter services"
@@ -278,6 +274,17 @@ class RosVecEnv:
             for key, value in sorted(zip(names, values, strict=True))
         }
         return entry
+
+    def _service_owners(self, service: str) -> list[tuple[str, str]]:
+        """The (name, namespace) of every node the graph shows serving ``service``."""
+        return [
+            (name, namespace)
+            for name, namespace in self._node.get_node_names_and_namespaces()
+            if any(
+                served == service
+                for served, _ in self._node.get_service_names_and_types_by_node(name, namespace)
+            )
+        ]
 
     # -- VecGoalEnv -----------------------------------------------------------------------------
 
