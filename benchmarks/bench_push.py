@@ -83,33 +83,51 @@ from grasp_learner.plot import plot_groups
 
 TASK = "push"
 ENVS = 2
+# Every setting is a change to the push preset as it first shipped with contact starts (40
+# updates per cycle, uniform batches), written out here so that a later preset does not change
+# what an earlier setting measured.
+CONTACT_PRESET = {"contact_start_fraction": "0.5", "n_batches": "40", "movement_priority": "0"}
+
+
+def changed(*params: str) -> list[str]:
+    """Learner parameters of CONTACT_PRESET with ``params`` (``name:=value``) changed."""
+    values = dict(CONTACT_PRESET)
+    for param in params:
+        name, value = param.split(":=", 1)
+        values[name] = value
+    return [f"{name}:={value}" for name, value in values.items()]
+
+
 # The push preset as it was before contact starts (Table 11's values): the baseline of the
-# workers question and of the later code's settings, so that their runs stay what they measured.
+# workers question and of the later code's settings.
 WITHOUT_CONTACT = ["contact_start_fraction:=0"]
 MRL = ["layer_norm:=true", "action_l2:=0.01", "random_eps:=0.2", "noise_eps:=0.1"]
+MOVEMENT_X2 = ["n_batches:=80", "movement_priority:=0.5"]
 SETTINGS: dict[str, tuple[list[str], list[str]]] = {
     # name: (learner parameters, launcher options)
-    "today": (WITHOUT_CONTACT, []),
+    "today": (changed(*WITHOUT_CONTACT), []),
     # At batch 2048 the update, not the sim nodes, holds the run up (117 ms an update on one
     # thread, against 2 % of a core for each sim node), so it gets the otherwise idle second
     # core: threads change the wall-clock, not the algorithm.
-    "batch_2048": ([*WITHOUT_CONTACT, "batch_size:=2048", "torch_threads:=2"], []),
-    "updates_x2": ([*WITHOUT_CONTACT, "n_batches:=80"], []),
-    "learners_2": (WITHOUT_CONTACT, ["--learners", "2"]),
-    "hidden_2x16": ([*WITHOUT_CONTACT, "hidden_sizes:=[16,16]"], []),
-    "layer_norm": ([*WITHOUT_CONTACT, "layer_norm:=true"], []),
-    "action_l2_0.01": ([*WITHOUT_CONTACT, "action_l2:=0.01"], []),
-    "explore_less": ([*WITHOUT_CONTACT, "random_eps:=0.2", "noise_eps:=0.1"], []),
-    "mrl": ([*WITHOUT_CONTACT, *MRL], []),
-    # The push preset as shipped (contact_start_fraction 0.5).
-    "contact_starts": ([], []),
-    "contact_updates_x2": (["n_batches:=80"], []),
-    "contact_0.8": (["contact_start_fraction:=0.8"], []),
-    "contact_polyak_0.8": (["polyak:=0.8"], []),
-    "contact_critic_x4": (["n_batches:=160", "actor_update_interval:=2"], []),
-    "contact_x2_explore_less": (["n_batches:=80", "random_eps:=0.2", "noise_eps:=0.1"], []),
-    "contact_aimed_x2": (["n_batches:=80"], ["--sim-param", "contact_start_aim:=0.5"]),
-    "contact_x2_movement": (["n_batches:=80", "movement_priority:=0.5"], []),
+    "batch_2048": (changed(*WITHOUT_CONTACT, "batch_size:=2048", "torch_threads:=2"), []),
+    "updates_x2": (changed(*WITHOUT_CONTACT, "n_batches:=80"), []),
+    "learners_2": (changed(*WITHOUT_CONTACT), ["--learners", "2"]),
+    "hidden_2x16": (changed(*WITHOUT_CONTACT, "hidden_sizes:=[16,16]"), []),
+    "layer_norm": (changed(*WITHOUT_CONTACT, "layer_norm:=true"), []),
+    "action_l2_0.01": (changed(*WITHOUT_CONTACT, "action_l2:=0.01"), []),
+    "explore_less": (changed(*WITHOUT_CONTACT, "random_eps:=0.2", "noise_eps:=0.1"), []),
+    "mrl": (changed(*WITHOUT_CONTACT, *MRL), []),
+    "contact_starts": (changed(), []),
+    "contact_updates_x2": (changed("n_batches:=80"), []),
+    "contact_0.8": (changed("contact_start_fraction:=0.8"), []),
+    "contact_polyak_0.8": (changed("polyak:=0.8"), []),
+    "contact_critic_x4": (changed("n_batches:=160", "actor_update_interval:=2"), []),
+    "contact_x2_explore_less": (changed("n_batches:=80", "random_eps:=0.2", "noise_eps:=0.1"), []),
+    "contact_aimed_x2": (changed("n_batches:=80"), ["--sim-param", "contact_start_aim:=0.5"]),
+    # The push preset as shipped.
+    "contact_x2_movement": (changed(*MOVEMENT_X2), []),
+    "contact_x2_movement_0.8": (changed("n_batches:=80", "movement_priority:=0.8"), []),
+    "contact_x2_move_explore": (changed(*MOVEMENT_X2, "random_eps:=0.4", "noise_eps:=0.3"), []),
 }
 WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2x16"]
 RESULT_FILE = "result.json"

@@ -65,25 +65,33 @@ object_tasks: &object_tasks
   success_window: 5
 
 # Push: half the training episodes start with the closed gripper at rest beside the cube
-# (contact_start_fraction), test episodes never. Why: from the neutral pose, 20 cm above the
-# table, exploration seldom touches the cube, and HER can only relabel goals the cube reached;
-# episodes that start beside it move it from the first epoch. Measured at 150k env steps
-# (`./grasp bench push --settings contact_starts today`, 2 sim nodes, 100 held-out episodes):
-# seeds 0, 1, 2 0.70, 0.60, 0.61 (median 0.61) against 0.30, 0.24 without. With 80 updates per
-# cycle as well, seeds 0, 1, 2 0.78, 0.68, 0.83 (median 0.78) at 1.15-1.75x the wall-clock
-# (`contact_updates_x2`), short of 0.90; not yet taken: the wall-clock comparison with SB3
-# (`bench sb3`) ran at 40 and would need rerunning. Not taken (seed 0): contact_start_fraction 0.8,
-# 0.69; polyak 0.8, 0.56; 80 updates with random_eps 0.2 and noise_eps 0.1, 0.68. Not taken (3
-# seeds): 160 critic updates per cycle, actor_update_interval 2 (`contact_critic_x4`), 0.76, 0.88,
-# 0.78, the median of 80 updates at 1.0-1.5x its wall-clock. 80 updates with movement_priority
-# 0.5 (`contact_x2_movement`), 0.83, 0.79, 0.86 (median 0.83), better on every seed at the same
-# wall-clock; not yet taken, as 80 updates. Measured without contact starts
-# and not taken (2 seeds): later code's settings together (layer_norm, action_l2 0.01,
-# random_eps 0.2, noise_eps 0.1): median 0.29 against 0.27; batch 2048: 0.40 against 0.27 at
-# twice the wall-clock, its seeds 0.58 and 0.22.
+# (contact_start_fraction), test episodes never; 80 updates per cycle; and half of every batch
+# draws its episodes in proportion to how far their cube moved (movement_priority). Why: from
+# the neutral pose, 20 cm above the table, exploration seldom touches the cube, and HER can only
+# relabel goals the cube reached; episodes that start beside it move it from the first epoch,
+# and the batches then lean towards the episodes that moved it. Measured at 150k env steps
+# (`./grasp bench push`, 2 sim nodes, 100 held-out episodes), seeds 0, 1, 2:
+#   contact starts alone (`contact_starts`): 0.70, 0.60, 0.61 (median 0.61) against 0.30, 0.24
+#     without (`today`, seeds 0, 1);
+#   with 80 updates per cycle (`contact_updates_x2`): 0.78, 0.68, 0.83 (median 0.78), at
+#     1.15-1.75x the wall-clock;
+#   with movement_priority 0.5 as well (`contact_x2_movement`, this preset): 0.83, 0.79, 0.86
+#     (median 0.83), better on every seed at the same wall-clock as 80 updates alone. The goal
+#     of 0.90 is not reached.
+# Not taken (seed 0, against 0.83 for this preset, or 0.78 for 80 updates alone): movement_priority
+# 0.8, 0.81; random_eps 0.4 and noise_eps 0.3 with it, 0.79; 80 updates with half the contact
+# starts aimed away from the goal (the sim nodes' contact_start_aim 0.5), 0.76; with random_eps
+# 0.2 and noise_eps 0.1, 0.68; with 40 updates, contact_start_fraction 0.8, 0.69; polyak 0.8,
+# 0.56. Not taken (3 seeds): 160 critic updates per cycle, actor_update_interval 2
+# (`contact_critic_x4`), 0.76, 0.88, 0.78, the median of 80 updates at 1.0-1.5x its wall-clock.
+# Measured without contact starts and not taken (2 seeds): later code's settings together
+# (layer_norm, action_l2 0.01, random_eps 0.2, noise_eps 0.1): median 0.29 against 0.27; batch
+# 2048: 0.40 against 0.27 at twice the wall-clock, its seeds 0.58 and 0.22.
 push:
   <<: *object_tasks
   contact_start_fraction: 0.5
+  n_batches: 80
+  movement_priority: 0.5
 slide:
   <<: *object_tasks
 # PickAndPlace from scratch: half the training episodes start with the cube already held
