@@ -65,6 +65,18 @@ from grasp_learner.config import DDPGHERConfig, make_config
 from grasp_learner.run_dir import CONFIG_FILE, PROGRESS_FILE
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def shown(command: list[str]) -> str:
+    """A command line as printed: the checkout's files relative to it, as a user types them."""
+    return " ".join(
+        str(Path(arg).relative_to(ROOT))
+        if Path(arg).is_absolute() and Path(arg).is_relative_to(ROOT)
+        else arg
+        for arg in command
+    )
+
+
 WORKER = ROOT / "benchmarks" / "sb3_worker.py"
 RUN_LOCAL = ROOT / "scripts" / "run_local.py"
 DEFAULT_BENCH_PYTHON = "/tmp/bench/bin/python"
@@ -308,7 +320,7 @@ def run_ours(args: argparse.Namespace, work: Path) -> Curve:
     if args.domain_id is not None:
         env["ROS_DOMAIN_ID"] = str(args.domain_id)
     domain, _lease = isolate(env)  # held until this function returns, after our run
-    print(f"[ours] {' '.join(command[1:])}  (ROS_DOMAIN_ID={domain}, log {log})")
+    print(f"[ours] {shown(command[1:])}  (ROS_DOMAIN_ID={domain}, log {log})")
     with log.open("w") as output:
         process = subprocess.Popen(
             command, env=env, stdout=output, stderr=subprocess.STDOUT, start_new_session=True
@@ -389,7 +401,7 @@ def run_sb3(
         str(config.norm_clip),
         *shlex.split(args.sb3_args),
     ]
-    print(f"[sb3] {' '.join(command[1:])}  (log {log})")
+    print(f"[sb3] {shown(command[1:])}  (log {log})")
     with log.open("w") as output:
         process = subprocess.Popen(
             command, stdout=output, stderr=subprocess.STDOUT, start_new_session=True
