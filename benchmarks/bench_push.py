@@ -7,8 +7,9 @@ each setting with ``--seeds`` seeds through the sim nodes over DDS. The report's
 (its section 7), the default ``--settings``:
 
 =================  ===========================================================================
-``today``          one learner, batch 256, 40 updates per cycle (the ``push`` preset without
-                   contact starts, as every setting of this table and the next)
+``today``          one learner, batch 256, 40 updates per cycle (Table 11's values: the
+                   ``push`` preset before contact starts, as every setting of this table and
+                   the next)
 ``batch_2048``     one learner, batch 2048: the averaged gradient of 8 workers, from one buffer
                    (2 torch threads: the update is the bottleneck here, not the sim nodes)
 ``updates_x2``     one learner, 80 updates per cycle: twice the updates per env step
@@ -30,9 +31,10 @@ benchmarks use all three), each against ``today``:
 The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
 
 ===========================  =================================================================
-``contact_starts``           the ``push`` preset: half the training episodes start with the
-                             closed gripper beside the cube (``contact_start_fraction`` 0.5;
-                             test episodes never do)
+``contact_starts``           the ``push`` preset as it first shipped: half the training
+                             episodes start with the closed gripper beside the cube
+                             (``contact_start_fraction`` 0.5; test episodes never do), 40
+                             updates per cycle; every later setting changes it
 ``contact_updates_x2``       contact starts and 80 updates per cycle
 ``contact_0.8``              four in five training episodes start beside the cube
 ``contact_polyak_0.8``       contact starts, and targets that move 20 % of the way to the
@@ -47,7 +49,11 @@ The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
                              ``contact_start_aim`` 0.5)
 ``contact_x2_movement``      contact starts, 80 updates per cycle, and half of every batch drawn
                              from episodes in proportion to how far their cube moved
-                             (``movement_priority`` 0.5)
+                             (``movement_priority`` 0.5): the ``push`` preset now
+``contact_x2_movement_0.8``  the same with four in five of every batch drawn by movement
+``contact_x2_move_explore``  ``contact_x2_movement`` with more exploration: random-action rate
+                             0.4 and noise 0.3 instead of 0.3 and 0.2
+``contact_x2_move_l2_0.1``   ``contact_x2_movement`` with action L2 weight 0.1 instead of 1.0
 ===========================  =================================================================
 
 Every run is scored on 100 held-out episodes (seed 12345, never a training seed). It prints a
@@ -128,6 +134,7 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
     "contact_x2_movement": (changed(*MOVEMENT_X2), []),
     "contact_x2_movement_0.8": (changed("n_batches:=80", "movement_priority:=0.8"), []),
     "contact_x2_move_explore": (changed(*MOVEMENT_X2, "random_eps:=0.4", "noise_eps:=0.3"), []),
+    "contact_x2_move_l2_0.1": (changed(*MOVEMENT_X2, "action_l2:=0.1"), []),
 }
 WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2x16"]
 RESULT_FILE = "result.json"

@@ -77,7 +77,9 @@ object_tasks: &object_tasks
 #     1.15-1.75x the wall-clock;
 #   with movement_priority 0.5 as well (`contact_x2_movement`, this preset): 0.83, 0.79, 0.86
 #     (median 0.83), better on every seed at the same wall-clock as 80 updates alone. The goal
-#     of 0.90 is not reached.
+#     of 0.90 is not reached. The 80 updates cost wall-clock: on two cores 40 per cycle step
+#     ~1.6x faster and get further in the same minutes (`bench sb3`, 1500 s: 0.74 at 130k env
+#     steps with this preset, 0.90 first at 200k with 40 updates; SB3 0.14 at best in both).
 # Not taken (seed 0, against 0.83 for this preset, or 0.78 for 80 updates alone): movement_priority
 # 0.8, 0.81; random_eps 0.4 and noise_eps 0.3 with it, 0.79; 80 updates with half the contact
 # starts aimed away from the goal (the sim nodes' contact_start_aim 0.5), 0.76; with random_eps
