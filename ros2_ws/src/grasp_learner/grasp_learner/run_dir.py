@@ -92,11 +92,10 @@ def provenance(packages: tuple[str, ...]) -> dict[str, Any]:
     revision, dirty = None, None
     # An installed copy lives outside the checkout; the set-up scripts say where that is.
     for where in (os.environ.get("GRASP_ROOT"), str(Path(__file__).resolve().parent)):
-        if where and revision is None:
-            revision = _git(where, "rev-parse", "HEAD")
-            if revision is not None:
-                status = _git(where, "status", "--porcelain", "--untracked-files=no")
-                dirty = None if status is None else bool(status)
+        if where and (revision := _git(where, "rev-parse", "HEAD")) is not None:
+            status = _git(where, "status", "--porcelain", "--untracked-files=no")
+            dirty = None if status is None else bool(status)
+            break
     return {
         "started": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
         "python": platform.python_version(),
