@@ -54,6 +54,10 @@ The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
 ``contact_x2_move_explore``  ``contact_x2_movement`` with more exploration: random-action rate
                              0.4 and noise 0.3 instead of 0.3 and 0.2
 ``contact_x2_move_l2_0.1``   ``contact_x2_movement`` with action L2 weight 0.1 instead of 1.0
+``contact_x2_move_b512``     ``contact_x2_movement`` with batches of 512 transitions instead of
+                             256 (2 torch threads, as ``batch_2048``)
+``contact_x2_slow_targets``  ``contact_x2_movement`` with targets that move 2 % of the way to
+                             the networks at each cycle's end instead of 5 %
 ===========================  =================================================================
 
 Every run is scored on 100 held-out episodes (seed 12345, never a training seed). It prints a
@@ -135,6 +139,8 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
     "contact_x2_movement_0.8": (changed("n_batches:=80", "movement_priority:=0.8"), []),
     "contact_x2_move_explore": (changed(*MOVEMENT_X2, "random_eps:=0.4", "noise_eps:=0.3"), []),
     "contact_x2_move_l2_0.1": (changed(*MOVEMENT_X2, "action_l2:=0.1"), []),
+    "contact_x2_move_b512": (changed(*MOVEMENT_X2, "batch_size:=512", "torch_threads:=2"), []),
+    "contact_x2_slow_targets": (changed(*MOVEMENT_X2, "polyak:=0.98"), []),
 }
 WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2x16"]
 RESULT_FILE = "result.json"
