@@ -58,6 +58,9 @@ The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
                              256 (2 torch threads, as ``batch_2048``)
 ``contact_x2_slow_targets``  ``contact_x2_movement`` with targets that move 2 % of the way to
                              the networks at each cycle's end instead of 5 %
+``contact_x2_half_cycles``   ``contact_x2_movement`` in cycles of half the size: one rollout
+                             per environment and 40 updates, 100 cycles an epoch (the same
+                             updates per env step; policy and targets refreshed twice as often)
 ===========================  =================================================================
 
 Every run is scored on 100 held-out episodes (seed 12345, never a training seed). It prints a
@@ -141,6 +144,12 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
     "contact_x2_move_l2_0.1": (changed(*MOVEMENT_X2, "action_l2:=0.1"), []),
     "contact_x2_move_b512": (changed(*MOVEMENT_X2, "batch_size:=512", "torch_threads:=2"), []),
     "contact_x2_slow_targets": (changed(*MOVEMENT_X2, "polyak:=0.98"), []),
+    "contact_x2_half_cycles": (
+        changed(
+            "movement_priority:=0.5", "n_rollouts_per_cycle:=1", "n_cycles:=100", "n_batches:=40"
+        ),
+        [],
+    ),
 }
 WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2x16"]
 RESULT_FILE = "result.json"
