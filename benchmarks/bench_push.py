@@ -139,15 +139,13 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
     "contact_aimed_x2": (changed("n_batches:=80"), ["--sim-param", "contact_start_aim:=0.5"]),
     # The push preset as shipped.
     "contact_x2_movement": (changed(*MOVEMENT_X2), []),
-    "contact_x2_movement_0.8": (changed("n_batches:=80", "movement_priority:=0.8"), []),
+    "contact_x2_movement_0.8": (changed(*MOVEMENT_X2, "movement_priority:=0.8"), []),
     "contact_x2_move_explore": (changed(*MOVEMENT_X2, "random_eps:=0.4", "noise_eps:=0.3"), []),
     "contact_x2_move_l2_0.1": (changed(*MOVEMENT_X2, "action_l2:=0.1"), []),
     "contact_x2_move_b512": (changed(*MOVEMENT_X2, "batch_size:=512", "torch_threads:=2"), []),
     "contact_x2_slow_targets": (changed(*MOVEMENT_X2, "polyak:=0.98"), []),
     "contact_x2_half_cycles": (
-        changed(
-            "movement_priority:=0.5", "n_rollouts_per_cycle:=1", "n_cycles:=100", "n_batches:=40"
-        ),
+        changed(*MOVEMENT_X2, "n_rollouts_per_cycle:=1", "n_cycles:=100", "n_batches:=40"),
         [],
     ),
 }
