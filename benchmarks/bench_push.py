@@ -61,6 +61,9 @@ The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
 ``contact_x2_half_cycles``   ``contact_x2_movement`` in cycles of half the size: one rollout
                              per environment and 40 updates, 100 cycles an epoch (the same
                              updates per env step; policy and targets refreshed twice as often)
+``contact_x2_gamma_0.95``    ``contact_x2_movement`` with discount 0.95 instead of 0.98 (the
+                             critic looks ~20 steps ahead, not ~50; rl-zoo's value for the
+                             panda tasks)
 ===========================  =================================================================
 
 Every run is scored on 100 held-out episodes (seed 12345, never a training seed). It prints a
@@ -148,6 +151,7 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
         changed(*MOVEMENT_X2, "n_rollouts_per_cycle:=1", "n_cycles:=100", "n_batches:=40"),
         [],
     ),
+    "contact_x2_gamma_0.95": (changed(*MOVEMENT_X2, "gamma:=0.95"), []),
 }
 WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2x16"]
 RESULT_FILE = "result.json"
