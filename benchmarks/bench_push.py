@@ -64,6 +64,8 @@ The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
 ``contact_x2_gamma_0.95``    ``contact_x2_movement`` with discount 0.95 instead of 0.98 (the
                              critic looks ~20 steps ahead, not ~50; rl-zoo's value for the
                              panda tasks)
+``contact_x2_n_step_3``      ``contact_x2_movement`` with 3-step returns (``n_step`` 3, as
+                             multi-step HER): reward travels 3 steps back per update
 ===========================  =================================================================
 
 Every run is scored on 100 held-out episodes (seed 12345, never a training seed). It prints a
@@ -152,6 +154,7 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
         [],
     ),
     "contact_x2_gamma_0.95": (changed(*MOVEMENT_X2, "gamma:=0.95"), []),
+    "contact_x2_n_step_3": (changed(*MOVEMENT_X2, "n_step:=3"), []),
 }
 WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2x16"]
 RESULT_FILE = "result.json"

@@ -370,6 +370,38 @@ def test_her_without_relabelling_keeps_goals() -> None:
     np.testing.assert_array_equal(batch.rewards, -1.0)
 
 
+def test_n_step_transitions_sum_discounted_rewards_to_the_relabelled_goal() -> None:
+    horizon, gamma, n = 6, 0.9, 3
+    one_step = HerReplayBuffer(2, 2, 1, horizon, 100, exact_reward, 1.0, gamma=gamma)
+    buffer = HerReplayBuffer(2, 2, 1, horizon, 100, exact_reward, 1.0, gamma=gamma, n_step=n)
+    for each in (one_step, buffer):
+        each.store_episodes(line_episode(horizon))
+    batch = buffer.sample(5000, np.random.default_rng(11))
+    t = batch.obs[:, 0].astype(int)
+    future = batch.g[:, 0].astype(int)
+    steps = np.minimum(n, horizon - t)  # cut at the episode's end
+    assert set(np.unique(steps)) == {1, 2, 3}
+    np.testing.assert_array_equal(batch.next_obs[:, 0], t + steps)
+    np.testing.assert_array_equal(batch.next_ag[:, 0], t + steps)
+    np.testing.assert_allclose(batch.discounts, gamma**steps, rtol=1e-6)
+    # The goal ag[f] is reached after step f - 1 only: reward 0 there, -1 at the other steps.
+    expected = np.zeros(len(t))
+    for i in range(n):
+        reached = future == t + i + 1
+        expected += np.where(i < steps, gamma**i * np.where(reached, 0.0, -1.0), 0.0)
+    np.testing.assert_allclose(batch.rewards, expected, rtol=1e-6)
+    # One step draws exactly what it did before n-step returns, with gamma as the discount.
+    single = one_step.sample(500, np.random.default_rng(12))
+    again = make_buffer(horizon, 1.0)
+    again.store_episodes(line_episode(horizon))
+    before = again.sample(500, np.random.default_rng(12))
+    for field in ("obs", "g", "rewards", "next_obs", "next_ag"):
+        np.testing.assert_array_equal(getattr(single, field), getattr(before, field))
+    np.testing.assert_allclose(single.discounts, gamma)
+    with pytest.raises(ValueError, match="n_step"):
+        HerReplayBuffer(2, 2, 1, horizon, 100, exact_reward, 1.0, n_step=0)
+
+
 def test_her_relabels_the_expected_fraction() -> None:
     buffer = make_buffer(4, future_p=0.8)
     buffer.store_episodes(line_episode(4))
@@ -495,6 +527,7 @@ def random_batch(rng: np.random.Generator, size: int = 32) -> TransitionBatch:
         rewards=-(rng.random(size) < 0.5).astype(np.float32),
         next_obs=rng.normal(size=(size, 2)).astype(np.float32),
         next_ag=rng.normal(size=(size, 2)).astype(np.float32),
+        discounts=np.full(size, 0.98, dtype=np.float32),
     )
 
 
@@ -513,6 +546,24 @@ def test_td_target_is_clipped_to_return_range(bias: float) -> None:
     bound = 1.0 / (1.0 - agent.config.gamma)
     assert torch.all(target >= -bound - 1e-6) and torch.all(target <= 0.0)
     assert torch.allclose(target, torch.full_like(target, 0.0 if bias > 0 else -bound))
+
+
+def test_n_step_target_bootstraps_with_the_transitions_discounts() -> None:
+    agent = make_agent(n_step=3)
+    batch = random_batch(np.random.default_rng(10))
+    next_inputs = agent.inputs(batch.next_obs, batch.g)
+    rewards = torch.as_tensor(batch.rewards)
+    discounts = torch.as_tensor(np.linspace(0.5, 0.98, len(batch.rewards)), dtype=torch.float32)
+    with torch.no_grad():
+        next_q = agent.critic_target(next_inputs, agent.actor_target(next_inputs))
+    bound = 1.0 / (1.0 - agent.config.gamma)
+    expected = torch.clamp(rewards + discounts * next_q, -bound, 0.0)
+    torch.testing.assert_close(agent.td_target(next_inputs, rewards, discounts), expected)
+    # Without discounts it is the one-step target.
+    torch.testing.assert_close(
+        agent.td_target(next_inputs, rewards),
+        torch.clamp(rewards + agent.config.gamma * next_q, -bound, 0.0),
+    )
 
 
 def test_actor_output_is_bounded_by_max_u() -> None:

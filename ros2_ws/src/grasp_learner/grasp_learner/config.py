@@ -51,6 +51,11 @@ class DDPGHERConfig:
         norm_eps: Floor on the normaliser's standard deviation.
         gamma: Discount factor.
         clip_return: Clip the critic's target to ``[-1 / (1 - gamma), 0]`` (rewards in {-1, 0}).
+        n_step: Rewards summed before the critic's target bootstraps (n-step returns, as
+            multi-step HER: Yang et al. 2021): ``sum_i gamma^i r_(t+i) + gamma^n Q'(s_(t+n))``
+            for i < n, cut at the episode's end, each reward recomputed for the (relabelled)
+            goal. 1 is DDPG's one-step target. The later steps followed the behaviour policy,
+            so n > 1 is biased, for reward that reaches n steps back per update.
         batch_size: Transitions per gradient update.
         demo_batch_size: Demonstration transitions per gradient update, drawn with HER
             relabelling from the demonstration buffer (``train --demos``) besides the
@@ -138,6 +143,7 @@ class DDPGHERConfig:
     norm_eps: float = 1e-2
     gamma: float = 0.98
     clip_return: bool = True
+    n_step: int = 1
     batch_size: int = 256
     demo_batch_size: int = 128
     bc_weight: float = 1000.0
@@ -270,6 +276,7 @@ FIELD_BOUNDS: dict[str, Bounds] = {
     "norm_clip": _POSITIVE,
     "norm_eps": _POSITIVE,
     "gamma": Bounds(0.0, 1.0, low_open=True, high_open=True),
+    "n_step": _POSITIVE,
     "batch_size": _POSITIVE,
     "demo_batch_size": _POSITIVE,
     "bc_weight": _NON_NEGATIVE,

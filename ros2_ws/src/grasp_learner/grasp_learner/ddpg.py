@@ -261,22 +261,30 @@ class DDPGAgent:
             self._policy_snapshot.load_state_dict(self.actor.state_dict())
         return self._policy_snapshot
 
-    def td_target(self, next_inputs: torch.Tensor, rewards: torch.Tensor) -> torch.Tensor:
+    def td_target(
+        self,
+        next_inputs: torch.Tensor,
+        rewards: torch.Tensor,
+        discounts: torch.Tensor | None = None,
+    ) -> torch.Tensor:
         """Critic target ``clip(r + gamma * Q'(s', pi'(s')), -1 / (1 - gamma), 0)``.
 
         Episodes end by time limit only, so every transition bootstraps. Without clip_return
-        the target is left unclipped.
+        the target is left unclipped. For n-step transitions ``r`` is their discounted reward
+        sum and ``discounts`` replaces ``gamma`` (``gamma ** n``).
 
         Args:
-            next_inputs: Network inputs of the next states (B, in_dim).
+            next_inputs: Network inputs of the states to bootstrap from (B, in_dim).
             rewards: Rewards (B,).
+            discounts: Factors of the bootstrapped value (B,); ``gamma`` for each if None.
 
         Returns:
             Targets (B,), without gradient.
         """
         with torch.no_grad():
             next_q = self.critic_target(next_inputs, self.actor_target(next_inputs))
-            target = rewards + self.config.gamma * next_q
+            discount = self.config.gamma if discounts is None else discounts
+            target = rewards + discount * next_q
             if self.config.clip_return:
                 target = torch.clamp(target, -1.0 / (1.0 - self.config.gamma), 0.0)
         return target
@@ -315,8 +323,11 @@ class DDPGAgent:
         next_inputs = self.inputs(batch.next_obs, batch.g)
         actions = torch.as_tensor(batch.actions, dtype=torch.float32).to(self.device)
         rewards = torch.as_tensor(batch.rewards, dtype=torch.float32).to(self.device)
+        discounts = None
+        if self.config.n_step > 1:  # one-step targets multiply by gamma exactly as before
+            discounts = torch.as_tensor(batch.discounts, dtype=torch.float32).to(self.device)
 
-        target = self.td_target(next_inputs, rewards)
+        target = self.td_target(next_inputs, rewards, discounts)
         critic_loss = torch.mean((self.critic(inputs, actions) - target) ** 2)
         self.critic_optim.zero_grad()
         critic_loss.backward()

@@ -14,6 +14,13 @@ episode). Its reward is then recomputed by the task's reward function on ``ag[t 
 (possibly relabelled) desired goal, with ``{"damaged": damaged[t]}`` as its ``info``: the goal
 term follows the new goal, the damage term stays the transition's own.
 
+With ``n_step`` > 1 a transition carries an n-step return instead (multi-step HER, Yang et al.
+2021, "Bias-reduced Multi-step Hindsight Experience Replay"): the discounted sum of the rewards
+of steps ``t .. t + n - 1`` for the same (possibly relabelled) goal, each recomputed as above,
+and the observation after step ``t + n - 1`` to bootstrap from with discount ``gamma ** n``;
+both cut at the episode's end. The later steps' actions were the behaviour policy's, not the
+current one's, so n > 1 trades a bias for reward that travels n steps per update.
+
 Episodes are drawn uniformly; with ``movement_priority`` > 0 that share of each batch draws them
 in proportion to how far their achieved goal travelled instead (each step's move clipped at
 :data:`MAX_STEP_MOVEMENT`). Where the achieved goal is the object's position that favours the
@@ -48,11 +55,16 @@ class TransitionBatch(NamedTuple):
     actions: np.ndarray
     """(B, action_dim) action taken."""
     rewards: np.ndarray
-    """(B,) reward of reaching next_ag for goal g."""
+    """(B,) reward of reaching next_ag for goal g (n-step: the discounted sum of the rewards on
+    the way there)."""
     next_obs: np.ndarray
-    """(B, obs_dim) observation after the action."""
+    """(B, obs_dim) observation after the action (n-step: after the last summed step), the
+    state the critic's target bootstraps from."""
     next_ag: np.ndarray
-    """(B, goal_dim) achieved goal after the action."""
+    """(B, goal_dim) achieved goal with next_obs."""
+    discounts: np.ndarray
+    """(B,) factor of the bootstrapped value in the critic's target: ``gamma ** steps`` for the
+    number of rewards summed (``gamma`` for one-step transitions)."""
 
 
 class HerReplayBuffer:
@@ -69,10 +81,12 @@ class HerReplayBuffer:
         future_p: Probability that a sampled transition's goal is relabelled.
         movement_priority: Share of each sampled batch whose episodes are drawn in proportion
             to their achieved goal's movement (the rest uniformly); 0 draws every one uniformly.
+        gamma: The critic's discount, for n-step returns and the transitions' ``discounts``.
+        n_step: Rewards summed in each sampled transition's return; 1 for one-step transitions.
 
     Raises:
-        ValueError: If the buffer cannot hold one episode, or future_p or movement_priority
-            is not in [0, 1].
+        ValueError: If the buffer cannot hold one episode, future_p or movement_priority is not
+            in [0, 1], gamma not in (0, 1), or n_step below 1.
     """
 
     def __init__(
@@ -85,6 +99,8 @@ class HerReplayBuffer:
         reward_fn: RewardFn,
         future_p: float,
         movement_priority: float = 0.0,
+        gamma: float = 0.98,
+        n_step: int = 1,
     ) -> None:
         if buffer_size < episode_length:
             raise ValueError(
@@ -94,11 +110,17 @@ class HerReplayBuffer:
             raise ValueError(f"future_p must be in [0, 1], got {future_p}")
         if not 0.0 <= movement_priority <= 1.0:
             raise ValueError(f"movement_priority must be in [0, 1], got {movement_priority}")
+        if not 0.0 < gamma < 1.0:
+            raise ValueError(f"gamma must be in (0, 1), got {gamma}")
+        if n_step < 1:
+            raise ValueError(f"n_step must be at least 1, got {n_step}")
         self.T = episode_length
         self.capacity = buffer_size // episode_length
         self.reward_fn = reward_fn
         self.future_p = future_p
         self.movement_priority = movement_priority
+        self.gamma = gamma
+        self.n_step = n_step
         self._obs = np.zeros((self.capacity, self.T + 1, obs_dim), dtype=np.float32)
         self._ag = np.zeros((self.capacity, self.T + 1, goal_dim), dtype=np.float32)
         self._g = np.zeros((self.capacity, self.T, goal_dim), dtype=np.float32)
@@ -173,18 +195,31 @@ class HerReplayBuffer:
             raise ValueError("cannot sample from an empty buffer")
         episodes = self._draw_episodes(batch_size, rng)
         t, goals = self._draw_goals(self._ag, self._g, episodes, batch_size, rng)
-        next_ag = self._ag[episodes, t + 1]
-        info = {"damaged": self._damaged[episodes, t]}
-        rewards = np.asarray(self.reward_fn(next_ag, goals, info), dtype=np.float32)
+        steps = np.minimum(self.n_step, self.T - t)
+        rewards = self._step_rewards(episodes, t, goals)
+        for i in range(1, self.n_step):
+            # Past the episode's end (i >= steps) the index is clipped and the reward dropped.
+            later = np.minimum(t + i, self.T - 1)
+            rewards += np.where(
+                i < steps, self.gamma**i * self._step_rewards(episodes, later, goals), 0.0
+            ).astype(np.float32)
+        end = t + steps
         return TransitionBatch(
             obs=self._obs[episodes, t],
             ag=self._ag[episodes, t],
             g=goals,
             actions=self._actions[episodes, t],
-            rewards=rewards.reshape(batch_size),
-            next_obs=self._obs[episodes, t + 1],
-            next_ag=next_ag,
+            rewards=rewards,
+            next_obs=self._obs[episodes, end],
+            next_ag=self._ag[episodes, end],
+            discounts=(self.gamma ** steps.astype(np.float64)).astype(np.float32),
         )
+
+    def _step_rewards(self, episodes: np.ndarray, t: np.ndarray, goals: np.ndarray) -> np.ndarray:
+        """(B,) float32 rewards of steps ``t`` of ``episodes`` for ``goals``."""
+        info = {"damaged": self._damaged[episodes, t]}
+        rewards = self.reward_fn(self._ag[episodes, t + 1], goals, info)
+        return np.asarray(rewards, dtype=np.float32).reshape(len(t))
 
     def sample_for_normalizer(
         self, batch: EpisodeBatch, rng: np.random.Generator

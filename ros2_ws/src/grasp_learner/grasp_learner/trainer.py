@@ -195,6 +195,8 @@ class Trainer:
             reward_fn=self.reward_fn,
             future_p=self.config.future_p,
             movement_priority=self.config.movement_priority if n_episodes is None else 0.0,
+            gamma=self.config.gamma,
+            n_step=self.config.n_step,
         )
 
     def prefill(self, episodes: EpisodeBatch, updates: int = 0) -> None:
