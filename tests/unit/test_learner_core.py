@@ -641,6 +641,38 @@ def test_update_reports_losses_and_changes_both_nets() -> None:
     assert not any(changed(target_before, agent.critic_target))
 
 
+def test_twin_critics_bootstrap_from_the_smaller_target_and_both_learn() -> None:
+    agent = make_agent(twin_critics=True)
+    batch = random_batch(np.random.default_rng(16))
+    next_inputs = agent.inputs(batch.next_obs, batch.g)
+    rewards = torch.as_tensor(batch.rewards)
+    with torch.no_grad():
+        agent.critic_target.net[-1].bias.fill_(-3.0)
+        agent.critic_target.twin[-1].bias.fill_(-8.0)
+        next_actions = agent.actor_target(next_inputs)
+        first, second = agent.critic_target.values(next_inputs, next_actions)
+    assert not torch.equal(first, second)  # independently initialised
+    bound = 1.0 / (1.0 - agent.config.gamma)
+    expected = torch.clamp(rewards + agent.config.gamma * torch.minimum(first, second), -bound, 0)
+    torch.testing.assert_close(agent.td_target(next_inputs, rewards), expected)
+    # The plain critic's target ignores a twin's absence: it is the first critic's value.
+    torch.testing.assert_close(agent.critic_target(next_inputs, next_actions), first)
+    net_before, twin_before = snapshot(agent.critic.net), snapshot(agent.critic.twin)
+    agent.update(batch)
+    assert any(changed(net_before, agent.critic.net))
+    assert any(changed(twin_before, agent.critic.twin))
+    # Both critics and their targets travel with a checkpoint.
+    restored = make_agent(twin_critics=True)
+    restored.load_state_dict(agent.state_dict())
+    for mine, theirs in (
+        (restored.critic, agent.critic),
+        (restored.critic_target, agent.critic_target),
+    ):
+        for a, b in zip(snapshot(mine), snapshot(theirs), strict=True):
+            torch.testing.assert_close(a, b)
+    assert make_agent().critic.twin is None
+
+
 def test_actor_step_computes_no_critic_weight_gradients_and_the_same_update() -> None:
     # The actor step freezes the critic's weights: the update must be what it was when autograd
     # also computed (and then discarded) their gradients there, bit for bit.

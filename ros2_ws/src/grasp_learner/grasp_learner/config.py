@@ -56,6 +56,10 @@ class DDPGHERConfig:
             for i < n, cut at the episode's end, each reward recomputed for the (relabelled)
             goal. 1 is DDPG's one-step target. The later steps followed the behaviour policy,
             so n > 1 is biased, for reward that reaches n steps back per update.
+        twin_critics: Two critics of the same shape, each fitted to the smaller of their two
+            target values (clipped double Q, Fujimoto et al. 2018, "Addressing Function
+            Approximation Error in Actor-Critic Methods"), against the value overestimation of
+            a single critic; the actor and the Q-filter use the first one. Off in the paper.
         batch_size: Transitions per gradient update.
         demo_batch_size: Demonstration transitions per gradient update, drawn with HER
             relabelling from the demonstration buffer (``train --demos``) besides the
@@ -144,6 +148,7 @@ class DDPGHERConfig:
     gamma: float = 0.98
     clip_return: bool = True
     n_step: int = 1
+    twin_critics: bool = False
     batch_size: int = 256
     demo_batch_size: int = 128
     bc_weight: float = 1000.0

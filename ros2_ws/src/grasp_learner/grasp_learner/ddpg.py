@@ -107,7 +107,7 @@ class Actor(nn.Module):
 
 
 class Critic(nn.Module):
-    """Action-value function ``Q(x, u) = MLP([x, u / max_u])``.
+    """Action-value function ``Q(x, u) = MLP([x, u / max_u])``, optionally with a twin.
 
     Args:
         in_dim: Width of the state input (normalised observation and goal).
@@ -115,6 +115,8 @@ class Critic(nn.Module):
         hidden_sizes: Widths of the hidden layers.
         max_u: Action bound, by which actions are scaled to [-1, 1].
         layer_norm: Layer normalisation in the hidden layers.
+        twin: A second, independently initialised MLP of the same shape (``twin_critics``):
+            :meth:`values` gives both; :meth:`forward` stays the first one's.
     """
 
     def __init__(
@@ -124,14 +126,22 @@ class Critic(nn.Module):
         hidden_sizes: tuple[int, ...],
         max_u: float,
         layer_norm: bool = False,
+        twin: bool = False,
     ) -> None:
         super().__init__()
         self.max_u = max_u
         self.net = _mlp(in_dim + action_dim, hidden_sizes, 1, layer_norm)
+        self.twin = _mlp(in_dim + action_dim, hidden_sizes, 1, layer_norm) if twin else None
 
     def forward(self, x: torch.Tensor, u: torch.Tensor) -> torch.Tensor:
         """Maps inputs (B, in_dim) and actions (B, action_dim) to values (B,)."""
         return self.net(torch.cat([x, u / self.max_u], dim=-1)).squeeze(-1)
+
+    def values(self, x: torch.Tensor, u: torch.Tensor) -> list[torch.Tensor]:
+        """The values (B,) of each MLP: the first, and the twin's where there is one."""
+        xu = torch.cat([x, u / self.max_u], dim=-1)
+        nets = [self.net] if self.twin is None else [self.net, self.twin]
+        return [net(xu).squeeze(-1) for net in nets]
 
 
 class DDPGAgent:
@@ -174,7 +184,9 @@ class DDPGAgent:
         self.goal_normalizer = RunningNormalizer(goal_dim, config.norm_eps, config.norm_clip)
         sizes, max_u, layer_norm = config.hidden_sizes, config.max_u, config.layer_norm
         self.actor = Actor(in_dim, action_dim, sizes, max_u, layer_norm).to(self.device)
-        self.critic = Critic(in_dim, action_dim, sizes, max_u, layer_norm).to(self.device)
+        self.critic = Critic(
+            in_dim, action_dim, sizes, max_u, layer_norm, twin=config.twin_critics
+        ).to(self.device)
         self._updates = 0
         self.actor_target = copy.deepcopy(self.actor).requires_grad_(False)
         self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
@@ -270,8 +282,9 @@ class DDPGAgent:
         """Critic target ``clip(r + gamma * Q'(s', pi'(s')), -1 / (1 - gamma), 0)``.
 
         Episodes end by time limit only, so every transition bootstraps. Without clip_return
-        the target is left unclipped. For n-step transitions ``r`` is their discounted reward
-        sum and ``discounts`` replaces ``gamma`` (``gamma ** n``).
+        the target is left unclipped. With ``twin_critics`` ``Q'`` is the smaller of the two
+        target critics' values (clipped double Q). For n-step transitions ``r`` is their
+        discounted reward sum and ``discounts`` replaces ``gamma`` (``gamma ** n``).
 
         Args:
             next_inputs: Network inputs of the states to bootstrap from (B, in_dim).
@@ -282,7 +295,8 @@ class DDPGAgent:
             Targets (B,), without gradient.
         """
         with torch.no_grad():
-            next_q = self.critic_target(next_inputs, self.actor_target(next_inputs))
+            next_values = self.critic_target.values(next_inputs, self.actor_target(next_inputs))
+            next_q = next_values[0] if len(next_values) == 1 else torch.minimum(*next_values)
             discount = self.config.gamma if discounts is None else discounts
             target = rewards + discount * next_q
             if self.config.clip_return:
@@ -328,7 +342,10 @@ class DDPGAgent:
             discounts = torch.as_tensor(batch.discounts, dtype=torch.float32).to(self.device)
 
         target = self.td_target(next_inputs, rewards, discounts)
-        critic_loss = torch.mean((self.critic(inputs, actions) - target) ** 2)
+        values = self.critic.values(inputs, actions)
+        critic_loss = torch.mean((values[0] - target) ** 2)
+        if len(values) == 2:  # twin critics fit the same target; their loss is the sum (TD3)
+            critic_loss = critic_loss + torch.mean((values[1] - target) ** 2)
         self.critic_optim.zero_grad()
         critic_loss.backward()
         if self.parallel is not None:
