@@ -92,6 +92,8 @@ object_tasks: &object_tasks
 # 0.20-0.31; cycles of one rollout and 40 updates (`contact_x2_half_cycles`, seed 0), 0.79;
 # gamma 0.95 with it (`contact_x2_gamma_0.95`, seed 0), 0.71; 3-step returns (n_step 3,
 # `contact_x2_n_step_3`, seed 0), 0.44: the exploring policy's later actions bias the return.
+# Not taken (3 seeds): twin critics with it (`contact_x2_twin_critics`), 0.87, 0.81, 0.75 (median
+# 0.81) at 1.3x its wall-clock.
 # Measured without contact starts and not taken (2 seeds): later code's settings together
 # (layer_norm, action_l2 0.01, random_eps 0.2, noise_eps 0.1): median 0.29 against 0.27; batch
 # 2048: 0.40 against 0.27 at twice the wall-clock, its seeds 0.58 and 0.22.
