@@ -40,6 +40,14 @@ def test_evaluate_prints_the_success_rate(start_node, tmp_path):
     )
     assert rc == 0, out
     assert "success rate" in out and "over 4 episodes" in out
+    # The averaged weights (the target actor) act when asked, whatever the run chose; an unknown
+    # choice is refused in one line that names the valid ones.
+    rc, out = _evaluate(
+        start_node, str(run_dir), "--ros-args", "-p", "episodes:=2", "-p", "policy:=averaged"
+    )
+    assert rc == 0 and "over 2 episodes" in out, out
+    rc, out = _evaluate(start_node, str(run_dir), "--ros-args", "-p", "policy:=best")
+    assert rc == 2 and "'run', 'latest', 'averaged'" in out and "Traceback" not in out, out
     # Without a camera, asking for frames fails in one line that says how to start the sim.
     rc, out = _evaluate(
         start_node, str(run_dir), "--ros-args", "-p", "episodes:=1", "-p",

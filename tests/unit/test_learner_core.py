@@ -673,6 +673,24 @@ def test_twin_critics_bootstrap_from_the_smaller_target_and_both_learn() -> None
     assert make_agent().critic.twin is None
 
 
+def test_averaged_policy_tests_with_the_target_actor_and_explores_with_the_actor() -> None:
+    rng = np.random.default_rng(17)
+    obs, goals = rng.normal(size=(5, 2)), rng.normal(size=(5, 2))
+    quiet = {"noise_eps": 0.0, "random_eps": 0.0}  # exploration then returns the bare policy
+    for averaged in (False, True):
+        agent = make_agent(averaged_policy=averaged, **quiet)
+        agent.update(random_batch(np.random.default_rng(18)))  # the actor moves, its target not
+        inputs = agent.inputs(obs, goals)
+        with torch.no_grad():
+            latest = agent.actor(inputs).numpy()
+            target = agent.actor_target(inputs).numpy()
+        assert not np.allclose(latest, target)
+        tested = agent.act(obs, goals, deterministic=True, rng=rng)
+        np.testing.assert_allclose(tested, target if averaged else latest)
+        np.testing.assert_allclose(agent.act(obs, goals, deterministic=False, rng=rng), latest)
+        assert agent.test_policy() is (agent.actor_target if averaged else agent.actor)
+
+
 def test_actor_step_computes_no_critic_weight_gradients_and_the_same_update() -> None:
     # The actor step freezes the critic's weights: the update must be what it was when autograd
     # also computed (and then discarded) their gradients there, bit for bit.

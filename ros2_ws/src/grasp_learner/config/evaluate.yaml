@@ -9,6 +9,10 @@
     # Seed of the episodes' reset seeds (and of the policy's random stream).
     # range: 0..
     seed: 0
+    # The actor's weights to act with: "run" (those the run's averaged_policy chose), "latest"
+    # (the weights of its last update) or "averaged" (its target actor, the Polyak average of
+    # its recent weights).
+    policy: run
     # PNG file for a strip of the first episode's camera frames ("" records none); the sim node
     # must publish its camera (-p camera_rate:=25.0).
     frames_png: ""

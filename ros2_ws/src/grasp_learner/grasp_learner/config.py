@@ -60,6 +60,11 @@ class DDPGHERConfig:
             target values (clipped double Q, Fujimoto et al. 2018, "Addressing Function
             Approximation Error in Actor-Critic Methods"), against the value overestimation of
             a single critic; the actor and the Q-filter use the first one. Off in the paper.
+        averaged_policy: Act in test episodes (each epoch's, and ``evaluate``'s) with the
+            target actor, the Polyak average of the actor's recent weights (``polyak`` per
+            cycle: a time constant of ``1 / (1 - polyak)`` cycles), instead of its latest
+            weights, which each cycle's updates move; exploration keeps the latest. The
+            updates are the same either way. Off in the paper.
         batch_size: Transitions per gradient update.
         demo_batch_size: Demonstration transitions per gradient update, drawn with HER
             relabelling from the demonstration buffer (``train --demos``) besides the
@@ -149,6 +154,7 @@ class DDPGHERConfig:
     clip_return: bool = True
     n_step: int = 1
     twin_critics: bool = False
+    averaged_policy: bool = False
     batch_size: int = 256
     demo_batch_size: int = 128
     bc_weight: float = 1000.0

@@ -245,13 +245,15 @@ class DDPGAgent:
             goals: Desired goals (N, goal_dim).
             deterministic: Return the policy's actions without exploration.
             rng: Source of exploration randomness.
-            actor: The policy to act with (e.g. :meth:`snapshot_policy`); the actor by default.
+            actor: The policy to act with (e.g. :meth:`snapshot_policy`); by default the
+                actor, or when deterministic :meth:`test_policy`.
 
         Returns:
             Actions (N, action_dim), float32.
         """
         max_u = self.config.max_u
-        actor = self.actor if actor is None else actor
+        if actor is None:
+            actor = self.test_policy() if deterministic else self.actor
         with torch.no_grad():
             actions = actor(self.inputs(obs, goals)).cpu().numpy()
         if deterministic:
@@ -261,6 +263,10 @@ class DDPGAgent:
         random_rows = rng.random(actions.shape[0]) < self.config.random_eps
         actions[random_rows] = rng.uniform(-max_u, max_u, (int(random_rows.sum()), self.action_dim))
         return actions.astype(np.float32)
+
+    def test_policy(self) -> Actor:
+        """Test episodes' policy: the target actor with ``averaged_policy``, or the actor."""
+        return self.actor_target if self.config.averaged_policy else self.actor
 
     def snapshot_policy(self) -> Actor:
         """A frozen copy of the actor as it is now, to act with while updates change the actor.

@@ -12,6 +12,10 @@ With ``-p frames_png:=strip.png`` it also records the first episode from the fir
 environment's RGB camera (the sim node must publish it: ``-p camera_rate:=25.0``) and saves every
 ``frame_every``-th frame side by side as one PNG. The parameters' defaults, descriptions and
 ranges are in ``config/evaluate.yaml`` (and, for the environment connection, ``learner.yaml``).
+
+The policy acts with the weights the run's ``averaged_policy`` chose; ``-p policy:=averaged``
+(the target actor, the Polyak average of the actor's recent weights) or ``-p policy:=latest``
+(its last weights) picks one for any run, so both can be scored for a run trained either way.
 """
 
 from __future__ import annotations
@@ -51,6 +55,8 @@ PACKAGE = "grasp_learner"
 PARAMETER_FILE = "evaluate.yaml"
 # learner.yaml parameters that mean the same here as for `train`.
 _SHARED = ("env_namespaces", "connect_timeout", "step_timeout", "lockstep_poll")
+# The evaluate `policy` parameter's values, and the averaged_policy each of them means.
+POLICIES = {"latest": False, "averaged": True}
 _CAMERA_HINT = "start sim_node with -p camera_rate:=25.0"
 # Seconds without a new frame after the recorded episode before the recording is closed.
 _FRAMES_SETTLE = 0.3
@@ -77,6 +83,11 @@ class EvaluateNode(Node):
         self.lockstep_poll = float(self.get_parameter("lockstep_poll").value)
         self.episodes = self._number("episodes", int)
         self.seed = self._number("seed", int)
+        self.policy = str(self.get_parameter("policy").value)
+        if self.policy != "run" and self.policy not in POLICIES:
+            raise ValueError(
+                f"parameter 'policy' must be one of {['run', *POLICIES]}, got {self.policy!r}"
+            )
         frames_png = self.get_parameter("frames_png").value
         self.frames_png = Path(str(frames_png)) if frames_png else None
         self.frame_every = self._number("frame_every", int)
@@ -311,7 +322,10 @@ def main(args: list[str] | None = None) -> int:
         logger = node.get_logger()
         run, state = _load_run(run_dir)
         # One batched forward pass per step: a GPU would only add transfers, whatever trained it.
-        config = make_config(run["preset"], {**run["hyperparameters"], "device": "cpu"})
+        overrides = {**run["hyperparameters"], "device": "cpu"}
+        if node.policy != "run":
+            overrides["averaged_policy"] = POLICIES[node.policy]
+        config = make_config(run["preset"], overrides)
         torch.set_num_threads(config.torch_threads)
         logger.info(f"evaluating {run_dir}, waiting for environment(s) {node.namespaces}")
         env = RosVecEnv(
@@ -349,7 +363,11 @@ def main(args: list[str] | None = None) -> int:
                 "run_dir": str(run_dir.resolve()),
                 "observation_frame": spec.goal_frame_id,
                 "config": run["hyperparameters"],
-                "evaluation": {"episodes": node.episodes, "seed": node.seed},
+                "evaluation": {
+                    "episodes": node.episodes,
+                    "seed": node.seed,
+                    "averaged_policy": config.averaged_policy,
+                },
             },
         )
         events = EpisodeEvents(node, node.namespaces, spec.task)
