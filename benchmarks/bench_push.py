@@ -68,6 +68,9 @@ The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
                              multi-step HER): reward travels 3 steps back per update
 ``contact_x2_twin_critics``  ``contact_x2_movement`` with twin critics (clipped double Q, as in
                              TD3) against a single critic's overestimation
+``contact_twin_critic_x4``   ``contact_x2_twin_critics`` with 160 critic updates per cycle and
+                             an actor step in every second one (as ``contact_critic_x4``): the
+                             higher update ratio that clipped double Q is meant to allow
 ===========================  =================================================================
 
 Every run is scored on 100 held-out episodes (seed 12345, never a training seed). It prints a
@@ -158,6 +161,10 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
     "contact_x2_gamma_0.95": (changed(*MOVEMENT_X2, "gamma:=0.95"), []),
     "contact_x2_n_step_3": (changed(*MOVEMENT_X2, "n_step:=3"), []),
     "contact_x2_twin_critics": (changed(*MOVEMENT_X2, "twin_critics:=true"), []),
+    "contact_twin_critic_x4": (
+        changed(*MOVEMENT_X2, "twin_critics:=true", "n_batches:=160", "actor_update_interval:=2"),
+        [],
+    ),
 }
 WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2x16"]
 RESULT_FILE = "result.json"
