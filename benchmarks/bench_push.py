@@ -73,14 +73,17 @@ The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
                              higher update ratio that clipped double Q is meant to allow
 ===========================  =================================================================
 
-Every run is scored on 100 held-out episodes (seed 12345, never a training seed). It prints a
-table (median and interquartile range over the seeds of the held-out success, wall-clock,
-updates) with this machine's reference speed, and writes the curves (median + IQR of the
-per-epoch test success against env steps) to ``--plot``. Each run lives in ``--work`` under its
-setting and seed; a run whose directory holds a finished evaluation is not run again, and a run
-that was stopped (Ctrl-C, the end of a session) continues from its last checkpoint exactly
-(``train --resume``), so the benchmark can be continued where it stopped, or a setting added
-later::
+Every run is scored on 100 held-out episodes (seed 12345, never a training seed), twice: with
+the actor's latest weights and with the averaged ones (its target actor, ``evaluate -p
+policy:=averaged``; the learner's ``averaged_policy``). The run's own choice is its
+``held_out_success``; a result written before both were scored gets the other one added when
+the benchmark reads it. It prints a table (median and interquartile range over the seeds of the
+held-out success of both policies, wall-clock, updates) with this machine's reference speed,
+and writes the curves (median + IQR of the per-epoch test success against env steps) to
+``--plot``. Each run lives in ``--work`` under its setting and seed; a run whose directory holds
+a finished evaluation is not run again, and a run that was stopped (Ctrl-C, the end of a
+session) continues from its last checkpoint exactly (``train --resume``), so the benchmark can
+be continued where it stopped, or a setting added later::
 
     ./grasp bench push --work runs/push --plot docs/figures/push_workers.png
     ./grasp bench push --work runs/push --settings mrl layer_norm --seeds 0 1 2
@@ -168,6 +171,9 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
 }
 WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2x16"]
 RESULT_FILE = "result.json"
+# The evaluate `policy` parameter's choices each run is scored with, and the averaged_policy
+# value that makes each a run's own.
+POLICIES = {"latest": False, "averaged": True}
 
 
 def epochs_for(env_steps: int) -> int:
@@ -190,7 +196,11 @@ def run_setting(name: str, seed: int, epochs: int, work: Path) -> dict:
     directory = work / f"{name}-seed{seed}"
     result_path = directory / RESULT_FILE
     if result_path.is_file():
-        return json.loads(result_path.read_text())
+        result = json.loads(result_path.read_text())
+        if "held_out_by_policy" not in result:
+            result = score_policies(directory / result["run_dir"], result)
+            result_path.write_text(json.dumps(result, indent=2) + "\n")
+        return result
     earlier = resumable(directory)
     if earlier is None and directory.exists():  # stopped before its first checkpoint
         shutil.rmtree(directory)
@@ -217,8 +227,28 @@ def run_setting(name: str, seed: int, epochs: int, work: Path) -> dict:
         "launch_wall_s": time.perf_counter() - start,
         "held_out_success": held_out_success(run_dir, TASK),
     }
+    result = score_policies(run_dir, result)
     result_path.write_text(json.dumps(result, indent=2) + "\n")
     return result
+
+
+def score_policies(run_dir: Path, result: dict) -> dict:
+    """``result`` with ``held_out_by_policy``: the held-out success of each of POLICIES.
+
+    The run's own policy (its ``averaged_policy``) scored ``held_out_success``; the other is
+    evaluated here, and its commands and score kept in ``held_out_POLICY.txt``.
+    """
+    hyperparameters = json.loads((run_dir / "config.json").read_text())["hyperparameters"]
+    averaged = bool(hyperparameters.get("averaged_policy", False))
+    scores = {}
+    for policy, means_averaged in POLICIES.items():
+        if means_averaged == averaged:
+            scores[policy] = result["held_out_success"]
+        else:
+            scores[policy] = held_out_success(
+                run_dir, TASK, eval_params=[f"policy:={policy}"], record=f"held_out_{policy}.txt"
+            )
+    return {**result, "held_out_by_policy": scores}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -239,21 +269,26 @@ def main(argv: list[str] | None = None) -> int:
         for seed in options.seeds:
             result = run_setting(name, seed, epochs, options.work)
             results.setdefault(name, []).append(result)
+            latest, averaged = (result["held_out_by_policy"][policy] for policy in POLICIES)
             print(
-                f"  {name:14s} seed {seed}: held-out success {result['held_out_success']:.2f}, "
+                f"  {name:14s} seed {seed}: held-out success {latest:.2f} (latest weights), "
+                f"{averaged:.2f} (averaged), "
                 f"{result['env_steps']} env steps, {result['updates']} updates, "
                 f"{result['train_wall_s'] / 60:.1f} min",
                 flush=True,
             )
     print(
-        "\n| setting | seeds | held-out success, median [IQR] | env steps | updates | "
-        "wall-clock (min, median) |\n|---|---|---|---|---|---|"
+        "\n| setting | seeds | held-out success, median [IQR]: latest weights | averaged | "
+        "env steps | updates | wall-clock (min, median) |\n|---|---|---|---|---|---|---|"
     )
     for name, runs in results.items():
-        low, median, high = quartiles([run["held_out_success"] for run in runs])
+        columns = []
+        for policy in POLICIES:
+            low, median, high = quartiles([run["held_out_by_policy"][policy] for run in runs])
+            columns.append(f"{median:.2f} [{low:.2f}, {high:.2f}]")
         minutes = statistics.median(run["train_wall_s"] / 60 for run in runs)
         print(
-            f"| {name} | {len(runs)} | {median:.2f} [{low:.2f}, {high:.2f}] | "
+            f"| {name} | {len(runs)} | {' | '.join(columns)} | "
             f"{runs[0]['env_steps']} | {runs[0]['updates']} | {minutes:.1f} |"
         )
     if options.plot is not None:

@@ -81,10 +81,17 @@ seed's stream (seeds 0, 1, 2, ...), never from this one's."""
 
 
 def held_out_success(
-    run_dir: Path, task: str, episodes: int = 100, seed: int = HELD_OUT_SEED
+    run_dir: Path,
+    task: str,
+    episodes: int = 100,
+    seed: int = HELD_OUT_SEED,
+    eval_params: Sequence[str] = (),
+    record: str = HELD_OUT_FILE,
 ) -> float:
     """Success rate of a run's saved policy on held-out episodes (:func:`held_out`)."""
-    return held_out(run_dir, task, episodes=episodes, seed=seed)["success"]
+    return held_out(
+        run_dir, task, episodes=episodes, seed=seed, eval_params=eval_params, record=record
+    )["success"]
 
 
 def held_out(
@@ -93,15 +100,18 @@ def held_out(
     sim_params: Sequence[str] = (),
     episodes: int = 100,
     seed: int = HELD_OUT_SEED,
+    eval_params: Sequence[str] = (),
+    record: str = HELD_OUT_FILE,
 ) -> dict[str, float]:
     """Scores a run's saved policy on held-out episodes through a fresh sim node.
 
     The same as ``ros2 run grasp_learner evaluate RUN_DIR --ros-args -p episodes:=100 -p
-    seed:=12345`` against ``ros2 run grasp_sim sim_node --ros-args -p task:=TASK`` (and
-    ``sim_params``, ``name:=value`` each, e.g. ``soft_object:=tomato``).
+    seed:=12345`` (and ``eval_params``, e.g. ``policy:=averaged``) against ``ros2 run grasp_sim
+    sim_node --ros-args -p task:=TASK`` (and ``sim_params``, ``name:=value`` each, e.g.
+    ``soft_object:=tomato``).
 
-    The commands and the scores they printed are kept in the run directory's ``held_out.txt``,
-    to travel with the run's other files.
+    The commands and the scores they printed are kept in the run directory's ``record`` file
+    (``held_out.txt``), to travel with the run's other files.
 
     Returns:
         ``success`` (rate), and where the object can be damaged ``damage_rate`` and
@@ -120,9 +130,10 @@ def held_out(
     )
     try:
         evaluate = Path(get_package_prefix("grasp_learner")) / "lib" / "grasp_learner" / "evaluate"
+        evaluation = [f"episodes:={episodes}", f"seed:={seed}", *eval_params]
         result = subprocess.run(
-            [str(evaluate), str(run_dir), "--ros-args", "-p", f"episodes:={episodes}",
-             "-p", f"seed:={seed}"],
+            [str(evaluate), str(run_dir), "--ros-args",
+             *[arg for param in evaluation for arg in ("-p", param)]],
             capture_output=True, text=True, check=False,
         )  # fmt: skip
     finally:
@@ -140,10 +151,12 @@ def held_out(
     shown = _shown_path(run_dir)
     scored = re.compile(r" over \d+ episodes$")
     summary = [line for line in result.stdout.splitlines() if scored.search(line)]
-    (run_dir / HELD_OUT_FILE).write_text(
+    (run_dir / record).write_text(
         f"$ ros2 run grasp_sim sim_node --ros-args {' '.join(params)} &\n"
-        f"$ ros2 run grasp_learner evaluate {shown} --ros-args -p episodes:={episodes} "
-        f"-p seed:={seed}\n" + "".join(f"{line}\n" for line in summary)
+        f"$ ros2 run grasp_learner evaluate {shown} --ros-args "
+        + " ".join(f"-p {param}" for param in evaluation)
+        + "\n"
+        + "".join(f"{line}\n" for line in summary)
     )
     scores = {"success": float(match.group(1))}
     for key, pattern in (

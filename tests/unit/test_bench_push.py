@@ -42,3 +42,33 @@ def test_every_setting_names_learner_fields_and_pins_the_first_contact_preset(be
 def test_the_shipped_push_preset_is_the_setting_that_says_so(bench_push) -> None:
     shipped = _overrides(bench_push.SETTINGS["contact_x2_movement"][0])
     assert make_config("push", shipped) == make_config("push", {})
+
+
+def test_each_run_is_scored_with_both_policies_and_old_results_get_the_missing_one(
+    bench_push, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import json
+
+    evaluated = []
+
+    def held_out_success(run_dir, task, eval_params=(), record="held_out.txt"):
+        evaluated.append((run_dir.name, task, list(eval_params), record))
+        return 0.9
+
+    monkeypatch.setattr(bench_push, "held_out_success", held_out_success)
+    for averaged, other in ((None, "averaged"), (True, "latest")):
+        run_dir = tmp_path / f"{other}-seed0" / "run"
+        run_dir.mkdir(parents=True)
+        hyperparameters = {} if averaged is None else {"averaged_policy": averaged}
+        (run_dir / "config.json").write_text(json.dumps({"hyperparameters": hyperparameters}))
+        result = {"setting": other, "seed": 0, "run_dir": "run", "held_out_success": 0.8}
+        (run_dir.parent / "result.json").write_text(json.dumps(result))
+        scored = bench_push.run_setting(other, 0, 1, tmp_path)  # reads it, trains nothing
+        assert scored["held_out_by_policy"] == {
+            "latest": 0.9 if other == "latest" else 0.8,
+            "averaged": 0.9 if other == "averaged" else 0.8,
+        }
+        assert evaluated.pop() == ("run", "push", [f"policy:={other}"], f"held_out_{other}.txt")
+        assert json.loads((run_dir.parent / "result.json").read_text()) == scored
+        assert bench_push.run_setting(other, 0, 1, tmp_path) == scored  # scored once
+        assert not evaluated
