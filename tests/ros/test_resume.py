@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 
 import pytest
 
@@ -37,6 +38,13 @@ def test_resume_reproduces_the_continuation(start_node, tmp_path):
     assert "after epoch 1" in out
     (straight_dir,) = straight.iterdir()
     assert _rows(run_dir) == _rows(straight_dir)
+    # The run directory says what the run now is: 3 epochs, as the straight one.
+    resumed, straight_config = (
+        json.loads((d / "config.json").read_text()) for d in (run_dir, straight_dir)
+    )
+    assert resumed["hyperparameters"] == straight_config["hyperparameters"]
+    assert resumed["hyperparameters"]["n_epochs"] == 3
+    assert not list(run_dir.glob(".*.partial"))
 
 
 def test_resume_refuses_a_missing_checkpoint(start_node, tmp_path):

@@ -75,8 +75,15 @@ def read_json(run_dir: Path, name: str) -> Any:
 
 
 def write_json(run_dir: Path, name: str, data: Any) -> None:
-    """Writes ``data`` as the JSON file ``name`` of a run directory."""
-    (Path(run_dir) / name).write_text(json.dumps(data, indent=2))
+    """Writes ``data`` as the JSON file ``name`` of a run directory.
+
+    Through a temporary file renamed over the old one, so that a process killed while writing
+    (a resumed run rewrites its ``config.json``) leaves the old file whole, never half of one.
+    """
+    path = Path(run_dir) / name
+    partial = path.with_name(f".{name}.partial")
+    partial.write_text(json.dumps(data, indent=2))
+    os.replace(partial, path)
 
 
 def provenance(packages: tuple[str, ...]) -> dict[str, Any]:

@@ -450,6 +450,15 @@ def main(args: list[str] | None = None) -> int:
         if node.resume_dir is not None:
             trainer.resume(run_dir / checkpoint_file(node.rank))
             logger.info(f"resuming {run_dir} after epoch {trainer.epoch}")
+            if main_rank:
+                # What a resume may change (RESUME_MAY_CHANGE: its length, its stop rule) is the
+                # run's own from now on, for evaluate and whoever reads the run directory next.
+                run = read_json(run_dir, CONFIG_FILE)
+                write_json(
+                    run_dir,
+                    CONFIG_FILE,
+                    {**run, "hyperparameters": dataclasses.asdict(node.config)},
+                )
         elif node.bags:
             episodes, report = load_episodes(node.bags, spec, on_warning=logger.warning)
             trainer.prefill(episodes, node.pretrain_updates)
