@@ -105,6 +105,7 @@ from short_training import held_out_success, quartiles, result_groups, short_tra
 
 from grasp_interface.domains import isolate
 from grasp_learner.config import make_config
+from grasp_learner.evaluate_node import POLICIES
 from grasp_learner.plot import plot_groups
 
 TASK = "push"
@@ -171,9 +172,6 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
 }
 WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2x16"]
 RESULT_FILE = "result.json"
-# The evaluate `policy` parameter's choices each run is scored with, and the averaged_policy
-# value that makes each a run's own.
-POLICIES = {"latest": False, "averaged": True}
 
 
 def epochs_for(env_steps: int) -> int:
@@ -233,7 +231,8 @@ def run_setting(name: str, seed: int, epochs: int, work: Path) -> dict:
 
 
 def score_policies(run_dir: Path, result: dict) -> dict:
-    """``result`` with ``held_out_by_policy``: the held-out success of each of POLICIES.
+    """``result`` with ``held_out_by_policy``: the held-out success with each of ``evaluate``'s
+    POLICIES (the weights it can act with).
 
     The run's own policy (its ``averaged_policy``) scored ``held_out_success``; the other is
     evaluated here, and its commands and score kept in ``held_out_POLICY.txt``.
