@@ -11,15 +11,18 @@ from pathlib import Path
 import mcap.reader
 import numpy as np
 import pytest
+import rclpy
 from rcl_interfaces.srv import DescribeParameters, GetParameters
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from grasp_bag import read_episodes, read_manifest, read_messages
 from grasp_bag.transport.record import record_parameters
+from grasp_interface import contract
 from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.ros_env import RosVecEnv
 from grasp_msgs.msg import GoalObservation
+from grasp_msgs.srv import GetTaskSpec
 from tests.conftest import ROOT, executable
 
 pytestmark = pytest.mark.ros
@@ -156,6 +159,38 @@ def test_the_recorder_follows_episodes_once_it_has_matched_the_environments(
     out = learner.output()
     assert "1 recorder(s) expected" in out and "recorders:=0" in out and "Traceback" not in out
     assert not (tmp_path / "runs").exists()
+
+
+def test_the_recorder_follows_episodes_only_once_the_environments_have_answered(
+    start_node, rclpy_node, tmp_path
+):
+    """Its own matches say only that it knows the publishers; an environment's answer to
+    get_task_spec, asked after the recorder subscribed, says the environment knows it too."""
+    observations = contract.create_publisher(rclpy_node, contract.OBSERVATION, "/env4")
+    recorder = start_node(
+        "grasp_bag", "record", "--ros-args", "-p", "env_namespaces:=[env4]",
+        "-p", "topics:=[observation]", "-p", f"output_dir:={tmp_path}",
+    )  # fmt: skip
+    recorder.wait_for_output("recording", timeout=60.0)
+    deadline = time.monotonic() + 30.0
+    while observations.get_subscription_count() < 1:
+        assert time.monotonic() < deadline, "the recorder never subscribed to /env4/observation"
+        time.sleep(0.05)
+    time.sleep(3.0)  # matched both ways, but no environment answers get_task_spec
+    assert rclpy_node.count_subscribers("/episode_events") == 0
+
+    asked = []
+    rclpy_node.create_service(
+        GetTaskSpec, "/env4/get_task_spec", lambda request, response: asked.append(1) or response
+    )
+    deadline = time.monotonic() + 30.0
+    while rclpy_node.count_subscribers("/episode_events") < 1:
+        assert time.monotonic() < deadline, recorder.output()
+        rclpy.spin_once(rclpy_node, timeout_sec=0.05)
+    assert asked
+    recorder.wait_for_output("matched the publishers of environment(s) ['env4']", timeout=10.0)
+    assert recorder.stop() == 0, recorder.output()
+    assert "did not answer" not in recorder.output()
 
 
 def test_a_killed_recorder_loses_at_most_a_second(start_node, rclpy_node, tmp_path):

@@ -9,10 +9,14 @@ time as log time and the publisher's source timestamp as publish time, and write
 directory the manifest names).
 
 The recorder subscribes to the episode events only once it has matched the publishers of every
-environment it records (and a little longer, for their side to match it too): a learner that
-waits for a recorder (the ``recorders`` parameter of ``train`` and ``demonstrate``) waits for
-that subscription, so its first episode is recorded from its first step. Discovery pairs the
-processes one by one, so the learner seeing the recorder does not mean the sim node has.
+environment it records and each environment has answered its ``get_task_spec`` request: a
+learner that waits for a recorder (the ``recorders`` parameter of ``train`` and ``demonstrate``)
+waits for that subscription, so its first episode is recorded from its first step. Discovery
+pairs the processes one by one, and each side of a match comes from its own process: the
+recorder matching a sim node's publishers does not mean the sim node has matched the recorder's
+subscriptions. A process announces its subscriptions in one reliable, ordered stream, so an
+environment that answers the request (on a response subscription created after the recorded
+ones) has matched those before it.
 
 An episode of environment ``ns`` opens at the learner's START event for ``ns`` and closes once
 both its END event and the environment's ``EpisodeSummary`` arrived (the environment publishes
@@ -40,11 +44,13 @@ from typing import Any
 
 import rclpy
 from rclpy.callback_groups import CallbackGroup
+from rclpy.client import Client
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
+from rclpy.task import Future
 from std_msgs.msg import String
 
 from grasp_bag import BagError, BagWriter, EpisodeInfo, type_name_of
@@ -54,6 +60,7 @@ from grasp_interface.lockstep import SubscriptionWaiter
 from grasp_interface.params import ParameterInfo, load_parameters
 from grasp_interface.process import init_ros
 from grasp_msgs.msg import EpisodeEvent, EpisodeSummary, GoalObservation
+from grasp_msgs.srv import GetTaskSpec
 
 PACKAGE = "grasp_bag"
 PARAMETER_FILE = "record.yaml"
@@ -78,12 +85,13 @@ KINDS = {
 # at a few thousand messages per second fills a few dozen per take period.
 RELIABLE_DEPTH = 2000
 BEST_EFFORT_DEPTH = 200
-# Seconds between the recorder matching the environments' publishers and it following the
-# episode events: the publishers' side of each match comes from their own process's discovery.
-MATCH_SETTLE_S = 0.5
-# Seconds a publisher that the graph shows but that never matches (incompatible QoS) may hold
-# back the episode events once every environment's observations are matched.
+# Seconds a publisher that the graph shows but that never matches (incompatible QoS), or an
+# environment that never answers get_task_spec (a bag being played), may hold back the episode
+# events once every environment's observations are matched.
 MATCH_PATIENCE_S = 10.0
+# Seconds before an unanswered get_task_spec request is sent again: the server drops a response
+# whose subscription it has not matched yet.
+ASK_AGAIN_S = 1.0
 
 
 def record_parameters() -> dict[str, ParameterInfo]:
@@ -398,8 +406,12 @@ class RecordNode(Node):
         self._subscribe(contract.RUN_MANIFEST, "manifest")
         # The episode events follow once the environments are matched (_follow_events).
         self._following_events = False
-        self._matched_since: float | None = None
         self._observations_since: float | None = None
+        self._recording_without: list[str] = []
+        # Created once the environment subscriptions exist (see _unanswered).
+        self._spec_clients: dict[str, Client] = {}
+        self._spec_requests: dict[str, tuple[Future, float]] = {}
+        self._asked_since: float | None = None
         # The executor serves only the parameter services (`ros2 param describe /recorder`),
         # whenever a request interrupts the wait for messages.
         self._executor = SingleThreadedExecutor(context=self.context)
@@ -486,23 +498,62 @@ class RecordNode(Node):
                 missing.append(entry.topic)
         return missing
 
+    def _unanswered(self, now: float) -> list[str]:
+        """The environment namespaces that have not answered a ``get_task_spec`` request yet.
+
+        The clients are created after every environment subscription, so an answer, which comes
+        on a client's response subscription, means the environment has matched them all.
+        """
+        if not self._spec_clients:
+            self._asked_since = now
+            for namespace in self._namespaces:
+                name = contract.join_namespace(namespace, contract.TASK_SPEC.name)
+                self._spec_clients[namespace] = self.create_client(GetTaskSpec, name)
+        self._executor.spin_once(timeout_sec=0.0)
+        unanswered = []
+        for namespace, client in self._spec_clients.items():
+            future, sent = self._spec_requests.get(namespace, (None, 0.0))
+            if future is not None and future.done() and future.result() is not None:
+                continue
+            unanswered.append(namespace)
+            if (future is None or now - sent > ASK_AGAIN_S) and client.service_is_ready():
+                if future is not None:
+                    client.remove_pending_request(future)
+                self._spec_requests[namespace] = (client.call_async(GetTaskSpec.Request()), now)
+        return unanswered
+
     def _follow_events(self, now: float) -> None:
-        """Subscribe to the episode events once the environments' publishers are matched."""
+        """Subscribe to the episode events once the environments' publishers are matched, and
+        the environments have matched this recorder's subscriptions.
+        """
         missing = self._unmatched()
         observations = {e.topic for e in self._subscribed if e.kind == "observation"}
-        self._matched_since = None if missing else (self._matched_since or now)
         if observations & set(missing):
             self._observations_since = None
         else:
             self._observations_since = self._observations_since or now
-        if self._matched_since is None or now - self._matched_since < MATCH_SETTLE_S:
+        if missing and not self._recording_without:
             waited = now - (self._observations_since or now)
-            if waited < MATCH_PATIENCE_S or not missing:
+            if waited < MATCH_PATIENCE_S:
                 return
+            self._recording_without = missing
             self.get_logger().warning(
                 f"{', '.join(missing)}: publishers not matched after {waited:.0f} s (an "
                 "incompatible QoS?), recording without them"
             )
+        unanswered = self._unanswered(now)
+        if unanswered:
+            waited = now - (self._asked_since or now)
+            if waited < MATCH_PATIENCE_S:
+                return
+            self.get_logger().warning(
+                f"environment(s) {unanswered} did not answer {contract.TASK_SPEC.name} in "
+                f"{waited:.0f} s: following the episode events without knowing that they "
+                "have matched this recorder (their first messages may be missing)"
+            )
+        for client in self._spec_clients.values():
+            self.destroy_client(client)
+        self._spec_requests.clear()
         self._subscribe(contract.EPISODE_EVENTS, "event")
         self._waiter = SubscriptionWaiter(
             self.context,
