@@ -77,7 +77,10 @@ Every run is scored on 100 held-out episodes (seed 12345, never a training seed)
 the actor's latest weights and with the averaged ones (its target actor, ``evaluate -p
 policy:=averaged``; the learner's ``averaged_policy``). The run's own choice is its
 ``held_out_success``; a result written before both were scored gets the other one added when
-the benchmark reads it. It prints a table (median and interquartile range over the seeds of the
+the benchmark reads it. With ``--validate`` every run is also scored with both weights on 300
+validation episodes (seed 777, neither a training seed nor the held-out one), and the table says
+which weights the validation episodes pick for each setting: a choice made without the held-out
+episodes that then score it. It prints a table (median and interquartile range over the seeds of the
 held-out success of both policies, wall-clock, updates) with this machine's reference speed,
 and writes the curves (median + IQR of the per-epoch test success against env steps) to
 ``--plot``. Each run lives in ``--work`` under its setting and seed; a run whose directory holds
@@ -87,6 +90,7 @@ be continued where it stopped, or a setting added later::
 
     ./grasp bench push --work runs/push --plot docs/figures/push_workers.png
     ./grasp bench push --work runs/push --settings mrl layer_norm --seeds 0 1 2
+    ./grasp bench push --work runs/push --settings contact_twin_critic_x4 --seeds 0 1 2 --validate
 """
 
 from __future__ import annotations
@@ -101,7 +105,14 @@ import time
 from pathlib import Path
 
 from machine import reference_line
-from short_training import held_out_success, quartiles, result_groups, short_training
+from short_training import (
+    VALIDATION_EPISODES,
+    VALIDATION_SEED,
+    held_out_success,
+    quartiles,
+    result_groups,
+    short_training,
+)
 
 from grasp_interface.domains import isolate
 from grasp_learner.config import make_config
@@ -189,16 +200,31 @@ def resumable(directory: Path) -> Path | None:
     return None
 
 
-def run_setting(name: str, seed: int, epochs: int, work: Path) -> dict:
-    """Trains and evaluates one setting and seed, or reads the result of an earlier call."""
+def run_setting(name: str, seed: int, epochs: int, work: Path, validate: bool = False) -> dict:
+    """Trains and evaluates one setting and seed, or reads the result of an earlier call and
+    adds the scores it lacks.
+    """
     directory = work / f"{name}-seed{seed}"
     result_path = directory / RESULT_FILE
     if result_path.is_file():
         result = json.loads(result_path.read_text())
-        if "held_out_by_policy" not in result:
-            result = score_policies(directory / result["run_dir"], result)
-            result_path.write_text(json.dumps(result, indent=2) + "\n")
-        return result
+        run_dir = directory / result["run_dir"]
+    else:
+        run_dir, result = train_setting(name, seed, epochs, directory)
+    lacking = "held_out_by_policy" not in result
+    if lacking:
+        result = score_policies(run_dir, result)
+    if validate and "validation_by_policy" not in result:
+        result, lacking = validate_policies(run_dir, result), True
+    if lacking:
+        result_path.write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+def train_setting(name: str, seed: int, epochs: int, directory: Path) -> tuple[Path, dict]:
+    """Trains one setting and seed in ``directory`` (continuing a stopped run there) and scores
+    it on the held-out episodes with its own weights.
+    """
     earlier = resumable(directory)
     if earlier is None and directory.exists():  # stopped before its first checkpoint
         shutil.rmtree(directory)
@@ -215,7 +241,7 @@ def run_setting(name: str, seed: int, epochs: int, work: Path) -> dict:
         resume=earlier,
     )
     (run_dir,) = [path.parent for path in directory.glob("*/config.json")]
-    result = {
+    return run_dir, {
         "setting": name,
         "seed": seed,
         "run_dir": run_dir.name,
@@ -225,9 +251,6 @@ def run_setting(name: str, seed: int, epochs: int, work: Path) -> dict:
         "launch_wall_s": time.perf_counter() - start,
         "held_out_success": held_out_success(run_dir, TASK),
     }
-    result = score_policies(run_dir, result)
-    result_path.write_text(json.dumps(result, indent=2) + "\n")
-    return result
 
 
 def score_policies(run_dir: Path, result: dict) -> dict:
@@ -250,6 +273,37 @@ def score_policies(run_dir: Path, result: dict) -> dict:
     return {**result, "held_out_by_policy": scores}
 
 
+def validate_policies(run_dir: Path, result: dict) -> dict:
+    """``result`` with ``validation_by_policy``: the success on VALIDATION_EPISODES validation
+    episodes with each of ``evaluate``'s POLICIES, kept in ``validation_POLICY.txt``.
+    """
+    scores = {
+        policy: held_out_success(
+            run_dir,
+            TASK,
+            episodes=VALIDATION_EPISODES,
+            seed=VALIDATION_SEED,
+            eval_params=[f"policy:={policy}"],
+            record=f"validation_{policy}.txt",
+        )
+        for policy in POLICIES
+    }
+    return {**result, "validation_by_policy": scores}
+
+
+def validation_pick(runs: list[dict]) -> str | None:
+    """The weights whose median validation success over ``runs`` is highest (the latest on a
+    tie); ``None`` unless every run was validated.
+    """
+    if not all("validation_by_policy" in run for run in runs):
+        return None
+    medians = {
+        policy: statistics.median(run["validation_by_policy"][policy] for run in runs)
+        for policy in POLICIES
+    }
+    return max(POLICIES, key=lambda policy: (medians[policy], policy == "latest"))
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--work", type=Path, default=Path("runs/push"), help="runs go here")
@@ -257,6 +311,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
     parser.add_argument("--env-steps", type=int, default=150_000)
     parser.add_argument("--plot", type=Path, help="PNG of the curves (median + IQR per setting)")
+    parser.add_argument(
+        "--validate",
+        action="store_true",
+        help=f"score every run on {VALIDATION_EPISODES} validation episodes (seed "
+        f"{VALIDATION_SEED}) with both weights too, to pick the weights without the held-out ones",
+    )
     options = parser.parse_args(argv)
     domain, _lease = isolate()  # a ROS domain of its own, held until the benchmark ends
     print(f"ROS domain {domain}")
@@ -266,19 +326,26 @@ def main(argv: list[str] | None = None) -> int:
     results: dict[str, list[dict]] = {}
     for name in options.settings:
         for seed in options.seeds:
-            result = run_setting(name, seed, epochs, options.work)
+            result = run_setting(name, seed, epochs, options.work, options.validate)
             results.setdefault(name, []).append(result)
             latest, averaged = (result["held_out_by_policy"][policy] for policy in POLICIES)
+            validation = result.get("validation_by_policy")
+            validated = (
+                ", validation {:.2f} and {:.2f}".format(*(validation[p] for p in POLICIES))
+                if validation
+                else ""
+            )
             print(
                 f"  {name:14s} seed {seed}: held-out success {latest:.2f} (latest weights), "
-                f"{averaged:.2f} (averaged), "
+                f"{averaged:.2f} (averaged){validated}, "
                 f"{result['env_steps']} env steps, {result['updates']} updates, "
                 f"{result['train_wall_s'] / 60:.1f} min",
                 flush=True,
             )
     print(
         "\n| setting | seeds | held-out success, median [IQR]: latest weights | averaged | "
-        "env steps | updates | wall-clock (min, median) |\n|---|---|---|---|---|---|---|"
+        "weights the validation episodes pick | env steps | updates | wall-clock (min, median) |"
+        "\n|---|---|---|---|---|---|---|---|"
     )
     for name, runs in results.items():
         columns = []
@@ -287,7 +354,7 @@ def main(argv: list[str] | None = None) -> int:
             columns.append(f"{median:.2f} [{low:.2f}, {high:.2f}]")
         minutes = statistics.median(run["train_wall_s"] / 60 for run in runs)
         print(
-            f"| {name} | {len(runs)} | {' | '.join(columns)} | "
+            f"| {name} | {len(runs)} | {' | '.join(columns)} | {validation_pick(runs) or '-'} | "
             f"{runs[0]['env_steps']} | {runs[0]['updates']} | {minutes:.1f} |"
         )
     if options.plot is not None:

@@ -79,6 +79,14 @@ HELD_OUT_SEED = 12345
 """First seed of the held-out test episodes: training runs draw their episodes from their own
 seed's stream (seeds 0, 1, 2, ...), never from this one's."""
 
+VALIDATION_SEED = 777
+"""First seed of the validation episodes, for choosing between variants (a setting, a run's
+weights) without looking at the held-out episodes that then score the choice; neither a training
+seed nor :data:`HELD_OUT_SEED`."""
+VALIDATION_EPISODES = 300
+"""Validation episodes per score: three times the held-out set, as choices between variants that
+differ by a few points need."""
+
 
 def held_out_success(
     run_dir: Path,

@@ -51,7 +51,7 @@ def test_each_run_is_scored_with_both_policies_and_old_results_get_the_missing_o
 
     evaluated = []
 
-    def held_out_success(run_dir, task, eval_params=(), record="held_out.txt"):
+    def held_out_success(run_dir, task, eval_params=(), record="held_out.txt", **episodes):
         evaluated.append((run_dir.name, task, list(eval_params), record))
         return 0.9
 
@@ -72,3 +72,45 @@ def test_each_run_is_scored_with_both_policies_and_old_results_get_the_missing_o
         assert json.loads((run_dir.parent / "result.json").read_text()) == scored
         assert bench_push.run_setting(other, 0, 1, tmp_path) == scored  # scored once
         assert not evaluated
+
+
+def test_validation_scores_both_policies_once_and_picks_by_the_median(
+    bench_push, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import json
+
+    from short_training import HELD_OUT_SEED
+
+    evaluated = []
+    validation = {"latest": 0.8, "averaged": 0.85}
+
+    def held_out_success(run_dir, task, episodes, seed, eval_params, record):
+        evaluated.append((episodes, seed, list(eval_params), record))
+        return validation[eval_params[0].removeprefix("policy:=")]
+
+    monkeypatch.setattr(bench_push, "held_out_success", held_out_success)
+    run_dir = tmp_path / "contact_x2_movement-seed0" / "run"
+    run_dir.mkdir(parents=True)
+    scored = {"run_dir": "run", "held_out_by_policy": {"latest": 0.7, "averaged": 0.75}}
+    (run_dir.parent / "result.json").write_text(json.dumps(scored))
+    assert bench_push.run_setting("contact_x2_movement", 0, 1, tmp_path) == scored
+    assert not evaluated  # only when asked
+
+    validated = bench_push.run_setting("contact_x2_movement", 0, 1, tmp_path, validate=True)
+    assert validated == {**scored, "validation_by_policy": validation}
+    assert evaluated == [
+        (300, 777, [f"policy:={policy}"], f"validation_{policy}.txt")
+        for policy in ("latest", "averaged")
+    ]
+    assert 777 != HELD_OUT_SEED
+    assert json.loads((run_dir.parent / "result.json").read_text()) == validated
+    assert bench_push.run_setting("contact_x2_movement", 0, 1, tmp_path, validate=True) == validated
+    assert len(evaluated) == 2  # validated once
+
+    def run(latest: float, averaged: float) -> dict:
+        return {"validation_by_policy": {"latest": latest, "averaged": averaged}}
+
+    assert bench_push.validation_pick([validated]) == "averaged"
+    assert bench_push.validation_pick([run(0.8, 0.85), run(0.9, 0.7), run(0.9, 0.7)]) == "latest"
+    assert bench_push.validation_pick([run(0.8, 0.8)]) == "latest"  # a tie keeps the latest
+    assert bench_push.validation_pick([validated, scored]) is None  # one run not validated
