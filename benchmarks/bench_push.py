@@ -71,6 +71,9 @@ The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
 ``contact_twin_critic_x4``   ``contact_x2_twin_critics`` with 160 critic updates per cycle and
                              an actor step in every second one (as ``contact_critic_x4``): the
                              higher update ratio that clipped double Q is meant to allow
+``contact_x2_layer_norm``    ``contact_x2_movement`` with layer normalisation of every hidden
+                             layer of both networks (as ``layer_norm``, which ran without
+                             contact starts)
 ===========================  =================================================================
 
 Every run is scored on 100 held-out episodes (seed 12345, never a training seed), twice: with
@@ -180,6 +183,7 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
         changed(*MOVEMENT_X2, "twin_critics:=true", "n_batches:=160", "actor_update_interval:=2"),
         [],
     ),
+    "contact_x2_layer_norm": (changed(*MOVEMENT_X2, "layer_norm:=true"), []),
 }
 WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2x16"]
 RESULT_FILE = "result.json"
