@@ -89,8 +89,8 @@ BEST_EFFORT_DEPTH = 200
 # environment that never answers get_task_spec (a bag being played), may hold back the episode
 # events once every environment's observations are matched.
 MATCH_PATIENCE_S = 10.0
-# Seconds before an unanswered get_task_spec request is sent again: the server drops a response
-# whose subscription it has not matched yet.
+# Seconds before an unanswered get_task_spec request is sent again: a request or response can be
+# lost while the two sides of the service have not matched each other yet.
 ASK_AGAIN_S = 1.0
 
 
