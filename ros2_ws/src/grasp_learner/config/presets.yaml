@@ -98,8 +98,8 @@ object_tasks: &object_tasks
 # 0.81: within the noise of 100 episodes. Not taken (3 seeds): twin critics with 160 critic
 # updates and actor_update_interval 2 (`contact_twin_critic_x4`), 0.86, 0.85, 0.84 (median 0.85;
 # averaged weights 0.84, 0.93, 0.85) at ~2x its wall-clock: +0.02, within the noise.
-# Not taken yet (seeds 0, 1 of 3, against 0.83, 0.79): layer_norm with it
-# (`contact_x2_layer_norm`), 0.88, 0.79 (averaged weights 0.90, 0.83) at its wall-clock.
+# Not taken yet (3 seeds, against 0.83, 0.79, 0.86): layer_norm with it (`contact_x2_layer_norm`),
+# 0.88, 0.79, 0.90 (averaged weights 0.90, 0.83, 0.96) at its wall-clock.
 # Measured without contact starts and not taken (2 seeds): later code's settings together
 # (layer_norm, action_l2 0.01, random_eps 0.2, noise_eps 0.1): median 0.29 against 0.27; batch
 # 2048: 0.40 against 0.27 at twice the wall-clock, its seeds 0.58 and 0.22.
