@@ -49,7 +49,8 @@ The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
                              ``contact_start_aim`` 0.5)
 ``contact_x2_movement``      contact starts, 80 updates per cycle, and half of every batch drawn
                              from episodes in proportion to how far their cube moved
-                             (``movement_priority`` 0.5): the ``push`` preset now
+                             (``movement_priority`` 0.5): the ``push`` preset before layer
+                             normalisation
 ``contact_x2_movement_0.8``  the same with four in five of every batch drawn by movement
 ``contact_x2_move_explore``  ``contact_x2_movement`` with more exploration: random-action rate
                              0.4 and noise 0.3 instead of 0.3 and 0.2
@@ -74,6 +75,9 @@ The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
 ``contact_x2_layer_norm``    ``contact_x2_movement`` with layer normalisation of every hidden
                              layer of both networks (as ``layer_norm``, which ran without
                              contact starts)
+``contact_x2_ln_averaged``   ``contact_x2_layer_norm`` tested with the averaged weights
+                             (``averaged_policy``): the ``push`` preset now. It trains as
+                             ``contact_x2_layer_norm`` does, whose runs are scored both ways
 ===========================  =================================================================
 
 Every run is scored on 100 held-out episodes (seed 12345, never a training seed), twice: with
@@ -165,7 +169,6 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
     "contact_critic_x4": (changed("n_batches:=160", "actor_update_interval:=2"), []),
     "contact_x2_explore_less": (changed("n_batches:=80", "random_eps:=0.2", "noise_eps:=0.1"), []),
     "contact_aimed_x2": (changed("n_batches:=80"), ["--sim-param", "contact_start_aim:=0.5"]),
-    # The push preset as shipped.
     "contact_x2_movement": (changed(*MOVEMENT_X2), []),
     "contact_x2_movement_0.8": (changed(*MOVEMENT_X2, "movement_priority:=0.8"), []),
     "contact_x2_move_explore": (changed(*MOVEMENT_X2, "random_eps:=0.4", "noise_eps:=0.3"), []),
@@ -184,6 +187,11 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
         [],
     ),
     "contact_x2_layer_norm": (changed(*MOVEMENT_X2, "layer_norm:=true"), []),
+    # The push preset as shipped.
+    "contact_x2_ln_averaged": (
+        changed(*MOVEMENT_X2, "layer_norm:=true", "averaged_policy:=true"),
+        [],
+    ),
 }
 WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2x16"]
 RESULT_FILE = "result.json"

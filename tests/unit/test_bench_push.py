@@ -40,7 +40,7 @@ def test_every_setting_names_learner_fields_and_pins_the_first_contact_preset(be
 
 
 def test_the_shipped_push_preset_is_the_setting_that_says_so(bench_push) -> None:
-    shipped = _overrides(bench_push.SETTINGS["contact_x2_movement"][0])
+    shipped = _overrides(bench_push.SETTINGS["contact_x2_ln_averaged"][0])
     assert make_config("push", shipped) == make_config("push", {})
 
 

@@ -119,7 +119,12 @@ def test_presets_present_and_reach_is_small() -> None:
     object_tasks = dataclasses.replace(DDPGHERConfig(), overlap_updates=True, success_window=5)
     assert make_config("slide", {}) == object_tasks  # the paper's values, overlapped
     assert make_config("push", {}) == dataclasses.replace(
-        object_tasks, contact_start_fraction=0.5, n_batches=80, movement_priority=0.5
+        object_tasks,
+        contact_start_fraction=0.5,
+        n_batches=80,
+        movement_priority=0.5,
+        layer_norm=True,
+        averaged_policy=True,
     )
     assert make_config("pick_and_place", {}) == dataclasses.replace(
         object_tasks, grasp_start_fraction=0.5

@@ -65,8 +65,10 @@ object_tasks: &object_tasks
   success_window: 5
 
 # Push: half the training episodes start with the closed gripper at rest beside the cube
-# (contact_start_fraction), test episodes never; 80 updates per cycle; and half of every batch
-# draws its episodes in proportion to how far their cube moved (movement_priority). Why: from
+# (contact_start_fraction), test episodes never; 80 updates per cycle; half of every batch
+# draws its episodes in proportion to how far their cube moved (movement_priority); layer
+# normalisation of every hidden layer; and test episodes act with the averaged weights (the
+# target actor, averaged_policy). Why: from
 # the neutral pose, 20 cm above the table, exploration seldom touches the cube, and HER can only
 # relabel goals the cube reached; episodes that start beside it move it from the first epoch,
 # and the batches then lean towards the episodes that moved it. Measured at 150k env steps
@@ -75,31 +77,38 @@ object_tasks: &object_tasks
 #     without (`today`, seeds 0, 1);
 #   with 80 updates per cycle (`contact_updates_x2`): 0.78, 0.68, 0.83 (median 0.78), at
 #     1.15-1.75x the wall-clock;
-#   with movement_priority 0.5 as well (`contact_x2_movement`, this preset): 0.83, 0.79, 0.86
-#     (median 0.83), better on every seed at the same wall-clock as 80 updates alone. The goal
-#     of 0.90 is not reached. The 80 updates cost wall-clock: on two cores 40 per cycle step
-#     ~1.6x faster and get further in the same minutes (`bench sb3`, 1500 s: 0.74 at 130k env
-#     steps with this preset, 0.90 first at 200k with 40 updates; SB3 0.14 at best in both).
-# Not taken (seed 0, against 0.83 for this preset, or 0.78 for 80 updates alone): movement_priority
+#   with movement_priority 0.5 as well (`contact_x2_movement`): 0.83, 0.79, 0.86 (median
+#     0.83), better on every seed at the same wall-clock as 80 updates alone. The 80 updates
+#     cost wall-clock: on two cores 40 per cycle step ~1.6x faster and get further in the same
+#     minutes (`bench sb3`, 1500 s: 0.74 at 130k env steps with movement_priority, 0.90 first at
+#     200k with 40 updates; SB3 0.14 at best in both);
+#   with layer_norm as well (`contact_x2_layer_norm`): 0.88, 0.79, 0.90 (median 0.88) with the
+#     latest weights, and with the averaged ones 0.90, 0.83, 0.96 (median 0.90: the goal), at
+#     the same wall-clock. The weights were chosen on 300 validation episodes (seed 777), not on
+#     the held-out ones: averaged 0.93, 0.84, 0.95 against latest 0.91, 0.82, 0.91, so this
+#     preset tests with the averaged weights (`contact_x2_ln_averaged`). averaged_policy changes
+#     only the test episodes' actions, not the updates or the training episodes, so the runs
+#     were scored both ways rather than trained again (they ran without the stop rule, which
+#     reads the test episodes).
+# Each "with it" below is `contact_x2_movement`, this preset without layer_norm and the averaged
+# weights. Not taken (seed 0, against 0.83 for it, or 0.78 for 80 updates alone): movement_priority
 # 0.8, 0.81; random_eps 0.4 and noise_eps 0.3 with it, 0.79; action_l2 0.1 with it, 0.75; 80
 # updates with half the contact starts aimed away from the goal (the sim nodes'
 # contact_start_aim 0.5), 0.76; with random_eps 0.2 and noise_eps 0.1, 0.68; with 40 updates,
 # contact_start_fraction 0.8, 0.69; polyak 0.8, 0.56. Not taken (3 seeds): 160 critic updates
 # per cycle, actor_update_interval 2 (`contact_critic_x4`), 0.76, 0.88, 0.78, the median of 80
 # updates at 1.0-1.5x its wall-clock. Not taken (seeds 0, 1, against 0.83, 0.79): batch 512 with
-# this preset (`contact_x2_move_b512`), 0.83, 0.75 at ~1.5x its wall-clock; polyak 0.98 with it
+# it (`contact_x2_move_b512`), 0.83, 0.75 at ~1.5x its wall-clock; polyak 0.98 with it
 # (`contact_x2_slow_targets`, seed 0) stopped at 90k env steps, train success 0.10 against
 # 0.20-0.31; cycles of one rollout and 40 updates (`contact_x2_half_cycles`, seed 0), 0.79;
 # gamma 0.95 with it (`contact_x2_gamma_0.95`, seed 0), 0.71; 3-step returns (n_step 3,
 # `contact_x2_n_step_3`, seed 0), 0.44: the exploring policy's later actions bias the return.
 # Not taken (3 seeds): twin critics with it (`contact_x2_twin_critics`), 0.87, 0.81, 0.75 (median
-# 0.81) at 1.3x its wall-clock. Not taken (the same runs, scored again): averaged_policy, the
-# target actor in the test episodes, 0.78, 0.82, 0.87 (median 0.82); with twin critics 0.92, 0.82,
-# 0.81: within the noise of 100 episodes. Not taken (3 seeds): twin critics with 160 critic
+# 0.81) at 1.3x its wall-clock. Not taken (the same runs, scored again): averaged_policy
+# without layer_norm, 0.78, 0.82, 0.87 (median 0.82); with twin critics 0.92, 0.82, 0.81: within
+# the noise of 100 episodes. Not taken (3 seeds): twin critics with 160 critic
 # updates and actor_update_interval 2 (`contact_twin_critic_x4`), 0.86, 0.85, 0.84 (median 0.85;
 # averaged weights 0.84, 0.93, 0.85) at ~2x its wall-clock: +0.02, within the noise.
-# Not taken yet (3 seeds, against 0.83, 0.79, 0.86): layer_norm with it (`contact_x2_layer_norm`),
-# 0.88, 0.79, 0.90 (averaged weights 0.90, 0.83, 0.96) at its wall-clock.
 # Measured without contact starts and not taken (2 seeds): later code's settings together
 # (layer_norm, action_l2 0.01, random_eps 0.2, noise_eps 0.1): median 0.29 against 0.27; batch
 # 2048: 0.40 against 0.27 at twice the wall-clock, its seeds 0.58 and 0.22.
@@ -108,6 +117,8 @@ push:
   contact_start_fraction: 0.5
   n_batches: 80
   movement_priority: 0.5
+  layer_norm: true
+  averaged_policy: true
 slide:
   <<: *object_tasks
 # PickAndPlace from scratch: half the training episodes start with the cube already held
