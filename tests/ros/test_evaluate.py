@@ -120,3 +120,52 @@ def test_evaluate_refuses_an_agent_from_the_old_frame(start_node, tmp_path):
     lines = [line for line in out.splitlines() if line.strip()]
     assert len(lines) == 1 and "Traceback" not in out, out
     assert "old table-centred world frame" in out and "retrain it" in out
+
+
+def test_the_camera_strip_starts_only_once_the_environment_has_answered(rclpy_node):
+    """A matched camera publisher says only that the evaluator knows it; the environment's
+    answer to get_task_spec, asked after the camera subscription, says it knows the evaluator."""
+    import threading
+    import time
+
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+
+    from grasp_interface import contract
+    from grasp_learner.evaluate_node import _FrameRecorder
+    from grasp_msgs.srv import GetTaskSpec
+
+    contract.create_publisher(rclpy_node, contract.RGB_IMAGE, "/env5")
+    environment = rclpy.create_node("env5_spec", context=rclpy_node.context)
+    asked = []
+    environment.create_service(
+        GetTaskSpec,
+        "/env5/get_task_spec",
+        lambda request, response: asked.append(time.monotonic()) or response,
+    )
+    executor = SingleThreadedExecutor(context=rclpy_node.context)
+    executor.add_node(environment)
+    answering = threading.Event()
+
+    def serve() -> None:  # the environment answers nothing for its first 3 s
+        answering.wait()
+        while answering.is_set():
+            executor.spin_once(timeout_sec=0.05)
+
+    server = threading.Thread(target=serve, daemon=True)
+    server.start()
+    opening = threading.Timer(3.0, answering.set)
+    opening.start()
+    recorder = _FrameRecorder(rclpy_node, "/env5", depth=8, timeout=30.0)
+    try:
+        recorder.wait_for_camera()
+        returned = time.monotonic()
+    finally:
+        opening.cancel()
+        answering.clear()
+        server.join(timeout=5.0)
+        recorder.close()
+        executor.shutdown()
+        environment.destroy_node()
+    assert asked, "wait_for_camera returned before the environment was asked and answered"
+    assert returned >= asked[0]

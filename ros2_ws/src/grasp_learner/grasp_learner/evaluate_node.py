@@ -37,6 +37,7 @@ from sensor_msgs.msg import Image
 
 from grasp_bag.images import hstack_frames, write_png
 from grasp_interface import contract, messages
+from grasp_interface.handshake import SpecHandshake
 from grasp_interface.params import ParameterInfo, load_parameters
 from grasp_interface.process import init_ros
 from grasp_interface.rewards import DAMAGED
@@ -159,6 +160,7 @@ class _FrameRecorder:
             history=HistoryPolicy.KEEP_LAST,
             depth=depth,
         )
+        self._namespace = namespace
         self._subscription = contract.create_subscription(
             self._node, contract.RGB_IMAGE, self._on_image, namespace, qos
         )
@@ -172,10 +174,16 @@ class _FrameRecorder:
             self.frames.append(_rgb(msg))
 
     def wait_for_camera(self) -> None:
-        """Waits until the camera topic has a publisher, then lets discovery settle.
+        """Waits until the camera topic has a publisher and the environment has matched this
+        subscription too.
+
+        A matched publisher says only that this side knows the camera; the environment may not
+        know the subscription yet and would send the episode's first frames to no one. So the
+        environment is then asked for its task spec by a client created after the subscription:
+        one that answers has matched both (:mod:`grasp_interface.handshake`).
 
         Raises:
-            EnvUnavailableError: If none appears within the camera timeout.
+            EnvUnavailableError: If no camera publisher appears within the camera timeout.
         """
         deadline = time.monotonic() + self.timeout
         while self._subscription.get_publisher_count() == 0:
@@ -185,11 +193,19 @@ class _FrameRecorder:
                     f"{_CAMERA_HINT}"
                 )
             self._executor.spin_once(timeout_sec=0.05)
-        # The publisher side matches this subscription at about the same time; a short pause
-        # makes sure the first frame of the episode is not sent before it has.
-        settle_until = time.monotonic() + 0.2
-        while time.monotonic() < settle_until:
-            self._executor.spin_once(timeout_sec=0.02)
+        handshake = SpecHandshake(self._node, self._namespace)
+        try:
+            while not handshake.answered(time.monotonic()):
+                if time.monotonic() > deadline:
+                    self._node.get_logger().warning(
+                        f"'{handshake.client.srv_name}' did not answer within "
+                        f"{self.timeout:.0f} s: recording frames without knowing that the "
+                        "camera has matched (the first may be missing)"
+                    )
+                    break
+                self._executor.spin_once(timeout_sec=0.05)
+        finally:
+            handshake.close()
 
     def _resolved(self) -> str:
         return self._subscription.topic_name

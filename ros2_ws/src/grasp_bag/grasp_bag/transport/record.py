@@ -44,23 +44,21 @@ from typing import Any
 
 import rclpy
 from rclpy.callback_groups import CallbackGroup
-from rclpy.client import Client
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
-from rclpy.task import Future
 from std_msgs.msg import String
 
 from grasp_bag import BagError, BagWriter, EpisodeInfo, type_name_of
 from grasp_bag.storage.common import PHASES
 from grasp_interface import contract
+from grasp_interface.handshake import SpecHandshake
 from grasp_interface.lockstep import SubscriptionWaiter
 from grasp_interface.params import ParameterInfo, load_parameters
 from grasp_interface.process import init_ros
 from grasp_msgs.msg import EpisodeEvent, EpisodeSummary, GoalObservation
-from grasp_msgs.srv import GetTaskSpec
 
 PACKAGE = "grasp_bag"
 PARAMETER_FILE = "record.yaml"
@@ -89,9 +87,6 @@ BEST_EFFORT_DEPTH = 200
 # environment that never answers get_task_spec (a bag being played), may hold back the episode
 # events once every environment's observations are matched.
 MATCH_PATIENCE_S = 10.0
-# Seconds before an unanswered get_task_spec request is sent again: a request or response can be
-# lost while the two sides of the service have not matched each other yet.
-ASK_AGAIN_S = 1.0
 
 
 def record_parameters() -> dict[str, ParameterInfo]:
@@ -409,8 +404,7 @@ class RecordNode(Node):
         self._observations_since: float | None = None
         self._recording_without: list[str] = []
         # Created once the environment subscriptions exist (see _unanswered).
-        self._spec_clients: dict[str, Client] = {}
-        self._spec_requests: dict[str, tuple[Future, float]] = {}
+        self._handshakes: dict[str, SpecHandshake] = {}
         self._asked_since: float | None = None
         # The executor serves only the parameter services (`ros2 param describe /recorder`),
         # whenever a request interrupts the wait for messages.
@@ -501,26 +495,14 @@ class RecordNode(Node):
     def _unanswered(self, now: float) -> list[str]:
         """The environment namespaces that have not answered a ``get_task_spec`` request yet.
 
-        The clients are created after every environment subscription, so an answer, which comes
-        on a client's response subscription, means the environment has matched them all.
+        The handshakes are created after every environment subscription, so an answer means the
+        environment has matched them all (see :mod:`grasp_interface.handshake`).
         """
-        if not self._spec_clients:
+        if not self._handshakes:
             self._asked_since = now
-            for namespace in self._namespaces:
-                name = contract.join_namespace(namespace, contract.TASK_SPEC.name)
-                self._spec_clients[namespace] = self.create_client(GetTaskSpec, name)
+            self._handshakes = {ns: SpecHandshake(self, ns) for ns in self._namespaces}
         self._executor.spin_once(timeout_sec=0.0)
-        unanswered = []
-        for namespace, client in self._spec_clients.items():
-            future, sent = self._spec_requests.get(namespace, (None, 0.0))
-            if future is not None and future.done() and future.result() is not None:
-                continue
-            unanswered.append(namespace)
-            if (future is None or now - sent > ASK_AGAIN_S) and client.service_is_ready():
-                if future is not None:
-                    client.remove_pending_request(future)
-                self._spec_requests[namespace] = (client.call_async(GetTaskSpec.Request()), now)
-        return unanswered
+        return [ns for ns, handshake in self._handshakes.items() if not handshake.answered(now)]
 
     def _follow_events(self, now: float) -> None:
         """Subscribe to the episode events once the environments' publishers are matched, and
@@ -551,9 +533,9 @@ class RecordNode(Node):
                 f"{waited:.0f} s: following the episode events without knowing that they "
                 "have matched this recorder (their first messages may be missing)"
             )
-        for client in self._spec_clients.values():
-            self.destroy_client(client)
-        self._spec_requests.clear()
+        for handshake in self._handshakes.values():
+            handshake.close()
+        self._handshakes.clear()
         self._subscribe(contract.EPISODE_EVENTS, "event")
         self._waiter = SubscriptionWaiter(
             self.context,

@@ -1,0 +1,62 @@
+"""Whether an environment has matched a node's subscriptions: ask it for its task spec.
+
+A subscription that counts a publisher says only that this side has matched it. The publisher's
+side learns of the subscription from its own discovery, and until then sends to no one: the
+first messages of an episode would be lost to a recorder or a camera strip that starts then.
+ROS 2 has no call that asks the other side. But a process announces its endpoints in one
+reliable, ordered discovery stream (the RTPS built-in endpoints; Fast DDS keeps that order), and
+a service answers on the client's response subscription. So a client created after the
+subscriptions, once answered, proves the environment had matched them all.
+
+:class:`SpecHandshake` is that question, polled from the caller's own loop and executor.
+"""
+
+from __future__ import annotations
+
+from rclpy.client import Client
+from rclpy.node import Node
+from rclpy.task import Future
+
+from grasp_interface import contract
+from grasp_msgs.srv import GetTaskSpec
+
+ASK_AGAIN_S = 1.0
+"""Seconds before an unanswered request is sent again: a request or a response can be lost while
+the two sides of the service have not matched each other yet."""
+
+
+class SpecHandshake:
+    """Asks the environment in ``namespace`` for its task spec until it answers.
+
+    Create it after the subscriptions it vouches for. :meth:`answered` sends the request (again,
+    every ``ask_again_s`` without an answer) and says whether an answer came; the caller spins
+    ``node`` in between. :meth:`close` destroys the client.
+    """
+
+    def __init__(self, node: Node, namespace: str, ask_again_s: float = ASK_AGAIN_S) -> None:
+        self._node = node
+        self._ask_again_s = ask_again_s
+        self.client: Client = node.create_client(
+            GetTaskSpec, contract.join_namespace(namespace, contract.TASK_SPEC.name)
+        )
+        self._future: Future | None = None
+        self._sent = 0.0
+
+    def answered(self, now: float) -> bool:
+        """Whether the environment has answered; sends a request where one is due.
+
+        Args:
+            now: ``time.monotonic()``, the clock of the resends.
+        """
+        future = self._future
+        if future is not None and future.done() and future.result() is not None:
+            return True
+        due = future is None or now - self._sent > self._ask_again_s
+        if due and self.client.service_is_ready():
+            if future is not None:
+                self.client.remove_pending_request(future)
+            self._future, self._sent = self.client.call_async(GetTaskSpec.Request()), now
+        return False
+
+    def close(self) -> None:
+        self._node.destroy_client(self.client)
