@@ -171,3 +171,17 @@ def test_plot_draws_a_panel_per_metric_and_leaves_out_groups_without_one(tmp_pat
     # A metric no run logs a value of is an error, not an empty panel.
     assert plot.main([str(rigid), "-o", str(single), "--metric", "test_damage_rate"]) == 2
     assert "no run logs a value of 'test_damage_rate'" in capsys.readouterr().err
+
+
+def test_a_long_legend_goes_under_the_axes_and_the_figure_grows_to_hold_it(tmp_path):
+    runs = []
+    for index in range(plot.LEGEND_BESIDE + 1):
+        run = tmp_path / f"run{index}"
+        _write_progress(run, [0.1 * index, 0.5, 0.9])
+        runs.append(str(run))
+    few, many = tmp_path / "few.png", tmp_path / "many.png"
+    groups = [arg for index, run in enumerate(runs) for arg in ("--group", f"setting {index}", run)]
+    assert plot.main([*groups[: 3 * plot.LEGEND_BESIDE], "-o", str(few)]) == 0
+    assert plot.main([*groups, "-o", str(many)]) == 0
+    (width, height), (wide, high) = _png_size(few), _png_size(many)
+    assert wide == width and high > height

@@ -144,12 +144,19 @@ def plot_groups(
     matplotlib.use("Agg")
     from matplotlib import pyplot as plt
 
+    # Beyond a few labels the legend would cover the curves, which fill a rate's whole range:
+    # it goes under the axes then, and the figure grows to hold it.
+    entries = len(groups) + len(references)
+    below = entries > LEGEND_BESIDE
+    height = 4.2 + (0.2 * entries + 0.4 if below else 0.0)
     figure, panels = plt.subplots(
-        1, len(metrics), figsize=(6.4 * len(metrics), 4.2), dpi=100, squeeze=False
+        1, len(metrics), figsize=(6.4 * len(metrics), height), dpi=100, squeeze=False
     )
     try:
         for index, (name, axes) in enumerate(zip(metrics, panels[0], strict=True)):
-            counts = _draw_panel(axes, groups, name, x_axis, references if index == 0 else ())
+            counts = _draw_panel(
+                axes, groups, name, x_axis, references if index == 0 else (), below
+            )
             if len(metrics) == 1:
                 axes.set_title(title or f"{name.replace('_', ' ')}: median over {counts}")
         if len(metrics) > 1 and title:
@@ -161,7 +168,12 @@ def plot_groups(
 
 
 def _draw_panel(
-    axes, groups: dict[str, list[Path | str]], metric: str, x_axis: str, references
+    axes,
+    groups: dict[str, list[Path | str]],
+    metric: str,
+    x_axis: str,
+    references,
+    legend_below: bool = False,
 ) -> str:
     """Draws one metric's curves of every group that has it; says how many runs were drawn."""
     label = metric.replace("_", " ")
@@ -200,9 +212,15 @@ def _draw_panel(
     if metric.endswith("_rate"):
         axes.set_ylim(-0.02, 1.02)
     axes.grid(True, alpha=0.3)
-    axes.legend(loc="best", fontsize="small")
+    if legend_below:
+        axes.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), fontsize="small")
+    else:
+        axes.legend(loc="best", fontsize="small")
     return ", ".join(counts)
 
+
+LEGEND_BESIDE = 3
+"""Most legend entries drawn inside the axes; more go under them."""
 
 X_AXES = {"epoch": "epoch", "env_steps": "training env steps"}
 """The x axes a plot can have, and their labels."""
