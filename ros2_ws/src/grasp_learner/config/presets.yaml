@@ -84,12 +84,13 @@ object_tasks: &object_tasks
 #     200k with 40 updates; SB3 0.14 at best in both);
 #   with layer_norm as well (`contact_x2_layer_norm`): 0.88, 0.79, 0.90 (median 0.88) with the
 #     latest weights, and with the averaged ones 0.90, 0.83, 0.96 (median 0.90: the goal), at
-#     the same wall-clock. The weights were chosen on 300 validation episodes (seed 777), not on
-#     the held-out ones: averaged 0.93, 0.84, 0.95 against latest 0.91, 0.82, 0.91, so this
-#     preset tests with the averaged weights (`contact_x2_ln_averaged`). averaged_policy changes
-#     only the test episodes' actions, not the updates or the training episodes, so the runs
-#     were scored both ways rather than trained again (they ran without the stop rule, which
-#     reads the test episodes).
+#     the same wall-clock (`bench sb3`, 1500 s: 0.80 at 110k env steps; SB3 0.12 at best). The
+#     weights were chosen on 300 validation episodes (seed 777), not on the held-out ones:
+#     averaged 0.93, 0.84, 0.95 against latest 0.91, 0.82, 0.91, so this preset tests with the
+#     averaged weights (`contact_x2_ln_averaged`). averaged_policy changes only the test
+#     episodes' actions, not the updates or the training episodes, so the runs were scored both
+#     ways rather than trained again (they ran without the stop rule, which reads the test
+#     episodes).
 # Each "with it" below is `contact_x2_movement`, this preset without layer_norm and the averaged
 # weights. Not taken (seed 0, against 0.83 for it, or 0.78 for 80 updates alone): movement_priority
 # 0.8, 0.81; random_eps 0.4 and noise_eps 0.3 with it, 0.79; action_l2 0.1 with it, 0.75; 80
