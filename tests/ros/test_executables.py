@@ -11,6 +11,7 @@ from ament_index_python.packages import get_package_prefix, get_resource
 from grasp_interface import contract
 from grasp_msgs.srv import GetTaskSpec
 from tests.conftest import executable
+from tests.ros.queries import ask
 
 pytestmark = pytest.mark.ros
 
@@ -40,11 +41,7 @@ def test_sim_node_starts_and_serves(start_node, rclpy_node):
     sim = start_node("grasp_sim", "sim_node")
     client = rclpy_node.create_client(GetTaskSpec, "get_task_spec")
     assert client.wait_for_service(timeout_sec=30.0), sim.output()
-    import rclpy
-
-    future = client.call_async(GetTaskSpec.Request())
-    rclpy.spin_until_future_complete(rclpy_node, future, timeout_sec=10.0)
-    spec = future.result().spec
+    spec = ask(rclpy_node, client, GetTaskSpec.Request()).spec
     assert (spec.task, spec.observation_dim, spec.goal_dim, spec.action_dim) == ("reach", 6, 3, 3)
     if importlib.util.find_spec("tf2_msgs") is not None:
         _assert_tf_static_places_the_world(rclpy_node)
@@ -86,25 +83,17 @@ def test_train_starts_and_says_when_no_sim_answers(start_node):
 def test_parameters_come_from_ros_args(start_node, rclpy_node):
     start_node("grasp_sim", "sim_node", "--ros-args", "-p", "reward_type:=dense")
     client = rclpy_node.create_client(GetTaskSpec, "get_task_spec")
-    assert client.wait_for_service(timeout_sec=30.0)
-    import rclpy
-
-    future = client.call_async(GetTaskSpec.Request())
-    rclpy.spin_until_future_complete(rclpy_node, future, timeout_sec=10.0)
-    assert future.result().spec.reward_type == "dense"
+    assert ask(rclpy_node, client, GetTaskSpec.Request()).spec.reward_type == "dense"
 
 
 def test_sim_node_parameters_are_described_with_ranges(start_node, rclpy_node):
-    import rclpy
     from rcl_interfaces.srv import DescribeParameters
 
     start_node("grasp_sim", "sim_node")
     client = rclpy_node.create_client(DescribeParameters, "/sim/describe_parameters")
-    assert client.wait_for_service(timeout_sec=30.0)
     names = ["camera_width", "camera_fov", "joint_state_rate", "command_timeout", "task"]
-    future = client.call_async(DescribeParameters.Request(names=names))
-    rclpy.spin_until_future_complete(rclpy_node, future, timeout_sec=10.0)
-    described = {d.name: d for d in future.result().descriptors}
+    response = ask(rclpy_node, client, DescribeParameters.Request(names=names))
+    described = {d.name: d for d in response.descriptors}
     assert all(d.read_only and d.description for d in described.values())
     assert described["camera_width"].integer_range[0].from_value == 1
     rate = described["joint_state_rate"].floating_point_range[0]

@@ -14,6 +14,7 @@ from grasp_learner.config import DDPGHERConfig
 from grasp_learner.run_dir import CONFIG_FILE, write_json
 from grasp_learner.trainer import Trainer
 from grasp_learner.vec_env import InProcessVecEnv
+from tests.ros.queries import ask
 from tests.unit.test_learner_core import PointGoalEnv, small_config, sparse_reward
 
 pytestmark = pytest.mark.ros
@@ -21,15 +22,6 @@ pytestmark = pytest.mark.ros
 NUMERIC = (ParameterType.PARAMETER_INTEGER, ParameterType.PARAMETER_DOUBLE)
 # No environment answers: the node waits this long, which is time enough to ask it.
 WAITING = ["-p", "connect_timeout:=120.0"]
-
-
-def _call(node, client, request, timeout: float = 10.0):
-    import rclpy
-
-    future = client.call_async(request)
-    rclpy.spin_until_future_complete(node, future, timeout_sec=timeout)
-    assert future.done(), f"no answer from {client.srv_name}"
-    return future.result()
 
 
 def _descriptors(node, process, name: str) -> dict:
@@ -41,8 +33,8 @@ def _descriptors(node, process, name: str) -> dict:
         assert process.popen.poll() is None, process.output()
         assert time.monotonic() < deadline, f"no parameter services of /{name}"
         time.sleep(0.1)
-    names = list(_call(node, lister, ListParameters.Request()).result.names)
-    described = _call(node, describer, DescribeParameters.Request(names=names)).descriptors
+    names = list(ask(node, lister, ListParameters.Request()).result.names)
+    described = ask(node, describer, DescribeParameters.Request(names=names)).descriptors
     return {d.name: d for d in described}
 
 

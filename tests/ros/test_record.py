@@ -24,6 +24,7 @@ from grasp_learner.ros_env import RosVecEnv
 from grasp_msgs.msg import GoalObservation
 from grasp_msgs.srv import GetTaskSpec
 from tests.conftest import ROOT, executable
+from tests.ros.queries import ask
 
 pytestmark = pytest.mark.ros
 
@@ -262,16 +263,6 @@ def test_a_killed_recorder_loses_at_most_a_second(start_node, rclpy_node, tmp_pa
         assert episode.complete == (number != cut_episode), episode
 
 
-def _call(node, client, request):
-    import rclpy
-
-    assert client.wait_for_service(timeout_sec=30.0)
-    future = client.call_async(request)
-    rclpy.spin_until_future_complete(node, future, timeout_sec=10.0)
-    assert future.result() is not None, "no answer"
-    return future.result()
-
-
 def test_the_recorder_describes_its_parameters_and_refuses_values_out_of_range(
     start_node, rclpy_node
 ):
@@ -282,7 +273,7 @@ def test_the_recorder_describes_its_parameters_and_refuses_values_out_of_range(
     recorder = start_node("grasp_bag", "record", "--ros-args", "-p", "topics:=[command, episode]")
     recorder.wait_for_output("recording 2 topics", timeout=60.0)
     parameters = record_parameters()
-    described = _call(
+    described = ask(
         rclpy_node,
         rclpy_node.create_client(DescribeParameters, "/recorder/describe_parameters"),
         DescribeParameters.Request(names=list(parameters)),
@@ -294,7 +285,7 @@ def test_the_recorder_describes_its_parameters_and_refuses_values_out_of_range(
         assert descriptor.read_only
         assert descriptor.integer_range == expected.integer_range, info.name
         assert descriptor.floating_point_range == expected.floating_point_range, info.name
-    (topics,) = _call(
+    (topics,) = ask(
         rclpy_node,
         rclpy_node.create_client(GetParameters, "/recorder/get_parameters"),
         GetParameters.Request(names=["topics"]),
