@@ -16,6 +16,7 @@ from grasp_interface import contract
 from grasp_msgs.msg import ArmCommand, EpisodeSummary, GoalObservation
 from grasp_msgs.srv import GetTaskSpec, Reset
 from tests.conftest import ROOT
+from tests.ros.queries import ask
 
 pytestmark = pytest.mark.ros
 
@@ -39,16 +40,18 @@ def _call(node, client, request):
 @pytest.mark.parametrize("task", sorted(TASKS))
 def test_task_runs_through_the_node(start_node, rclpy_node, task, mode):
     start_node("grasp_sim", "sim_node", "--ros-args", "-p", f"task:={task}", "-p", f"mode:={mode}")
-    spec = _call(
-        rclpy_node, rclpy_node.create_client(GetTaskSpec, "get_task_spec"), GetTaskSpec.Request()
-    ).spec
+    # The reset client comes first: the answer to the task spec, asked after it, then says the
+    # sim node has matched it too (grasp_interface.handshake), and the one Reset is not lost.
+    reset_client = rclpy_node.create_client(Reset, "reset")
+    spec_client = rclpy_node.create_client(GetTaskSpec, "get_task_spec")
+    spec = ask(rclpy_node, spec_client, GetTaskSpec.Request(), timeout=30.0).spec
     assert (spec.observation_dim, spec.action_dim) == TASKS[task]
     answers: list[GoalObservation] = []
     rclpy_node.create_subscription(
         GoalObservation, contract.OBSERVATION.name, answers.append, contract.CONTROL_QOS
     )
     publisher = rclpy_node.create_publisher(ArmCommand, contract.COMMAND.name, contract.CONTROL_QOS)
-    reset = _call(rclpy_node, rclpy_node.create_client(Reset, "reset"), Reset.Request(seed=3))
+    reset = _call(rclpy_node, reset_client, Reset.Request(seed=3))
     assert reset.success and len(reset.observation.observation) == spec.observation_dim
     while publisher.get_subscription_count() == 0:
         rclpy.spin_once(rclpy_node, timeout_sec=0.05)
