@@ -3,9 +3,9 @@
 A subscription that counts a publisher says only that this side has matched it. The publisher's
 side learns of the subscription from its own discovery, and until then sends to no one: the
 first messages of an episode would be lost to a recorder or a camera strip that starts then.
-ROS 2 has no call that asks the other side. But a process announces its endpoints in one
-reliable, ordered discovery stream (the RTPS built-in endpoints; Fast DDS keeps that order), and
-a service answers on the client's response subscription. So a client created after the
+ROS 2 has no call that asks the other side. But a process announces its subscriptions in one
+reliable, ordered discovery stream (an RTPS built-in endpoint; its publications go in another),
+and a service answers on the client's response subscription. So a client created after the
 subscriptions, once answered, proves the environment had matched them all.
 
 :class:`SpecHandshake` is that question, polled from the caller's own loop and executor.
