@@ -73,7 +73,8 @@ def test_records_the_episodes_of_a_training_run(start_node, rclpy_node, tmp_path
     everything = _start_recorder(start_node, rclpy_node)
     evaluation = _start_recorder(
         start_node, rclpy_node, "-p", "episodes:=eval", "-p", f"output_dir:={tmp_path / 'eval'}",
-        "-p", "bag_name:=eval", "-p", "max_episodes_per_file:=1", count=2,
+        "-p", "bag_name:=eval", "-p", "max_episodes_per_file:=1", "-r", "__node:=eval_recorder",
+        count=2,
     )  # fmt: skip
     learner = start_node(
         "grasp_learner", "train", "--ros-args", *SHORT, "-p", f"runs_dir:={tmp_path / 'runs'}",

@@ -20,6 +20,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Damage.msg"
   "srv/Reset.srv"
   "srv/GetTaskSpec.srv"
+  "srv/GetRecorderState.srv"
   "action/Move.action"
   "action/Grasp.action"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs action_msgs

@@ -41,7 +41,7 @@ from grasp_msgs.msg import (
     GoalObservation,
     TactileState,
 )
-from grasp_msgs.srv import GetTaskSpec, Reset
+from grasp_msgs.srv import GetRecorderState, GetTaskSpec, Reset
 
 BASE_FRAME = frames.BASE_FRAME
 """The frame of every position, orientation and goal on the contract: the robot base."""
@@ -85,6 +85,8 @@ ENVIRONMENT = "environment"
 """Who serves the environment side: ``sim_node``, or a real robot driver."""
 LEARNER = "learner"
 """Who drives environments: ``train`` or ``evaluate``."""
+RECORDER = "recorder"
+"""Who records episodes into bags: ``grasp_bag``'s ``record``."""
 
 
 @dataclass(frozen=True)
@@ -218,6 +220,13 @@ RUN_MANIFEST = Endpoint(
     subscribers="recorder",
 )  # fmt: skip
 
+RECORDER_STATE = Endpoint(
+    "~/get_state", "service", GetRecorderState, RECORDER, None,
+    "whether the recorder records the next episode from its first step (it has matched every "
+    "publisher of what it records and holds the run manifest), and if not, what it waits for; "
+    "a learner with recorders:=N asks N of them before its first episode",
+)  # fmt: skip
+
 ENDPOINTS: tuple[Endpoint, ...] = (
     COMMAND,
     OBSERVATION,
@@ -237,6 +246,7 @@ ENDPOINTS: tuple[Endpoint, ...] = (
     GRIPPER_GRASP,
     EPISODE_EVENTS,
     RUN_MANIFEST,
+    RECORDER_STATE,
 )
 """Every endpoint of the contract, environment side first."""
 

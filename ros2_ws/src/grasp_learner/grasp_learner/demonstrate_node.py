@@ -32,7 +32,12 @@ from grasp_interface import contract, messages
 from grasp_interface.params import load_parameters
 from grasp_interface.process import init_ros
 from grasp_interface.spec import ObservationField
-from grasp_learner.events import EpisodeEvents, publish_manifest, wait_for_recorders
+from grasp_learner.events import (
+    EpisodeEvents,
+    publish_manifest,
+    wait_for_recorder_subscriptions,
+    wait_for_recorders,
+)
 from grasp_learner.exits import exit_status
 from grasp_learner.expert import TASKS, ScriptedExpert
 from grasp_learner.ros_env import EnvUnavailableError, RosVecEnv
@@ -218,7 +223,9 @@ def main(args: list[str] | None = None) -> int:
         if node.recorders:
             # Before the run directory exists: without a recorder the run leaves nothing behind.
             logger.info(f"waiting for {node.recorders} recorder(s)")
-            wait_for_recorders(node, node.recorders, node.connect_timeout)
+            wait_for_recorder_subscriptions(
+                node, node.recorders, node.connect_timeout, env.spin_until
+            )
         run_dir = new_run_dir(node.runs_dir, f"{spec.task}-demo")
         write_json(
             run_dir,
@@ -234,7 +241,8 @@ def main(args: list[str] | None = None) -> int:
         write_json(run_dir, MANIFEST_FILE, manifest)
         publish_manifest(node, {**manifest, "run_dir": str(run_dir.resolve())})
         if node.recorders:
-            wait_for_recorders(node, node.recorders, node.connect_timeout)  # its manifest too
+            # Ready to record: matched everything, the latched manifest included.
+            wait_for_recorders(node, node.recorders, node.connect_timeout, env.spin_until)
         total = -(-node.episodes // env.num_envs) * env.num_envs
         logger.info(
             f"run directory {run_dir}; {total} episode(s) over {env.num_envs} environment(s)"

@@ -4,13 +4,15 @@ The environments know their own episodes (each publishes an ``EpisodeSummary`` w
 but only the learner knows which are training and which are evaluation episodes, and which run
 they belong to. :class:`EpisodeEvents` publishes a ``grasp_msgs/EpisodeEvent`` per environment at
 the start and at the end of every rollout; :func:`publish_manifest` latches the run's manifest;
-:func:`wait_for_recorders` holds the first episode back until the recorders listen.
+:func:`wait_for_recorders` holds the first episode back until the recorders say they record it
+from its first step.
 """
 
 from __future__ import annotations
 
 import json
 import time
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -18,6 +20,7 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from grasp_interface import contract
+from grasp_interface.handshake import Query
 from grasp_learner.ros_env import EnvUnavailableError
 from grasp_msgs.msg import EpisodeEvent
 
@@ -106,15 +109,25 @@ def publish_manifest(node: Node, manifest: dict[str, Any]) -> Any:
     return publisher
 
 
-def wait_for_recorders(node: Node, recorders: int, timeout: float) -> None:
-    """Waits until ``recorders`` recorders have matched what they must hear of ``node``: its
-    episode events, its run manifest (once published) and its commands (which the environments
-    subscribe to as well).
+SpinUntil = Callable[[Callable[[], bool], float], bool]
+"""``RosVecEnv.spin_until``: spins the learner's node until a condition holds or a time passes."""
+# Seconds between two questions to a recorder that answered "not yet".
+ASK_READY_AGAIN_S = 0.1
 
-    A recorder subscribes to the episode events only once it has matched the environments'
-    publishers (``grasp_bag``'s ``record``), so a matched events subscription is a recorder that
-    records the next episode from its first step. The counts are this node's publishers' own
-    matches, not the graph's: discovery pairs the processes one by one.
+
+def wait_for_recorder_subscriptions(
+    node: Node, recorders: int, timeout: float, spin_until: SpinUntil
+) -> None:
+    """Waits until this node's publishers of the episode events, the run manifest (once
+    published) and the commands (which the environments subscribe to as well) count the
+    subscriptions of ``recorders`` recorders: this side of the match, and a sign that the
+    recorders are there (a learner checks it before it creates a run directory).
+
+    Args:
+        node: The learner's node.
+        recorders: How many recorders there must be.
+        timeout: Seconds to wait for them.
+        spin_until: Spins ``node`` (its environments' executor) while waiting.
 
     Raises:
         EnvUnavailableError: If they are not all matched within ``timeout`` seconds.
@@ -124,21 +137,116 @@ def wait_for_recorders(node: Node, recorders: int, timeout: float) -> None:
         contract.RUN_MANIFEST.name: recorders,
         contract.COMMAND.name: recorders + 1,
     }
-    deadline = time.monotonic() + timeout
-    while True:
-        missing = [
+
+    def unmatched() -> list[str]:
+        return [
             publisher.topic_name
             for publisher in node.publishers
             for name, count in needed.items()
             if publisher.topic_name.endswith("/" + name)
             and publisher.get_subscription_count() < count
         ]
-        if not missing:
-            return
-        if time.monotonic() > deadline:
+
+    if not spin_until(lambda: not unmatched(), timeout):
+        raise EnvUnavailableError(
+            f"{recorders} recorder(s) expected, but '{unmatched()[0]}' has too few subscribers "
+            f"after {timeout:.0f} s: start `ros2 run grasp_bag record` in this namespace "
+            "(or set -p recorders:=0)"
+        )
+
+
+def wait_for_recorders(node: Node, recorders: int, timeout: float, spin_until: SpinUntil) -> None:
+    """Waits until ``recorders`` recorders record the next episode from its first step.
+
+    Two sides must agree, and each knows only its own. This node's publishers must count the
+    recorders' subscriptions (:func:`wait_for_recorder_subscriptions`); and each recorder must
+    answer its ``get_state`` service with ready: it has matched every publisher of what it
+    records (this node's among them) and holds the run manifest. The clients are created here,
+    after this node's publishers, so a recorder that receives the question has discovered them
+    (see :mod:`grasp_interface.handshake`). Recorders are found by their service's type, so each
+    needs a node name of its own.
+
+    Args:
+        node: The learner's node, its run manifest latched.
+        recorders: How many recorders must be ready.
+        timeout: Seconds to wait for them.
+        spin_until: Spins ``node`` (its environments' executor) while waiting.
+
+    Raises:
+        EnvUnavailableError: If they are not all ready within ``timeout`` seconds.
+    """
+    deadline = time.monotonic() + timeout
+    wait_for_recorder_subscriptions(node, recorders, timeout, spin_until)
+    questions = _RecorderQuestions(node)
+    try:
+        if not spin_until(
+            lambda: questions.ready() >= recorders, max(0.0, deadline - time.monotonic())
+        ):
             raise EnvUnavailableError(
-                f"{recorders} recorder(s) expected, but '{missing[0]}' has too few subscribers "
-                f"after {timeout:.0f} s: start `ros2 run grasp_bag record` in this namespace "
+                f"{recorders} recorder(s) expected, {questions.ready()} ready after "
+                f"{timeout:.0f} s: {questions.describe()}"
+            )
+    finally:
+        questions.close()
+
+
+class _RecorderQuestions:
+    """A :class:`~grasp_interface.handshake.Query` of ``get_state`` to every recorder the graph
+    shows, asked again while the answer is "not yet".
+    """
+
+    def __init__(self, node: Node) -> None:
+        self._node = node
+        self._queries: dict[str, Query] = {}
+        self._answers: dict[str, Any] = {}
+        self._ready: set[str] = set()
+        self._asked_at: dict[str, float] = {}
+
+    def ready(self) -> int:
+        """How many recorders have answered ready (asking those that have not)."""
+        now = time.monotonic()
+        state_type = contract.RECORDER_STATE.type_name
+        for name, types in self._node.get_service_names_and_types():
+            if state_type in types and name not in self._queries:
+                self._queries[name] = Query(self._node, contract.RECORDER_STATE.type, name)
+        for name, query in self._queries.items():
+            if name in self._ready or now - self._asked_at.get(name, 0.0) < ASK_READY_AGAIN_S:
+                continue
+            answer = query.poll(now)
+            if answer is None:
+                continue
+            self._answers[name] = answer
+            if answer.ready:
+                self._ready.add(name)
+            else:
+                query.ask_again()
+                self._asked_at[name] = now
+        return len(self._ready)
+
+    def describe(self) -> str:
+        """Every recorder found and what it waits for, for an error message."""
+        if not self._queries:
+            return (
+                "no recorder answers get_state: start `ros2 run grasp_bag record` "
                 "(or set -p recorders:=0)"
             )
-        time.sleep(0.05)
+        parts = []
+        for name in sorted(self._queries):
+            answer = self._answers.get(name)
+            if name in self._ready:
+                state = "ready"
+            elif answer is None:
+                state = "no answer"
+            else:
+                state = "waiting for " + ", ".join(answer.waiting_for)
+            if self._node.count_services(name) > 1:
+                state += (
+                    f"; {self._node.count_services(name)} recorders share this name, give each "
+                    "its own (-r __node:=NAME)"
+                )
+            parts.append(f"{name} ({state})")
+        return "; ".join(parts)
+
+    def close(self) -> None:
+        for query in self._queries.values():
+            query.close()

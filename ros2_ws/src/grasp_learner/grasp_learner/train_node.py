@@ -36,7 +36,12 @@ from grasp_interface.spec import TaskSpec
 from grasp_learner import distributed
 from grasp_learner.checkpoint import CheckpointError
 from grasp_learner.config import FIELD_BOUNDS, FIELD_DESCRIPTIONS, DDPGHERConfig, make_config
-from grasp_learner.events import EpisodeEvents, publish_manifest, wait_for_recorders
+from grasp_learner.events import (
+    EpisodeEvents,
+    publish_manifest,
+    wait_for_recorder_subscriptions,
+    wait_for_recorders,
+)
 from grasp_learner.exits import exit_status
 from grasp_learner.ros_env import RosVecEnv
 from grasp_learner.run_dir import (
@@ -393,7 +398,9 @@ def main(args: list[str] | None = None) -> int:
         if node.recorders:
             # Before a new run directory exists: without its recorder the run leaves nothing.
             logger.info(f"waiting for {node.recorders} recorder(s)")
-            wait_for_recorders(node, node.recorders, node.connect_timeout)
+            wait_for_recorder_subscriptions(
+                node, node.recorders, node.connect_timeout, env.spin_until
+            )
         manifest = None
         if node.resume_dir is not None:
             run_dir = node.resume_dir
@@ -429,7 +436,8 @@ def main(args: list[str] | None = None) -> int:
                 },
             )
         if node.recorders:
-            wait_for_recorders(node, node.recorders, node.connect_timeout)  # the manifest too
+            # Ready to record: matched everything, the latched manifest included.
+            wait_for_recorders(node, node.recorders, node.connect_timeout, env.spin_until)
         trainer = Trainer(
             env,
             node.config,

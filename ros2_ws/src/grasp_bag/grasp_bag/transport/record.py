@@ -9,9 +9,12 @@ time as log time and the publisher's source timestamp as publish time, and write
 directory the manifest names).
 
 The recorder subscribes to the episode events only once it has matched the publishers of every
-environment it records and each environment has answered its ``get_task_spec`` request: a
-learner that waits for a recorder (the ``recorders`` parameter of ``train`` and ``demonstrate``)
-waits for that subscription, so its first episode is recorded from its first step. Discovery
+environment it records and each environment has answered its ``get_task_spec`` request. Its
+``~/get_state`` service says whether it is ready to record an episode from its first step: it
+follows the episode events, has matched every publisher of what it records (the asking
+learner's episode events, manifest and commands among them) and holds the run manifest. A
+learner that waits for recorders (the ``recorders`` parameter of ``train`` and ``demonstrate``)
+asks until they are. Discovery
 pairs the processes one by one, and each side of a match comes from its own process: the
 recorder matching a sim node's publishers does not mean the sim node has matched the recorder's
 subscriptions. A process announces its subscriptions in one reliable, ordered stream, so an
@@ -399,6 +402,10 @@ class RecordNode(Node):
                 kind = KINDS.get(topic.name, "other")
                 self._subscribe(topic, "env", namespace=namespace, kind=kind)
         self._subscribe(contract.RUN_MANIFEST, "manifest")
+        # Before the waiter below, which serves the node's services as they are now.
+        self.create_service(
+            contract.RECORDER_STATE.type, contract.RECORDER_STATE.name, self._on_state_request
+        )
         # The episode events follow once the environments are matched (_follow_events).
         self._following_events = False
         self._observations_since: float | None = None
@@ -491,6 +498,45 @@ class RecordNode(Node):
             if entry.subscription.get_publisher_count() < needed:
                 missing.append(entry.topic)
         return missing
+
+    def waiting_for(self) -> list[str]:
+        """What this recorder still waits for before it records an episode from its first step
+        (empty: ready), as ``get_state`` answers a learner.
+
+        Counted when a request comes: the asking learner created its client after its
+        publishers, so the graph already shows them (see :mod:`grasp_interface.handshake`).
+        """
+        if not self._following_events:
+            unmatched = [f"publishers of {topic}" for topic in self._unmatched()]
+            return unmatched or [
+                f"environment(s) {self._namespaces} to answer {contract.TASK_SPEC.name}"
+            ]
+        waiting = []
+        manifests = 0
+        for entry in self._subscribed:
+            if entry.topic in self._recording_without:
+                continue
+            offered = self.count_publishers(entry.topic)
+            if entry.role == "event":
+                offered = max(offered, 1)
+            matched = entry.subscription.get_publisher_count()
+            if matched < offered:
+                waiting.append(f"publishers of {entry.topic}")
+            if entry.role == "manifest":
+                manifests = matched
+        manifest = contract.RUN_MANIFEST.name
+        if not self._output_dir and not (self._manifest or {}).get("run_dir"):
+            # Where the bag goes: until then every message would be dropped.
+            waiting.append(f"a {manifest} that names the run_dir (or -p output_dir:=...)")
+        elif manifests and self._manifest is None:
+            # Latched, it arrives after the match: the bag starts with it.
+            waiting.append(f"the {manifest}")
+        return waiting
+
+    def _on_state_request(self, request, response):
+        response.waiting_for = self.waiting_for()
+        response.ready = not response.waiting_for
+        return response
 
     def _unanswered(self, now: float) -> list[str]:
         """The environment namespaces that have not answered a ``get_task_spec`` request yet.
