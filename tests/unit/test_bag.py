@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import re
 import shutil
+import subprocess
+import sys
 import time
 import warnings
 from pathlib import Path
@@ -216,13 +218,68 @@ def test_files_are_what_rosbag2_writes(bag):
             assert channel.metadata["topic_type_hash"] == type_hash(type_name)
             assert channel.metadata["topic_type_hash"].startswith("RIHS01_")
         assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
+        names = [m.name for m in reader.iter_metadata()]
         records = {m.name: m.metadata for m in reader.iter_metadata()}
     stored = yaml.safe_load(records["rosbag2"]["serialized_metadata"])
     assert stored["version"] == 9 and stored["storage_identifier"] == "mcap"
     assert stored["ros_distro"] == "jazzy"
     assert json.loads(records["grasp_manifest"]["json"]) == MANIFEST
     assert records["grasp_manifest"]["task"] == "reach"
-    assert records["grasp_episode"]["env_namespace"] == "env0"
+    # One record per episode, each under a name of its own.
+    assert sorted(names) == sorted(
+        ["rosbag2", "grasp_manifest", "grasp_episode/0", "grasp_episode/1", "grasp_episode/2"]
+    )
+    assert [records[f"grasp_episode/{i}"]["episode"] for i in range(3)] == ["0", "1", "2"]
+    assert records["grasp_episode/0"]["env_namespace"] == "env0"
+
+
+def _doctor(path: Path) -> dict:
+    """pymcap-cli's check of one file against the MCAP specification: its summary line, with
+    the codes of its warnings and errors."""
+    command = Path(sys.executable).with_name("pymcap-cli")
+    done = subprocess.run(
+        [str(command), "doctor", str(path), "--format", "jsonl"],
+        capture_output=True, text=True, timeout=120, check=False,
+    )  # fmt: skip
+    lines = [json.loads(line) for line in done.stdout.splitlines() if line.startswith("{")]
+    (summary,) = [line for line in lines if line["type"] == "summary"]
+    summary["findings"] = [
+        f"{line['severity']} {line['code']}: {line['message']}"
+        for line in lines
+        if line["type"] == "finding" and line["severity"] in ("warning", "error")
+    ]
+    return summary
+
+
+def test_every_file_passes_the_mcap_doctor_without_a_warning(tmp_path):
+    directory = tmp_path / "doctor"
+    writer = write_bag(directory, episodes=5, close=False, max_episodes_per_file=3)
+    writer.set_manifest({**MANIFEST, "seed": 8})  # a learner that publishes it again
+    writer.close()
+    crashed = _crashed_bag(tmp_path)
+    recover(crashed)
+    files = sorted(directory.glob("*.mcap")) + sorted(crashed.glob("*.mcap"))
+    assert len(files) == 3
+    for path in files:
+        summary = _doctor(path)
+        assert summary["complete"] and summary["messages"] > 0, summary
+        assert (summary["errors"], summary["warnings"]) == (0, 0), summary["findings"]
+    assert read_manifest(directory / "doctor_1.mcap")["seed"] == 8  # the last one stored
+    assert len(read_episodes(directory)) == 5
+
+
+def test_bags_with_the_repeated_record_names_of_before_still_read(tmp_path):
+    path = tmp_path / "old.mcap"
+    with path.open("wb") as stream:
+        old = Writer(stream)
+        old.start(profile="ros2", library="grasp_bag")
+        old.add_metadata("grasp_manifest", {"json": json.dumps(MANIFEST)})
+        for episode in range(2):
+            info = EpisodeInfo("env0", episode, "train", "reach", 3, T0, T0 + 1, 4, -2.5, True)
+            old.add_metadata("grasp_episode", info.to_record())
+        old.finish()
+    assert [e.episode for e in read_episodes(path)] == [0, 1]
+    assert read_manifest(path) == MANIFEST
 
 
 def test_metadata_yaml_is_rosbag2s(bag):

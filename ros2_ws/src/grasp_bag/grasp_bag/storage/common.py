@@ -19,10 +19,30 @@ ROS_DISTRO = "jazzy"
 # rosbag2 metadata version of Jazzy (QoS profiles as YAML lists with policy names).
 METADATA_VERSION = 9
 METADATA_FILE = "metadata.yaml"
-# Names of the MCAP metadata records: rosbag2's own, and ours.
+# Names of the MCAP metadata records: rosbag2's own, and ours. Every record of a file has a name
+# of its own (the MCAP specification's linters warn about repeated names): episode records are
+# numbered, ``grasp_episode/0`` on, and a manifest stored again in the same file is
+# ``grasp_manifest/1`` on. Bags written before this numbering repeat the plain names; readers
+# take both.
 ROSBAG2_RECORD = "rosbag2"
 MANIFEST_RECORD = "grasp_manifest"
 EPISODE_RECORD = "grasp_episode"
+
+
+def numbered_record(name: str, index: int) -> str:
+    """The name of the ``index``-th record of kind ``name`` in a file (the manifest's first is
+    its plain name, as rosbag2's custom_data key is).
+    """
+    if name == MANIFEST_RECORD and index == 0:
+        return name
+    return f"{name}/{index}"
+
+
+def is_record(record_name: str, name: str) -> bool:
+    """Whether a metadata record called ``record_name`` is one of kind ``name``."""
+    return record_name == name or record_name.startswith(name + "/")
+
+
 # The key of rosbag2's custom_data that holds the run manifest too.
 MANIFEST_CUSTOM_DATA = "grasp_manifest"
 

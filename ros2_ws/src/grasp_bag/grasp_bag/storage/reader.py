@@ -36,6 +36,7 @@ from grasp_bag.storage.common import (
     BagError,
     EpisodeInfo,
     Warn,
+    is_record,
     manifest_from_record,
     warn_with,
 )
@@ -686,7 +687,7 @@ def read_episodes(
 def _episodes_of(source: _McapSource, warn: Warn) -> list[EpisodeInfo]:
     episodes = []
     for record in source.metadata():
-        if record.name != EPISODE_RECORD:
+        if not is_record(record.name, EPISODE_RECORD):
             continue
         try:
             episodes.append(EpisodeInfo.from_record(record.metadata, source.path.name))
@@ -713,13 +714,15 @@ def read_manifest(
 
 
 def _manifest_of(source: _McapSource, warn: Warn) -> dict[str, Any] | None:
+    """The file's manifest: the last stored, which a learner that published it again wrote."""
+    manifest = None
     for record in source.metadata():
-        if record.name == MANIFEST_RECORD:
+        if is_record(record.name, MANIFEST_RECORD):
             try:
-                return manifest_from_record(record.metadata)
+                manifest = manifest_from_record(record.metadata)
             except ValueError as error:
                 warn(f"{source.path}: {error}")
-    return None
+    return manifest
 
 
 def bag_info(path: str | Path | Iterable[str | Path], on_warning: Warn | None = None) -> BagInfo:

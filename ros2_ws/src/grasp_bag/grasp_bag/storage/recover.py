@@ -25,6 +25,7 @@ from grasp_bag.storage.common import (
     BagError,
     EpisodeInfo,
     Warn,
+    is_record,
     manifest_from_record,
     warn_with,
 )
@@ -111,12 +112,11 @@ def rebuild_metadata(directory: Path, on_warning: Warn | None = None) -> None:
             file_topics = source.topics()
             if manifest is None:
                 for record in source.metadata():
-                    if record.name == MANIFEST_RECORD:
+                    if is_record(record.name, MANIFEST_RECORD):  # the file's last, as read
                         try:
                             manifest = manifest_from_record(record.metadata)
                         except ValueError as error:
                             warn(f"{file}: {error}")
-                        break
         stats.append(
             FileStats(file.name, count, start, end, {t.name: t.message_count for t in file_topics})
         )
@@ -248,19 +248,24 @@ def _rewrite(file: Path, warn: Warn) -> RecoveredFile:
                     )
                     episodes.message(spec.name, spec.type_name, record.log_time, record.data)
                 elif isinstance(record, Metadata) and record.name != ROSBAG2_RECORD:
-                    out.add_metadata(record.name, record.metadata)
-                    if record.name == EPISODE_RECORD:
+                    # Renumbered as they are copied: a bag of before the numbering comes out
+                    # with a name of its own for every record too.
+                    if is_record(record.name, EPISODE_RECORD):
+                        out.add_episode(record.metadata)
                         episodes.record(record.metadata)
-                    elif record.name == MANIFEST_RECORD and manifest is None:
+                    elif is_record(record.name, MANIFEST_RECORD):
+                        out.add_manifest(record.metadata)
                         try:
                             manifest = manifest_from_record(record.metadata)
                         except ValueError:
                             pass
+                    else:
+                        out.add_metadata(record.name, record.metadata)
         if unknown_channels:
             warn(f"{file}: messages of channels {sorted(unknown_channels)} without schema dropped")
         added = episodes.missing()
         for episode in added:
-            out.add_metadata(EPISODE_RECORD, episode.to_record())
+            out.add_episode(episode.to_record())
         out.flush()
         metadata = bag_metadata([out.stats], list(specs.values()), manifest)
         out.close(dump_yaml(metadata))

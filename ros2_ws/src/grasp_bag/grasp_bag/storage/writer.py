@@ -36,6 +36,7 @@ from grasp_bag.storage.common import (
     BagError,
     EpisodeInfo,
     manifest_record,
+    numbered_record,
 )
 from grasp_bag.storage.definitions import message_definition, qos_list, type_hash
 from grasp_bag.storage.metadata import (
@@ -75,6 +76,7 @@ class McapFile:
         self.path = path
         self.stats = FileStats(path.name)
         self.episodes = 0
+        self.manifests = 0
         try:
             # Closed by close() or abandon(): the file outlives any one call.
             self._stream: BinaryIO = open(path, "xb")
@@ -85,7 +87,9 @@ class McapFile:
             self._stream,
             chunk_size=chunk_bytes,
             compression=CompressionType.ZSTD,
-            index_types=IndexType.ALL,
+            # Every index but the attachments': the files have none, and an empty group's summary
+            # offset is an error to the MCAP specification's checkers.
+            index_types=IndexType.CHUNK | IndexType.MESSAGE | IndexType.METADATA,
             repeat_channels=True,
             repeat_schemas=True,
             use_chunking=True,
@@ -137,6 +141,16 @@ class McapFile:
     def add_metadata(self, name: str, data: Mapping[str, str]) -> None:
         self._mcap.add_metadata(name, dict(data))
         self._stream.flush()
+
+    def add_episode(self, record: Mapping[str, str]) -> None:
+        """Store an episode record, under a name no other record of the file has."""
+        self.add_metadata(numbered_record(EPISODE_RECORD, self.episodes), record)
+        self.episodes += 1
+
+    def add_manifest(self, record: Mapping[str, str]) -> None:
+        """Store the run manifest (again: under a name of its own; readers take the last)."""
+        self.add_metadata(numbered_record(MANIFEST_RECORD, self.manifests), record)
+        self.manifests += 1
 
     def close(self, serialized_metadata: str) -> None:
         """Write what is buffered, the ``rosbag2`` record, the summary and the footer."""
@@ -331,8 +345,7 @@ class BagWriter:
         """Store an episode's record in the current file; return it with its file set."""
         file = self._current()
         stored = dataclasses.replace(episode, file=file.path.name)
-        file.add_metadata(EPISODE_RECORD, stored.to_record())
-        file.episodes += 1
+        file.add_episode(stored.to_record())
         self._episodes.append(stored)
         if self.max_episodes_per_file and file.episodes >= self.max_episodes_per_file:
             self._split_due = True
@@ -341,7 +354,7 @@ class BagWriter:
     def set_manifest(self, manifest: Mapping[str, Any]) -> None:
         """Store the run's manifest in the current file and every later one."""
         self._manifest = dict(manifest)
-        self._current().add_metadata(MANIFEST_RECORD, manifest_record(self._manifest))
+        self._current().add_manifest(manifest_record(self._manifest))
 
     @property
     def manifest(self) -> dict[str, Any] | None:
@@ -407,7 +420,7 @@ class BagWriter:
         path = self.directory / f"{self.directory.name}_{index}.mcap"
         self._file = McapFile(path, self._chunk_bytes)
         if self._manifest is not None:
-            self._file.add_metadata(MANIFEST_RECORD, manifest_record(self._manifest))
+            self._file.add_manifest(manifest_record(self._manifest))
         write_metadata_file(self.directory, self._metadata())
 
     def _close_file(self) -> None:
