@@ -244,7 +244,7 @@ def test_reset_with_contact_start_puts_the_gripper_beside_the_cube(start_node, r
         assert abs(ee[2] - cube[2]) < 0.001 and 0.03 < np.linalg.norm((ee - cube)[:2]) < 0.07
         assert np.linalg.norm(plain["observation"][0, :3] - cube) > 0.1
         towards = np.append((cube - ee)[:2] / np.linalg.norm((cube - ee)[:2]), 0.0)
-        for _ in range(2):
+        for _ in range(4):  # from rest, within the arm's acceleration limits
             batch, _, _ = env.step(towards[None, :])
         assert np.linalg.norm(batch["achieved_goal"][0] - cube) > 0.02  # pushed at once
     finally:

@@ -73,7 +73,8 @@ def test_an_action_towards_the_object_moves_it_at_once(core: GoalEnvCore) -> Non
         start = obs["observation"][OBJECT]
         towards = start - obs["observation"][EE]
         towards[2] = 0.0
-        for _ in range(2):
+        # From rest, the arm's acceleration limits give it 1-2 cm in the first 80 ms.
+        for _ in range(4):
             obs, *_ = core.step(towards / np.linalg.norm(towards))
         assert np.linalg.norm(obs["observation"][OBJECT] - start) > 0.02, seed
 
@@ -140,7 +141,7 @@ def test_aimed_contact_starts_put_the_gripper_on_the_side_away_from_the_goal(tas
         start, goal = obs["observation"][OBJECT], obs["desired_goal"]
         towards = start - obs["observation"][EE]
         towards[2] = 0.0
-        for _ in range(3):
+        for _ in range(5):
             obs, *_ = aimed.step(towards / np.linalg.norm(towards))
         moved = obs["observation"][OBJECT]
         assert np.linalg.norm(moved - goal) < np.linalg.norm(start - goal) - 0.02

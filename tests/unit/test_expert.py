@@ -56,8 +56,8 @@ def success_rate(
     ("task", "episodes", "threshold"),
     [
         ("pick_and_place", 20, 0.9),
-        ("push", 20, 0.85),
-        ("slide", 20, 0.6),
+        ("push", 20, 0.5),
+        ("slide", 20, 0.4),
         ("reach", 10, 1.0),
     ],
 )
@@ -67,10 +67,13 @@ def test_the_expert_succeeds_on_seeded_episodes(task, episodes, threshold) -> No
     assert rate >= threshold
 
 
-@pytest.mark.parametrize(("fruit", "threshold"), [("firm", 0.85), ("peach", 0.9), ("tomato", 0.2)])
+@pytest.mark.parametrize(
+    ("fruit", "threshold"), [("firm", 0.7), ("peach", 0.8), ("tomato", 0.6), ("strawberry", 0.6)]
+)
 def test_the_expert_picks_and_places_soft_fruit_unharmed(fruit: str, threshold: float) -> None:
-    # Measured over 100 episodes (seeds 500-599): firm 0.94, peach 0.98, tomato 0.29 and
-    # strawberry 0.08; the tomato's grip window is narrow and the strawberry barely held.
+    # Measured over 100 episodes (seeds 500-599) on the arm within the Panda's limits: firm
+    # 0.86, peach 0.93, tomato 0.79, strawberry 0.82 (on the earlier, unlimited arm: 0.94, 0.98,
+    # 0.29, 0.08). What the firm control misses, it misses for time: held, short of the goal.
     rate = success_rate(
         "soft_pick_and_place",
         range(FIRST_SEED, FIRST_SEED + 20),
@@ -99,13 +102,13 @@ def test_actions_depend_on_the_observation_alone_and_batch_row_by_row() -> None:
     expert = ScriptedExpert(spec, layout)
     observations = []
     obs, _ = env.reset(seed=FIRST_SEED)
-    for _ in range(12):
+    for _ in range(20):  # long enough to reach the cube on the speed-limited arm
         observations.append(obs)
         obs, *_ = env.step(expert.act(obs))
     env.close()
     batch = {key: np.stack([o[key] for o in observations]) for key in observations[0]}
     actions = expert.act(batch)
-    assert actions.shape == (12, 4) and np.all(np.abs(actions) <= 1.0)
+    assert actions.shape == (20, 4) and np.all(np.abs(actions) <= 1.0)
     # A second expert, asked in reverse order, answers the same: nothing is carried over.
     again = ScriptedExpert(spec, layout)
     reversed_actions = [again.act(o) for o in reversed(observations)]

@@ -50,8 +50,9 @@ def assert_held(backend: PyBulletBackend, obs: dict[str, np.ndarray]) -> None:
     """The cube sits at the grasp point, squeezed by both finger pads, and nothing moves."""
     ee, cube, width = obs["observation"][EE], obs["achieved_goal"], obs["observation"][WIDTH]
     assert np.linalg.norm(cube - ee) < HOLD_TOLERANCE, (cube, ee)
-    # The pads are soft: squeezed, they stand up to ~1 cm inside the cube's faces.
-    assert CUBE - 0.012 < width < CUBE, width
+    # The pads are soft: squeezed, they stand up to ~1 cm inside the cube's faces; at the hand's
+    # 70 N they stop near its faces, up to the contact margin (about 1 mm a side) outside.
+    assert CUBE - 0.012 < width < CUBE + 0.003, width
     pads = backend.tactile()
     assert [pad.contact_count > 0 for pad in pads] == [True, True], pads
     assert all(pad.normal_force > 20.0 for pad in pads), pads  # the cube weighs 9.8 N
@@ -83,13 +84,13 @@ def test_grasp_start_holds_the_cube_between_the_fingers(
 def test_a_held_cube_is_carried_and_released(backend: PyBulletBackend) -> None:
     obs = backend.reset(seed=6, grasp_start=True)
     start = obs["achieved_goal"].copy()
-    for _ in range(5):  # sideways and up, squeezing
+    for _ in range(8):  # sideways and up, squeezing (the arm takes a few steps to speed up)
         obs, *_ = backend.step(np.array([0.0, 0.6, 0.4, -1.0]))
     # Moving along the fingers' axis, the cube lags by what the soft pads give.
     assert np.linalg.norm(obs["achieved_goal"] - obs["observation"][EE]) < 0.015
     assert all(pad.contact_count > 0 for pad in backend.tactile())
     assert obs["achieved_goal"][1] - start[1] > 0.08 and obs["achieved_goal"][2] > start[2]
-    for _ in range(10):  # open
+    for _ in range(15):  # open, at the hand's 0.1 m/s
         obs, *_ = backend.step(np.array([0.0, 0.0, 0.0, 1.0]))
     assert obs["achieved_goal"][2] < start[2] - 0.01  # it falls
 

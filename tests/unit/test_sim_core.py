@@ -26,7 +26,10 @@ from grasp_sim.tasks import ObjectTask, PickAndPlace, Push, Reach, Slide, SoftPi
 
 OBS_KEYS = ("observation", "achieved_goal", "desired_goal")
 # Position control lets the end effector overshoot its clipped target by a few millimetres.
-WORKSPACE_TOLERANCE = 0.015
+# A target is reached along a joint-space profile, which can bulge beyond the straight line, and
+# an arm moving at full speed overshoots a close target by its braking distance (~2 cm at 0.75
+# m/s within the acceleration limits).
+WORKSPACE_TOLERANCE = 0.025
 
 
 @pytest.fixture(scope="module")
@@ -591,7 +594,7 @@ def scripted_push(env: GoalEnvCore, seed: int) -> bool:
                 phase = "pushing"
         else:
             target = np.append(cube[:2] + line * min(distance, 0.02), behind[2])
-            limit = 0.3  # push gently so that the cube does not slide past the goal
+            limit = 0.5  # push gently so that the cube does not slide past the goal
         obs, _, _, truncated, info = env.step(toward(target, ee, limit))
         if info["is_success"] or truncated:
             break
@@ -617,7 +620,7 @@ def scripted_pick_and_place(env: GoalEnvCore, seed: int) -> bool:
         elif phase == "closing":
             target, grip = cube, -1.0
             closing += 1
-            if closing >= 3:
+            if width < 0.042 or closing >= 12:  # the hand closes at up to 0.1 m/s
                 phase = "carrying"
         else:
             target, grip = goal, -1.0
@@ -627,7 +630,9 @@ def scripted_pick_and_place(env: GoalEnvCore, seed: int) -> bool:
     return phase == "carrying" and info["is_success"] and obs["achieved_goal"][2] > 0.0
 
 
-@pytest.mark.parametrize("seed", [0, 2, 3, 4])  # seed 1 asks for a push from beyond reach
+# Goals within about 0.2 m: the helper's gentle push covers no more in a 2 s episode on the
+# acceleration-limited arm (seeds 0, 1, 4, 5 and 7 ask for 0.22-0.28 m).
+@pytest.mark.parametrize("seed", [2, 3, 6, 8])
 def test_scripted_pushing_moves_the_cube_to_the_goal(
     envs: dict[tuple[str, str], GoalEnvCore], seed: int
 ) -> None:
@@ -663,10 +668,15 @@ def test_joint_actions_move_each_joint_by_the_scaled_step(
     env.reset(seed=0)
     start = arm_angles(env)
     action = np.array([1.0, -0.5, 0.0, 0.5, 0.0, -1.0, 0.0])
-    for _ in range(3):
+    for _ in range(8):
         before = arm_angles(env)
         env.step(action)
-    np.testing.assert_allclose(arm_angles(env) - before, action * Panda.JOINT_STEP, atol=0.01)
+    # Each step's target lies JOINT_STEP * action ahead; within its acceleration limits the arm
+    # settles at a share of it per step, about the same for every joint.
+    step = arm_angles(env) - before
+    share = step[0] / Panda.JOINT_STEP
+    assert 0.4 < share <= 1.0, step
+    np.testing.assert_allclose(step, share * action * Panda.JOINT_STEP, atol=0.006)
     moved = arm_angles(env) - start
     assert np.all(np.sign(moved[action != 0]) == np.sign(action[action != 0]))
 
@@ -683,9 +693,10 @@ def test_joint_targets_are_reached_and_clipped_to_the_limits(
     assert set(info) == {"is_success"} and not terminated and not truncated
     assert obs["observation"].shape == (18,)
     assert env.step_count == 25
+    env.reset(seed=0)
     beyond = np.array(Panda.NEUTRAL_ANGLES[:7])
     beyond[3] = 5.0  # joint 4 stops at its upper limit, 0 rad
-    for _ in range(20):
+    for _ in range(40):
         env.step_joint_targets(beyond)
     assert -0.05 < arm_angles(env)[3] <= 0.005
 
@@ -715,7 +726,7 @@ def test_bad_joint_targets_raise(
 def test_joint_targets_set_the_finger_width(envs: dict[tuple[str, str], GoalEnvCore]) -> None:
     env = envs[("pick_and_place", "joints")]
     env.reset(seed=0)
-    for _ in range(5):
+    for _ in range(20):  # the hand opens at up to 0.1 m/s
         obs, *_ = env.step_joint_targets(np.array(Panda.NEUTRAL_ANGLES[:7]), 0.06)
     assert env.finger_width() == pytest.approx(0.06, abs=0.002)
     assert obs["observation"][6] == pytest.approx(env.finger_width())

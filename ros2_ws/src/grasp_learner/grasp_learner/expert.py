@@ -200,11 +200,11 @@ class ScriptedExpert:
     # - Close when the grasp point is this close (m) to the fruit's centre height: at its
     #   equator, where the fingers' squeeze does not press it into the table.
     SOFT_GRASP_HEIGHT = 0.006
-    # - Approach this high (m) above its centre (a fruit is up to 6 cm tall) at no more than
-    #   SOFT_APPROACH_SPEED: after fast moves the arm overshoots its targets downward and the
-    #   hand strikes the fruit. Descend onto it at SOFT_DESCEND_SPEED: faster knocks it rolling.
+    # - Approach this high (m) above its centre (a fruit is up to 6 cm tall), at up to
+    #   SOFT_APPROACH_SPEED. Descend onto it at SOFT_DESCEND_SPEED: faster knocks it rolling,
+    #   or strikes it hard enough to bruise it (0.6 damaged half the tomatoes, measured).
     SOFT_APPROACH_HEIGHT = 0.08
-    SOFT_APPROACH_SPEED = 0.6
+    SOFT_APPROACH_SPEED = 1.0
     SOFT_DESCEND_SPEED = 0.3
     # - A held fruit goes straight up at SOFT_LIFT_SPEED until SOFT_LIFT_HEIGHT (m) above where
     #   it lay, then every axis speeds up with its height, SOFT_SPEED_GAIN of full speed per
@@ -214,7 +214,7 @@ class ScriptedExpert:
     SOFT_LIFT_SPEED = 0.2
     SOFT_LIFT_HEIGHT = 0.01
     SOFT_SPEED_GAIN = 25.0
-    SOFT_CARRY_SPEED = 0.4
+    SOFT_CARRY_SPEED = 1.0
     SOFT_CARRY_HEIGHT = 0.04
     SOFT_GOAL_REACH = 0.02
 
@@ -349,10 +349,11 @@ class ScriptedExpert:
     CORNER_MIN_SINE = 0.05
     # The end effector's approach step (m) until it touches the puck; the share of the missing
     # speed it gains each step after that; what share of a commanded step the arm makes in one
-    # control period at steady speed (measured).
+    # control period at steady speed (measured at small steps: the arm comes to rest at each
+    # target within its acceleration limits, so the share falls as the step grows).
     SLIDE_TOUCH_STEP = 0.006
     SLIDE_SPEED_GAIN = 0.6
-    ARM_TRACKING = 0.85
+    ARM_TRACKING = 0.45
     SLIDE_TIME = 1.4
 
     def _slide(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:

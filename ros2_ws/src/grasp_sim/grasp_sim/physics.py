@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import contextlib
 import tempfile
-from collections.abc import Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from pathlib import Path
 from xml.etree import ElementTree
 
@@ -49,6 +49,20 @@ def _urdf_with_fixed_joints(path: Path, joints: Sequence[str]) -> Iterator[Path]
         yield copy
 
 
+TRACKING_POSITION_GAIN = 0.01
+"""The share of a joint's position error its motor removes per physics step while it follows a
+trajectory's velocity (PyBullet's default, 0.1, makes the measured accelerations jump)."""
+NON_CONTACT_ITERATIONS = 2
+"""Inner solver iterations of the non-contact constraints (joint motors, limits, the finger
+coupling) per solver iteration; PyBullet's default is 1. With 1, the arm's joint motors, solved
+together, leave a joint's velocity off its trajectory by up to a few hundredths of a rad/s:
+measured at the substeps, the arm then shows accelerations up to 1.2 times the joint limits that
+its commanded trajectory keeps (1.7 times with the default tracking gain). With 2 the measured
+peaks stay within 0.92 times them, the trajectory's own 0.9 (random actions in free space and
+full-speed reversals, ``benchmarks/bench_motion.py``). Raising the solver's iterations overall
+(150 instead of 50) did the same at a higher cost, contacts included."""
+
+
 class PyBullet:
     """A PyBullet server in DIRECT mode (no GUI, no rendering) that steps at a fixed rate.
 
@@ -86,10 +100,14 @@ class PyBullet:
         self._soft_bodies: set[str] = set()
         self._contact_index: dict[tuple[str, tuple[tuple[str, int], ...]], dict] = {}
         self.deformable = deformable
+        self._before_substep: list[Callable[[], None]] = []
         if deformable:
             pybullet.resetSimulation(pybullet.RESET_USE_DEFORMABLE_WORLD, physicsClientId=self._id)
         pybullet.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=self._id)
         pybullet.setTimeStep(timestep, physicsClientId=self._id)
+        pybullet.setPhysicsEngineParameter(
+            numNonContactInnerIterations=NON_CONTACT_ITERATIONS, physicsClientId=self._id
+        )
         pybullet.setGravity(0.0, 0.0, gravity, physicsClientId=self._id)
 
     @property
@@ -398,6 +416,26 @@ class PyBullet:
         states = pybullet.getJointStates(self._body(name), joints, physicsClientId=self._id)
         return np.array([state[0] for state in states])
 
+    def linear_jacobian(self, name: str, link: int, joints: Sequence[int]) -> np.ndarray:
+        """The linear velocity Jacobian of a link frame's origin at the current joint positions.
+
+        Args:
+            name: Body name (with a fixed base).
+            link: Link index.
+            joints: The movable joints' indices, in the body's joint order.
+
+        Returns:
+            (3, len(joints)): metres per radian (or per metre) of each joint.
+        """
+        body = self._body(name)
+        client = self._id
+        positions = [s[0] for s in pybullet.getJointStates(body, joints, physicsClientId=client)]
+        zeros = [0.0] * len(joints)
+        linear, _ = pybullet.calculateJacobian(
+            body, link, (0.0, 0.0, 0.0), positions, zeros, zeros, physicsClientId=client
+        )
+        return np.array(linear)
+
     def get_joint_names(self, name: str, joints: Sequence[int]) -> tuple[str, ...]:
         """Returns the URDF names of the given joints."""
         body = self._body(name)
@@ -452,6 +490,35 @@ class PyBullet:
             physicsClientId=self._id,
         )
 
+    def joint_follower(
+        self, name: str, joints: Sequence[int], forces: Sequence[float]
+    ) -> Callable[[Vector, Vector], None]:
+        """A function that sets position-control targets with their velocities (a trajectory's
+        sample) for ``joints`` of body ``name``, each motor exerting at most ``forces`` (N m or
+        N). It runs before every substep, so it binds everything it can once.
+        """
+        body, client, joints, forces = self._body(name), self._id, list(joints), list(forces)
+        # The velocity carries the motion; a weak position term only removes drift. The default
+        # (0.1 of the error per step) turns millimetres of error into jumps of velocity that the
+        # trajectory never had.
+        gains = [TRACKING_POSITION_GAIN] * len(joints)
+        control = pybullet.setJointMotorControlArray
+        mode = pybullet.POSITION_CONTROL
+
+        def follow(positions: Vector, velocities: Vector) -> None:
+            control(
+                body,
+                joints,
+                mode,
+                targetPositions=positions,
+                targetVelocities=velocities,
+                forces=forces,
+                positionGains=gains,
+                physicsClientId=client,
+            )
+
+        return follow
+
     def control_joints_at_speed(
         self,
         name: str,
@@ -505,15 +572,53 @@ class PyBullet:
             )
         )
 
+    def add_substep_hook(self, hook: Callable[[], None]) -> None:
+        """Calls ``hook`` before every physics step, however the simulation is stepped: a
+        motion generator sets its next sample there, as a robot's control loop does.
+        """
+        self._before_substep.append(hook)
+
     def step(self) -> None:
         """Advances the simulation by one control step (``n_substeps`` physics steps)."""
         client = self._id
+        hooks = self._before_substep
         for _ in range(self.n_substeps):
+            for hook in hooks:
+                hook()
             pybullet.stepSimulation(physicsClientId=client)
 
     def substep(self) -> None:
         """Advances the simulation by one physics step of :attr:`timestep` seconds."""
+        for hook in self._before_substep:
+            hook()
         pybullet.stepSimulation(physicsClientId=self._id)
+
+    def couple_joints(self, name: str, joint_a: int, joint_b: int, max_force: float) -> None:
+        """Makes two prismatic joints of a body move together, as a gear with ratio 1 (the
+        Franka Hand's fingers, which one mechanism drives).
+
+        Args:
+            name: Body name.
+            joint_a: One joint index.
+            joint_b: The other joint index.
+            max_force: Largest force in N the coupling exerts to keep them together.
+        """
+        body = self._body(name)
+        constraint = pybullet.createConstraint(
+            body,
+            joint_a,
+            body,
+            joint_b,
+            jointType=pybullet.JOINT_GEAR,
+            jointAxis=(1.0, 0.0, 0.0),
+            parentFramePosition=(0.0, 0.0, 0.0),
+            childFramePosition=(0.0, 0.0, 0.0),
+            physicsClientId=self._id,
+        )
+        # Gear ratio -1 in PyBullet's convention: the two joints' positions stay equal.
+        pybullet.changeConstraint(
+            constraint, gearRatio=-1.0, erp=0.1, maxForce=max_force, physicsClientId=self._id
+        )
 
     def save_state(self) -> int:
         """Snapshots the whole simulation in memory and returns the snapshot id."""

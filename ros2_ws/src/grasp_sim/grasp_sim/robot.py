@@ -7,10 +7,12 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from grasp_interface import robot_limits
 from grasp_interface.backend import JointState
 from grasp_interface.frames import NO_FRAME
 from grasp_interface.spec import ObservationField, build_layout, validate_control_mode
 from grasp_sim.frames import WORLD_FRAME
+from grasp_sim.motion import JointMotion
 from grasp_sim.physics import PyBullet
 
 
@@ -34,6 +36,12 @@ class Panda:
     :meth:`set_finger_target` a finger width with a force limit, for drivers that command the
     robot like the real one. Motor targets persist until they are replaced, so the arm holds its
     last target while only the fingers move.
+
+    The arm moves as a real Panda can (:mod:`grasp_interface.robot_limits`): each arm target
+    is reached along a jerk-limited trajectory (:class:`~grasp_sim.motion.JointMotion`) whose
+    samples every physics substep tracks, with the real joint torques. The fingers are coupled,
+    press with at most the Franka Hand's continuous force and change their width no faster
+    than its largest speed.
 
     The robot state is read once per control step by :meth:`update_state` and cached, so the
     observation, the achieved goal and the next action all share one physics query.
@@ -64,19 +72,20 @@ class Panda:
     JOINTS = ARM_JOINTS + FINGER_JOINTS
     EE_LINK = 11
     NEUTRAL_ANGLES = (0.00, 0.41, 0.00, -1.85, 0.00, 2.26, 0.79, 0.0, 0.0)
-    JOINT_FORCES = (87.0, 87.0, 87.0, 87.0, 12.0, 120.0, 120.0, 170.0, 170.0)
-    FINGER_FORCE = JOINT_FORCES[-1]
+    FINGER_FORCE = robot_limits.HAND_CONTINUOUS_FORCE
+    """Largest force in N of each finger: the grasping force on an object between them."""
+    JOINT_FORCES = (*robot_limits.JOINT_TORQUE, FINGER_FORCE, FINGER_FORCE)
     EE_ORIENTATION = (1.0, 0.0, 0.0, 0.0)
     EE_STEP = 0.05
     JOINT_STEP = 0.05
     FINGER_STEP = 0.2
-    MAX_FINGER_WIDTH = 0.08
-    GRIP_SPEED = 0.05
-    """Largest speed in m/s of each finger under a force-limited gripper action (a design value,
-    as franka_gripper's grasp takes its speed as a parameter): a grasp that closes faster strikes
-    a soft object with the fingers' momentum, a slower one takes most of an episode to close."""
-    FREE_FINGER_SPEED = 10.0
-    """The fingers' speed limit in m/s otherwise: none that a control step could reach."""
+    MAX_FINGER_WIDTH = robot_limits.HAND_MAX_WIDTH
+    FINGER_SPEED = robot_limits.HAND_MAX_SPEED / 2.0
+    """Largest speed in m/s of each finger: the width changes at up to the hand's speed."""
+    GRIP_SPEED = FINGER_SPEED
+    """Speed in m/s of each finger under a force-limited gripper action: the hand's largest."""
+    COUPLING_FORCE = robot_limits.HAND_PEAK_FORCE
+    """Largest force in N that keeps the two fingers together: the hand's peak force."""
     WORKSPACE_LOW = (-0.3, -0.3, 0.0)
     WORKSPACE_HIGH = (0.3, 0.3, 0.4)
     BASE_POSITION = (-0.6, 0.0, 0.0)
@@ -119,6 +128,8 @@ class Panda:
         sim.set_joint_angles(
             self.BODY_NAME, self._controlled, self.NEUTRAL_ANGLES[: len(self._controlled)]
         )
+        if not block_gripper:
+            sim.couple_joints(self.BODY_NAME, *self.FINGER_JOINTS, self.COUPLING_FORCE)
         self.joint_names = sim.get_joint_names(self.BODY_NAME, self.JOINTS)
         self.arm_joint_low, self.arm_joint_high = sim.get_joint_limits(
             self.BODY_NAME, self.ARM_JOINTS
@@ -131,6 +142,14 @@ class Panda:
         self._ee_velocity = np.zeros(3)
         self._arm_angles = np.array(self.NEUTRAL_ANGLES[: len(self.ARM_JOINTS)])
         self._finger_width = 0.0
+        self._motion = JointMotion(self.NEUTRAL_ANGLES[: len(self.ARM_JOINTS)])
+        self._substep_dt = sim.timestep
+        # Every second substep of one control step: where the hand's acceleration is checked.
+        self._horizon = [sim.timestep * (k + 1) for k in range(1, sim.n_substeps, 2)]
+        self._drive_arm = sim.joint_follower(
+            self.BODY_NAME, self.ARM_JOINTS, self.JOINT_FORCES[: len(self.ARM_JOINTS)]
+        )
+        sim.add_substep_hook(self._follow_motion)
         self.reset()
 
     @property
@@ -194,6 +213,9 @@ class Panda:
         """
         self._targets[:] = self.NEUTRAL_ANGLES
         self._forces[:] = self.JOINT_FORCES
+        self._motion.reset(self.NEUTRAL_ANGLES[: len(self.ARM_JOINTS)])
+        self._drive_arm(self._motion.position, self._motion.velocity)
+        self._apply()
         self.update_state()
 
     def place(self, ee_position: np.ndarray, finger_width: float) -> None:
@@ -233,6 +255,8 @@ class Panda:
                 "of the requested position with the gripper pointing down"
             )
         self._targets[: len(self.ARM_JOINTS)] = arm
+        self._motion.reset(arm)
+        self._drive_arm(self._motion.position, self._motion.velocity)
         if not self.block_gripper:
             half = min(max(finger_width, 0.0), self.MAX_FINGER_WIDTH) / 2.0
             self._sim.set_joint_angles(self.BODY_NAME, self.FINGER_JOINTS, (half, half))
@@ -301,7 +325,7 @@ class Panda:
             if not self.block_gripper:
                 self._set_finger(self._finger_width + gripper * self.FINGER_STEP)
             self._forces[-2:] = self.FINGER_FORCE
-        self._apply(limit_finger_speed=squeeze)
+        self._apply()
 
     def set_joint_targets(self, positions: np.ndarray, finger_width: float | None) -> None:
         """Sets absolute arm joint targets, clipped to the joint limits.
@@ -332,31 +356,36 @@ class Panda:
         """
         self._set_finger(width)
         self._forces[-2:] = force
-        # A force-limited gripper closes gently here too (grasp starts, gripper requests).
-        self._apply(limit_finger_speed=self._grip_force is not None)
+        self._apply()
 
     def _set_finger(self, width: float) -> None:
         self._targets[-2:] = min(max(width, 0.0), self.MAX_FINGER_WIDTH) / 2.0
 
-    def _apply(self, limit_finger_speed: bool = False) -> None:
-        n = len(self._controlled)
-        if self._grip_force is None:
-            self._sim.control_joints(
-                self.BODY_NAME, self._controlled, self._targets[:n], self._forces[:n]
-            )
+    def _apply(self) -> None:
+        """Plans the arm's motion to its target and sets the finger motors (every finger
+        motion, a squeeze's too, at up to :attr:`FINGER_SPEED`).
+        """
+        arm = len(self.ARM_JOINTS)
+        jacobian = self._sim.linear_jacobian(self.BODY_NAME, self.EE_LINK, self._controlled)
+        self._motion.plan(self._targets[:arm], jacobian[:, :arm], self._horizon)
+        if self.block_gripper:
             return
         # A motor keeps the speed limit it was last given: set it on every command.
-        arm = len(self.ARM_JOINTS)
-        self._sim.control_joints(
-            self.BODY_NAME, self.ARM_JOINTS, self._targets[:arm], self._forces[:arm]
-        )
         self._sim.control_joints_at_speed(
             self.BODY_NAME,
             self.FINGER_JOINTS,
             self._targets[arm:],
             self._forces[arm:],
-            self.GRIP_SPEED if limit_finger_speed else self.FREE_FINGER_SPEED,
+            self.FINGER_SPEED,
         )
+
+    def _follow_motion(self) -> None:
+        """Before each physics substep: the arm motors take the trajectory's next sample (at
+        rest, they keep the last).
+        """
+        motion = self._motion
+        if motion.advance(self._substep_dt):
+            self._drive_arm(motion.position, motion.velocity)
 
     def get_obs(self) -> np.ndarray:
         """Returns the proprioceptive observation from the cached state.
