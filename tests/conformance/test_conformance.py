@@ -31,7 +31,7 @@ from rclpy.action import ActionClient
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
 
-from grasp_interface import contract
+from grasp_interface import contract, robot_limits
 from grasp_interface.messages import layout_from_msg
 from grasp_msgs.action import Grasp, Move
 from grasp_msgs.msg import ArmCommand, Damage, GoalObservation, TactileState
@@ -65,6 +65,9 @@ FLANGE_D = 0.107
 # default TCP lies 0.1034 m beyond the flange.)
 TCP_OFFSET = 0.105
 FK_TOLERANCE = 0.002  # metres
+# The longest gap (s) between joint states from which accelerations at the physics or control-loop
+# rate can be told: the 25 Hz observations hide a jerk that lasts a few milliseconds.
+MOTION_SAMPLE_PERIOD = 0.004
 
 
 def _node_command() -> list[str]:
@@ -407,6 +410,70 @@ def test_gripper_move_and_grasp(robot):
     assert not robot.gripper(robot.grasp, goal).success
     goal.width = 0.0
     goal.epsilon.inner, goal.epsilon.outer = 0.0, 0.01
+    assert robot.gripper(robot.grasp, goal).success
+
+
+@pytest.fixture
+def fast_robot(ros_domain, rclpy_node, tmp_path):
+    """The backend publishing joint states at its physics (or control-loop) rate: the sim node
+    is asked to; a real driver's must already come so (franka_ros2 gives 1 kHz)."""
+    command = _node_command()
+    if not os.environ.get("GRASP_CONFORMANCE_NODE"):
+        command += ["-p", "joint_states_every_substep:=true"]
+    with _serving(command, rclpy_node, tmp_path / "backend.log") as robot:
+        yield robot
+
+
+def _fast_joint_states(robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stamps (s), arm velocities (rad/s) and finger positions (m) of the joint states since
+    the last reset, in time order; they must come every few milliseconds."""
+    states = sorted(robot.joint_states, key=lambda m: _stamp(m))
+    times = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in states])
+    assert len(times) > 100, "too few joint states"
+    period = float(np.median(np.diff(times)))
+    assert 0.0 < period <= MOTION_SAMPLE_PERIOD, (
+        f"joint_states come every {period * 1000:.1f} ms: the motion at the physics or "
+        "control-loop rate needs them at least every 4 ms"
+    )
+    velocities = np.array([m.velocity[:7] for m in states])
+    fingers = np.array([m.position[7:9] for m in states])
+    return times, velocities, fingers
+
+
+def test_motion_stays_within_the_panda_limits_at_the_physics_rate(fast_robot):
+    robot = fast_robot
+    robot.reset(seed=8)
+    robot.stream([0.0, 0.0, 1.0, 1.0], seconds=0.4)  # up, clear of the table, opening
+    robot.spin_for(0.2)
+    robot.joint_states.clear()
+    for _ in range(2):  # full-speed reversals, as a policy's noise gives them, and the gripper
+        robot.stream([1.0, 1.0, -0.2, -1.0], seconds=0.2)
+        robot.stream([-1.0, -1.0, 0.2, 1.0], seconds=0.2)
+    robot.stream([0.0, 0.0, 0.0, 0.0], seconds=0.3)
+    robot.spin_for(0.3)
+    times, velocities, fingers = _fast_joint_states(robot)
+    report = robot_limits.motion_report(velocities, times)
+    assert report.violations() == []
+    assert report.velocity_max.max() > 0.2  # it moved
+    # The fingers move together: one mechanism drives both.
+    assert np.abs(fingers[:, 0] - fingers[:, 1]).max() < 0.001
+    width = fingers.sum(axis=1)
+    assert width.max() <= robot_limits.HAND_MAX_WIDTH + 0.001
+    speed = np.abs(np.diff(width)) / np.diff(times)
+    # At the hand's speed when it moves; read back from the joints to a few parts in 10^4.
+    assert np.percentile(speed, 99) <= 1.01 * robot_limits.HAND_MAX_SPEED
+    assert speed.max() <= robot_limits.LIMIT_TOLERANCE * robot_limits.HAND_MAX_SPEED
+
+
+def test_gripper_requests_beyond_the_hand_are_refused(robot):
+    robot.reset(seed=9)
+    too_fast = robot.gripper(robot.move, Move.Goal(width=0.04, speed=0.5))
+    assert too_fast is None or (not too_fast.success and "speed" in too_fast.error)
+    goal = Grasp.Goal(width=0.0, speed=0.05, force=2 * robot_limits.HAND_CONTINUOUS_FORCE)
+    goal.epsilon.inner, goal.epsilon.outer = 0.0, 0.01
+    too_strong = robot.gripper(robot.grasp, goal)
+    assert too_strong is None or (not too_strong.success and "force" in too_strong.error)
+    goal.force = 20.0
     assert robot.gripper(robot.grasp, goal).success
 
 

@@ -779,12 +779,12 @@ def test_gripper_speed_sets_the_motion_time(
     steps = []
     step = env.sim.step
     monkeypatch.setattr(env.sim, "step", lambda: (steps.append(None), step())[1])
-    assert env.gripper_move(0.08, 0.2)
+    assert env.gripper_move(0.08, 0.1)  # the hand's largest speed
     fast = len(steps)
     steps.clear()
     assert env.gripper_move(0.0, 0.02)
     slow = len(steps)
-    assert fast < 30  # 0.4 s of motion at 25 Hz, then settling
+    assert fast < 45  # 0.8 s of motion at 25 Hz, then settling
     assert slow >= 0.08 / 0.02 / env.spec.control_dt  # 4 s of motion
 
 
@@ -819,7 +819,9 @@ def test_grasp_on_nothing_fails(envs: dict[tuple[str, str], GoalEnvCore]) -> Non
         ({"width": float("nan")}, "width must be finite"),
         ({"speed": 0.0}, "speed"),
         ({"speed": -0.1}, "speed"),
+        ({"speed": 0.15}, r"speed must be in \(0, 0.1\] m/s"),  # faster than the hand
         ({"force": -1.0}, "force"),
+        ({"force": 100.0}, r"force must be in \[0, 70\] N"),  # more than the hand holds
         ({"epsilon_inner": -0.001}, "epsilon_inner"),
         ({"epsilon_outer": float("inf")}, "epsilon_outer"),
         ({"width": "wide"}, "real number"),

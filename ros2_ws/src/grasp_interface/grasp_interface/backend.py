@@ -212,6 +212,20 @@ class RobotBackend(abc.ABC):
     def joint_state(self) -> JointState:
         """All joints' names, positions, velocities and efforts."""
 
+    def record_substeps(self) -> bool:
+        """Keep the joint states of every physics substep (or control-loop tick) from now on,
+        for checks of the motion at that rate (the conformance suite's); says whether this
+        backend can. The default cannot: a driver whose joint states already come at its
+        control-loop rate publishes them as they come.
+        """
+        return False
+
+    def substep_joint_states(self) -> tuple[float, list[JointState]]:
+        """The period in seconds and the joint states kept since the last call, oldest first
+        (see :meth:`record_substeps`); ``(0.0, [])`` when nothing is kept.
+        """
+        return 0.0, []
+
     @abc.abstractmethod
     def poses(self) -> dict[str, Pose]:
         """Poses of named things in the base frame: ``"goal"``, and ``"object"`` for tasks with

@@ -92,26 +92,34 @@ class MotionReport:
         return found
 
 
-def motion_report(velocities: np.ndarray, dt: float) -> MotionReport:
-    """Compare arm joint velocities sampled every ``dt`` seconds with the limits.
+def motion_report(velocities: np.ndarray, times: float | np.ndarray) -> MotionReport:
+    """Compare sampled arm joint velocities with the limits.
 
     The accelerations are the velocities' differences: sample at the physics or control-loop
     rate (a 25 Hz observation hides a jerk that lasts a few milliseconds).
 
     Args:
         velocities: (samples, 7) joint velocities in rad/s, in time order.
-        dt: Seconds between two samples.
+        times: The seconds between two samples, or each sample's time (samples,).
 
     Raises:
-        ValueError: If the shape is not (samples >= 2, 7), or ``dt`` is not positive.
+        ValueError: If the shape is not (samples >= 2, 7), or the times do not increase.
     """
     velocities = np.asarray(velocities, dtype=np.float64)
     if velocities.ndim != 2 or velocities.shape[1] != ARM_DOF or len(velocities) < 2:
         raise ValueError(f"need (samples >= 2, {ARM_DOF}) velocities, got {velocities.shape}")
-    if not dt > 0.0:
-        raise ValueError(f"dt must be > 0, got {dt}")
+    if np.ndim(times) == 0:
+        dt = np.full(len(velocities) - 1, float(times))
+    else:
+        dt = np.diff(np.asarray(times, dtype=np.float64))
+        if dt.shape != (len(velocities) - 1,):
+            raise ValueError(f"need {len(velocities)} sample times, got {np.shape(times)}")
+    if not np.all(dt > 0.0):
+        raise ValueError("the sample times must increase")
     speed = np.abs(velocities) / np.asarray(JOINT_VELOCITY)
-    acceleration = np.abs(np.diff(velocities, axis=0)) / dt / np.asarray(JOINT_ACCELERATION)
+    acceleration = (
+        np.abs(np.diff(velocities, axis=0)) / dt[:, None] / np.asarray(JOINT_ACCELERATION)
+    )
     return MotionReport(
         velocity_p99=np.percentile(speed, 99, axis=0),
         velocity_max=speed.max(axis=0),

@@ -39,6 +39,10 @@
     # Publication rates in Hz of simulated time (at most the 25 Hz control rate; 0 = off).
     # range: 0.0..25.0
     joint_state_rate: 25.0
+    # Publish joint_states after every 2 ms physics substep (500 Hz of simulated time, as a real
+    # Panda's control loop gives them), stamped on the simulated clock from the node's start,
+    # instead of once per control step: for checks of the motion at the physics rate.
+    joint_states_every_substep: false
     # range: 0.0..25.0
     pose_rate: 25.0
     # range: 0.0..25.0

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from grasp_interface import rewards
+from grasp_interface import rewards, robot_limits
 from grasp_interface.backend import (
     DamageState,
     InvalidActionError,
@@ -531,9 +531,17 @@ class GoalEnvCore:
                 raise InvalidActionError(
                     f"width must be in [0, {Panda.MAX_FINGER_WIDTH}] m, got {value}"
                 )
-            if name == "speed" and not value > 0.0:
-                raise InvalidActionError(f"speed must be > 0 m/s, got {value}")
-            if name in ("force", "epsilon_inner", "epsilon_outer") and not value >= 0.0:
+            # The Franka Hand's: libfranka refuses what it cannot do rather than do less.
+            if name == "speed" and not 0.0 < value <= robot_limits.HAND_MAX_SPEED:
+                raise InvalidActionError(
+                    f"speed must be in (0, {robot_limits.HAND_MAX_SPEED}] m/s, got {value}"
+                )
+            if name == "force" and not 0.0 <= value <= Panda.FINGER_FORCE:
+                raise InvalidActionError(
+                    f"force must be in [0, {Panda.FINGER_FORCE:g}] N (the hand's continuous "
+                    f"grasping force), got {value}"
+                )
+            if name in ("epsilon_inner", "epsilon_outer") and not value >= 0.0:
                 raise InvalidActionError(f"{name} must be >= 0, got {value}")
         return checked
 

@@ -101,6 +101,7 @@ class PyBullet:
         self._contact_index: dict[tuple[str, tuple[tuple[str, int], ...]], dict] = {}
         self.deformable = deformable
         self._before_substep: list[Callable[[], None]] = []
+        self._after_substep: list[Callable[[], None]] = []
         if deformable:
             pybullet.resetSimulation(pybullet.RESET_USE_DEFORMABLE_WORLD, physicsClientId=self._id)
         pybullet.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=self._id)
@@ -572,26 +573,25 @@ class PyBullet:
             )
         )
 
-    def add_substep_hook(self, hook: Callable[[], None]) -> None:
-        """Calls ``hook`` before every physics step, however the simulation is stepped: a
-        motion generator sets its next sample there, as a robot's control loop does.
+    def add_substep_hook(self, hook: Callable[[], None], after: bool = False) -> None:
+        """Calls ``hook`` before (or ``after``) every physics step, however the simulation is
+        stepped: a motion generator sets its next sample before, as a robot's control loop
+        does; a recorder of the motion at the physics rate reads it after.
         """
-        self._before_substep.append(hook)
+        (self._after_substep if after else self._before_substep).append(hook)
 
     def step(self) -> None:
         """Advances the simulation by one control step (``n_substeps`` physics steps)."""
-        client = self._id
-        hooks = self._before_substep
         for _ in range(self.n_substeps):
-            for hook in hooks:
-                hook()
-            pybullet.stepSimulation(physicsClientId=client)
+            self.substep()
 
     def substep(self) -> None:
         """Advances the simulation by one physics step of :attr:`timestep` seconds."""
         for hook in self._before_substep:
             hook()
         pybullet.stepSimulation(physicsClientId=self._id)
+        for hook in self._after_substep:
+            hook()
 
     def couple_joints(self, name: str, joint_a: int, joint_b: int, max_force: float) -> None:
         """Makes two prismatic joints of a body move together, as a gear with ratio 1 (the

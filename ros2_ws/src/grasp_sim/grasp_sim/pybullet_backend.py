@@ -59,6 +59,7 @@ class PyBulletBackend(RobotBackend):
         self._spec = dataclasses.replace(core_spec, goal_frame_id=BASE_FRAME)
         self._tactile = TactileSensor(self._env.sim)
         self._camera: Camera | None = None
+        self._substeps: list[JointState] | None = None
 
     @property
     def spec(self) -> TaskSpec:
@@ -116,6 +117,20 @@ class PyBulletBackend(RobotBackend):
 
     def finger_width(self) -> float:
         return self._env.finger_width()
+
+    def record_substeps(self) -> bool:
+        if self._substeps is None:
+            kept: list[JointState] = []
+            self._substeps = kept
+            self._env.sim.add_substep_hook(lambda: kept.append(self._env.joint_state()), after=True)
+        return True
+
+    def substep_joint_states(self) -> tuple[float, list[JointState]]:
+        if self._substeps is None:
+            return 0.0, []
+        taken = list(self._substeps)
+        self._substeps.clear()
+        return self._env.sim.timestep, taken
 
     def joint_state(self) -> JointState:
         return self._env.joint_state()

@@ -35,6 +35,7 @@ from rclpy.action import ActionServer, GoalResponse
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.time import Time
 from sensor_msgs.msg import CameraInfo, Image, JointState
 
 from grasp_interface import contract, messages
@@ -120,6 +121,11 @@ class SimNode(Node):
         spec = self._backend.spec
         self._spec_msg = messages.spec_to_msg(spec, self._backend.observation_layout())
         self._joint_every = _Every(param("joint_state_rate"), spec.control_dt)
+        self._substep_clock_ns: int | None = None
+        if param("joint_states_every_substep"):
+            if not self._backend.record_substeps():
+                raise ValueError("joint_states_every_substep: this backend keeps no substeps")
+            self._substep_clock_ns = self.get_clock().now().nanoseconds
         self._pose_every = _Every(param("pose_rate"), spec.control_dt)
         self._tactile_every = _Every(param("tactile_rate"), spec.control_dt)
         self._camera_every = _Every(param("camera_rate"), spec.control_dt)
@@ -549,7 +555,7 @@ class SimNode(Node):
     def _publish_sensors(self, stamp, step: int) -> None:
         """Publish what is due at this control step (every sensor at step 0)."""
         if self._joint_every(step):
-            self._publish_joint_states(stamp)
+            self._publish_joint_states(stamp, reset=step == 0)
         if self._pose_every(step):
             poses = self._backend.poses()
             for name, publisher in (("object", self._object_pub), ("goal", self._goal_pub)):
@@ -560,8 +566,22 @@ class SimNode(Node):
         if self._camera is not None and self._camera_every(step):
             self._publish_camera(stamp)
 
-    def _publish_joint_states(self, stamp) -> None:
-        names, positions, velocities, efforts = self._backend.joint_state()
+    def _publish_joint_states(self, stamp, reset: bool = False) -> None:
+        if self._substep_clock_ns is None:
+            self._publish_joint_state(stamp, self._backend.joint_state())
+            return
+        # Every substep kept since the last publication, on the simulated clock, which stands
+        # still while the physics does (an idle node publishes nothing new).
+        period, states = self._backend.substep_joint_states()
+        if reset:  # the state a reset left: a jump in time too, so no rate spans it
+            states.append(self._backend.joint_state())
+            period = max(period, self._backend.spec.control_dt)
+        for state in states:
+            self._substep_clock_ns += round(period * 1e9)
+            self._publish_joint_state(Time(nanoseconds=self._substep_clock_ns).to_msg(), state)
+
+    def _publish_joint_state(self, stamp, state) -> None:
+        names, positions, velocities, efforts = state
         msg = JointState()
         msg.header.stamp = stamp
         msg.name = list(names)
