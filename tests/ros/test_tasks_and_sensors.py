@@ -36,6 +36,17 @@ def _call(node, client, request):
     return future.result()
 
 
+def _reset_client(node, namespace: str):
+    """A Reset client the sim node in ``namespace`` has matched: created before a task-spec
+    client whose answer says so (grasp_interface.handshake), so that its one Reset is not lost.
+    """
+    client = node.create_client(Reset, f"{namespace}/{contract.RESET.name}")
+    spec = node.create_client(GetTaskSpec, f"{namespace}/{contract.TASK_SPEC.name}")
+    ask(node, spec, GetTaskSpec.Request(), timeout=30.0)
+    node.destroy_client(spec)
+    return client
+
+
 @pytest.mark.parametrize("mode", ["lockstep", "free_running"])
 @pytest.mark.parametrize("task", sorted(TASKS))
 def test_task_runs_through_the_node(start_node, rclpy_node, task, mode):
@@ -177,11 +188,8 @@ def test_reset_with_grasp_start_holds_the_object_at_the_gripper(start_node, rclp
     start_node("grasp_sim", "sim_node", "--ros-args", "-r", "__ns:=/env0",
                "-p", "task:=pick_and_place")  # fmt: skip
     start_node("grasp_sim", "sim_node", "--ros-args", "-r", "__ns:=/env1", "-p", "task:=push")
-    grasped = _call(
-        rclpy_node,
-        rclpy_node.create_client(Reset, "/env0/reset"),
-        Reset.Request(seed=5, grasp_start=True),
-    )
+    env0 = _reset_client(rclpy_node, "/env0")
+    grasped = _call(rclpy_node, env0, Reset.Request(seed=5, grasp_start=True))
     assert grasped.success, grasped.message
     obs, cube = (
         np.array(grasped.observation.observation),
@@ -189,12 +197,10 @@ def test_reset_with_grasp_start_holds_the_object_at_the_gripper(start_node, rclp
     )
     assert grasped.observation.header.frame_id == contract.BASE_FRAME
     assert np.linalg.norm(cube - obs[:3]) < 0.003  # the cube's centre at the grasp point
-    assert 0.028 < obs[6] < 0.04  # the fingers closed on the 40 mm cube
+    assert 0.028 < obs[6] < 0.043  # the fingers closed on the 40 mm cube, at the hand's 70 N
     assert cube[2] >= 0.029 and 0.45 <= cube[0] <= 0.75  # lifted, above the table
     refused = _call(
-        rclpy_node,
-        rclpy_node.create_client(Reset, "/env1/reset"),
-        Reset.Request(seed=5, grasp_start=True),
+        rclpy_node, _reset_client(rclpy_node, "/env1"), Reset.Request(seed=5, grasp_start=True)
     )
     assert not refused.success and refused.session == 0
     assert (
@@ -203,7 +209,7 @@ def test_reset_with_grasp_start_holds_the_object_at_the_gripper(start_node, rclp
     )
     # This probe's session on env0 ends here, so that the learner's side below may open one.
     release = Reset.Request(session=grasped.session, release=True)
-    assert _call(rclpy_node, rclpy_node.create_client(Reset, "/env0/reset"), release).success
+    assert _call(rclpy_node, env0, release).success
 
     # The learner's side: per-environment flags, a held cube that stays held.
     env = RosVecEnv(rclpy_node, ["env0"], connect_timeout=30.0)

@@ -23,3 +23,12 @@ def test_ruff_check():
 def test_ruff_format():
     result = _ruff("format", "--check")
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_every_package_is_under_the_repositorys_licence():
+    licence = (ROOT / "LICENSE").read_text()
+    assert "Apache License" in licence and "Version 2.0, January 2004" in licence
+    manifests = sorted((ROOT / "ros2_ws" / "src").glob("*/package.xml"))
+    assert manifests
+    for manifest in manifests:
+        assert "<license>Apache-2.0</license>" in manifest.read_text(), manifest
