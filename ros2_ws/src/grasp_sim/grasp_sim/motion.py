@@ -23,8 +23,9 @@ from ruckig import InputParameter, Result, Ruckig, Trajectory
 from grasp_interface import robot_limits
 
 _REPLANS = 4
-_RELAX = 1.25
 """Most plans of one target: each scales the accelerations by the hand's excess of the last."""
+_RELAX = 1.25
+"""How much a plan may raise the acceleration scale the last plan needed, toward 1."""
 MARGIN = 0.9
 """The share of each velocity, acceleration and jerk limit the trajectory plans with (as frankx's
 ``dynamic_rel`` or MoveIt's scaling factors): the joint controller tracking it adds a little on

@@ -471,26 +471,6 @@ class PyBullet:
         for joint, angle in zip(joints, angles, strict=True):
             pybullet.resetJointState(body, joint, angle, 0.0, physicsClientId=self._id)
 
-    def control_joints(
-        self, name: str, joints: Sequence[int], target_angles: Vector, forces: Sequence[float]
-    ) -> None:
-        """Sets position-control targets for joint motors.
-
-        Args:
-            name: Body name.
-            joints: Joint indices.
-            target_angles: Target positions (rad or m), one per joint.
-            forces: Maximum motor efforts (N m or N), one per joint.
-        """
-        pybullet.setJointMotorControlArray(
-            self._body(name),
-            joints,
-            pybullet.POSITION_CONTROL,
-            targetPositions=target_angles,
-            forces=forces,
-            physicsClientId=self._id,
-        )
-
     def joint_follower(
         self, name: str, joints: Sequence[int], forces: Sequence[float]
     ) -> Callable[[Vector, Vector], None]:

@@ -573,11 +573,11 @@ class SimNode(Node):
         # Every substep kept since the last publication, on the simulated clock, which stands
         # still while the physics does (an idle node publishes nothing new).
         period, states = self._backend.substep_joint_states()
-        if reset:  # the state a reset left: a jump in time too, so no rate spans it
-            states.append(self._backend.joint_state())
-            period = max(period, self._backend.spec.control_dt)
-        for state in states:
-            self._substep_clock_ns += round(period * 1e9)
+        stamped = [(period, state) for state in states]
+        if reset:  # the state a reset left, a control period on: no rate spans the jump
+            stamped.append((self._backend.spec.control_dt, self._backend.joint_state()))
+        for gap, state in stamped:
+            self._substep_clock_ns += round(gap * 1e9)
             self._publish_joint_state(Time(nanoseconds=self._substep_clock_ns).to_msg(), state)
 
     def _publish_joint_state(self, stamp, state) -> None:
