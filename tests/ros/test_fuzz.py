@@ -19,9 +19,8 @@ from grasp_msgs.srv import Reset
 
 pytestmark = pytest.mark.ros
 
-# task: (commands sent, action size)
-TASKS = {"reach": (3000, 3), "soft_pick_and_place": (600, 4)}
-EPISODE_STEPS = 50
+# task: (commands sent, action size, episode length)
+TASKS = {"reach": (3000, 3, 50), "soft_pick_and_place": (600, 4, 100)}
 # Commands in flight at once: well within the command topic's queue (contract.CONTROL_QOS).
 BURST = 8
 
@@ -72,7 +71,7 @@ def _fuzz_command(
 
 @pytest.mark.parametrize("task", TASKS)
 def test_fuzzed_commands(start_node, rclpy_node, task):
-    n_messages, action_dim = TASKS[task]
+    n_messages, action_dim, episode_steps = TASKS[task]
     sim = start_node("grasp_sim", "sim_node", "--ros-args", "-p", f"task:={task}")
     deep = QoSProfile(depth=n_messages * 2, reliability=ReliabilityPolicy.RELIABLE)
     answers: list[GoalObservation] = []
@@ -97,7 +96,7 @@ def test_fuzzed_commands(start_node, rclpy_node, task):
     expected_status = {}
     for seq in range(1, n_messages + 1):
         command, valid = _fuzz_command(rng, seq, action_dim, session, episode)
-        ok = valid and accepted < EPISODE_STEPS  # after 50 steps the episode is over
+        ok = valid and accepted < episode_steps  # after the last step the episode is over
         accepted += ok
         rejected += not ok
         expected_status[seq] = GoalObservation.STATUS_OK if ok else GoalObservation.STATUS_REJECTED

@@ -56,8 +56,8 @@ def success_rate(
     ("task", "episodes", "threshold"),
     [
         ("pick_and_place", 20, 0.9),
-        ("push", 20, 0.5),
-        ("slide", 20, 0.4),
+        ("push", 20, 0.85),
+        ("slide", 20, 0.6),
         ("reach", 10, 1.0),
     ],
 )
@@ -68,12 +68,12 @@ def test_the_expert_succeeds_on_seeded_episodes(task, episodes, threshold) -> No
 
 
 @pytest.mark.parametrize(
-    ("fruit", "threshold"), [("firm", 0.7), ("peach", 0.8), ("tomato", 0.6), ("strawberry", 0.6)]
+    ("fruit", "threshold"), [("firm", 0.95), ("peach", 0.9), ("tomato", 0.7), ("strawberry", 0.9)]
 )
 def test_the_expert_picks_and_places_soft_fruit_unharmed(fruit: str, threshold: float) -> None:
-    # Measured over 100 episodes (seeds 500-599) on the arm within the Panda's limits: firm
-    # 0.86, peach 0.93, tomato 0.79, strawberry 0.82 (on the earlier, unlimited arm: 0.94, 0.98,
-    # 0.29, 0.08). What the firm control misses, it misses for time: held, short of the goal.
+    # Measured over 100 episodes (seeds 500-599) on the arm within the Panda's limits, in the
+    # soft task's 100-step episodes: firm 1.00, peach 0.98, tomato 0.84, strawberry 1.00 (in
+    # 50 steps: 0.86, 0.93, 0.79, 0.82, short of the goal for time).
     rate = success_rate(
         "soft_pick_and_place",
         range(FIRST_SEED, FIRST_SEED + 20),

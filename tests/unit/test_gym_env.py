@@ -40,7 +40,11 @@ def test_registered_env_passes_the_gymnasium_checker(env_id: str) -> None:
         kwargs["reward_type"],
         kwargs["control_mode"],
     )
-    assert env.spec.max_episode_steps == 50
+    assert (
+        env.spec.max_episode_steps
+        == core_spec.max_episode_steps
+        == TASKS[kwargs["task"]].max_episode_steps
+    )
     assert env.observation_space["observation"].shape == (core_spec.observation_dim,)
     assert env.observation_space["desired_goal"].dtype == np.float64
     assert env.action_space.shape == (core_spec.action_dim,)

@@ -430,7 +430,10 @@ def test_dimensions_per_task_and_mode(
     action_dim = ee_dim if mode == "ee" else joints_dim
     assert (spec.task, spec.control_mode) == (task, mode)
     assert (spec.observation_dim, spec.goal_dim, spec.action_dim) == (obs_dim, 3, action_dim)
-    assert spec.max_episode_steps == 50
+    # 2 s, or 4 s where the arm within the limits needs longer (the Task classes say why).
+    assert spec.max_episode_steps == {"push": 100, "slide": 100, "soft_pick_and_place": 100}.get(
+        task, 50
+    )
     assert spec.distance_threshold == 0.05
     assert spec.control_dt == pytest.approx(0.04)
     obs = env.reset(seed=0)

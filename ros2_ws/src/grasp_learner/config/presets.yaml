@@ -113,10 +113,14 @@ object_tasks: &object_tasks
 # Measured without contact starts and not taken (2 seeds): later code's settings together
 # (layer_norm, action_l2 0.01, random_eps 0.2, noise_eps 0.1): median 0.29 against 0.27; batch
 # 2048: 0.40 against 0.27 at twice the wall-clock, its seeds 0.58 and 0.22.
+# On the arm within the Panda's limits Push episodes last 100 steps (grasp_sim.tasks.Push says
+# why): half the cycles of twice the length keep an epoch at 10k env steps, and 160 updates per
+# cycle keep the 0.4 updates per env step the 80 gave with 50-step episodes.
 push:
   <<: *object_tasks
   contact_start_fraction: 0.5
-  n_batches: 80
+  n_cycles: 25
+  n_batches: 160
   movement_priority: 0.5
   layer_norm: true
   averaged_policy: true

@@ -136,6 +136,7 @@ class GoalEnvCore:
             distance_threshold=task_cls.distance_threshold,
             control_dt=self._sim.dt,
             control_mode=control_mode,
+            max_episode_steps=task_cls.max_episode_steps,
             goal_frame_id=WORLD_FRAME,
             damage_penalty=task_cls.DAMAGE_PENALTY if soft else 0.0,
         )

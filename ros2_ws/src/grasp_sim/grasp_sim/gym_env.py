@@ -28,7 +28,6 @@ from numpy.typing import ArrayLike
 
 from grasp_interface import rewards
 from grasp_interface.backend import Observation
-from grasp_interface.spec import MAX_EPISODE_STEPS
 from grasp_sim.env import TASKS
 from grasp_sim.pybullet_backend import PyBulletBackend
 
@@ -198,7 +197,7 @@ def register_envs() -> list[str]:
                 id=env_id,
                 entry_point=f"{__name__}:GraspGoalEnv",
                 kwargs=kwargs,
-                max_episode_steps=MAX_EPISODE_STEPS,
+                max_episode_steps=TASKS[kwargs["task"]].max_episode_steps,
             )
     return list(ids)
 

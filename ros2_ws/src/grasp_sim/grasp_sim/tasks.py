@@ -18,7 +18,7 @@ import numpy as np
 
 from grasp_interface.backend import DamageState, Pose
 from grasp_interface.frames import NO_FRAME
-from grasp_interface.spec import ObservationField, build_layout
+from grasp_interface.spec import MAX_EPISODE_STEPS, ObservationField, build_layout
 from grasp_sim.frames import WORLD_FRAME
 from grasp_sim.physics import PyBullet
 from grasp_sim.robot import Panda
@@ -96,6 +96,8 @@ class Task(abc.ABC):
     goal_dim: ClassVar[int] = 3
     block_gripper: ClassVar[bool] = True
     distance_threshold: ClassVar[float] = 0.05
+    max_episode_steps: ClassVar[int] = MAX_EPISODE_STEPS
+    """Control steps per episode (25 Hz): panda-gym's 2 s, unless the task needs longer."""
     table_length: ClassVar[float] = 1.1
     table_width: ClassVar[float] = 0.7
     table_height: ClassVar[float] = 0.4
@@ -559,6 +561,12 @@ class Push(ObjectTask):
     """
 
     name = "push"
+    max_episode_steps = 2 * MAX_EPISODE_STEPS
+    """4 s, not panda-gym's 2 s. Within the Panda's limits the hand crosses the table along x at
+    up to about 0.4 m/s (at the cube's height joint 4 turns at 1.45 rad/s for 0.3 m/s, its limit
+    being 2.175), so getting behind a cube and pushing it up to 0.42 m takes longer than 2 s:
+    the scripted expert, measured over 60 episodes (seeds 500-559), succeeds on 0.58 of them in
+    50 steps, 0.82 in 75 and 0.93 in 100. The unlimited arm moved its hand at 1.25 m/s."""
     OBJECT_SIZE = 0.04
     object_range = SamplingBox.rectangle((0.0, 0.0, OBJECT_SIZE / 2), 0.3, 0.3)
     goal_range = SamplingBox.rectangle((0.0, 0.0, OBJECT_SIZE / 2), 0.3, 0.3)
@@ -597,6 +605,9 @@ class Slide(ObjectTask):
     """
 
     name = "slide"
+    max_episode_steps = 2 * MAX_EPISODE_STEPS
+    """4 s, as :attr:`Push.max_episode_steps` says why (the scripted expert: 0.48 of 60 episodes
+    in 50 steps, 0.67 in 100)."""
     PUCK_RADIUS = 0.03
     PUCK_HEIGHT = 0.03
     PUCK_FRICTION = 0.04
@@ -653,6 +664,9 @@ class PickAndPlace(Push):
     """
 
     name = "pick_and_place"
+    max_episode_steps = MAX_EPISODE_STEPS
+    """panda-gym's 2 s, enough within the limits (the scripted expert: 0.99 of 100 episodes),
+    and the length the report's and Plappert et al.'s results were measured with."""
     block_gripper = False
     MAX_GOAL_HEIGHT = 0.2
     TABLE_GOAL_PROBABILITY = 0.3
@@ -783,6 +797,10 @@ class SoftPickAndPlace(PickAndPlace):
     """
 
     name = "soft_pick_and_place"
+    max_episode_steps = 2 * MAX_EPISODE_STEPS
+    """4 s: a fruit is approached, squeezed and lifted gently, and then carried as fast as the
+    arm allows (the scripted expert on the firm control: 0.87 of 60 episodes in 50 steps, held
+    but short of the goal; 1.00 in 100)."""
     observation_dim = ObjectTask.observation_dim + 2
     DEFAULT_OBJECT = "tomato"
     DAMAGE_PENALTY = 1.0
