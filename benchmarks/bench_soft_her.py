@@ -42,7 +42,6 @@ from machine import reference_line
 from short_training import ROOT, held_out, quartiles, result_groups, short_training
 
 from grasp_interface.domains import isolate
-from grasp_learner.expert import SOFT_GRIPS
 from grasp_learner.plot import plot_groups
 from grasp_learner.run_dir import MANIFEST_FILE
 
@@ -104,11 +103,10 @@ def demonstrations(arm: Arm, work: Path) -> Path:
     if directory.exists():  # an interrupted recording
         shutil.rmtree(directory)
     directory.mkdir(parents=True)
-    grip = [] if arm.soft_object is None else [f"grip:={SOFT_GRIPS[arm.soft_object]}"]
     command = [
         sys.executable, str(ROOT / "scripts" / "run_local.py"), "--demonstrate",
         "--task", arm.task, "--envs", str(ENVS), *sim_options(arm),
-        f"episodes:={arm.demo_episodes}", f"runs_dir:={directory}", *grip,
+        f"episodes:={arm.demo_episodes}", f"runs_dir:={directory}",
     ]  # fmt: skip
     log = directory / "launcher.log"
     with log.open("w") as output:

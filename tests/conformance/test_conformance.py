@@ -413,6 +413,46 @@ def test_gripper_move_and_grasp(robot):
     assert robot.gripper(robot.grasp, goal).success
 
 
+def _pad_forces(robot, since: float) -> np.ndarray:
+    """Each finger's normal force (N) of the tactile readings stamped after ``since``."""
+    readings = [t for t in robot.tactile if _seconds(t.header.stamp) > since]
+    assert readings, "no tactile readings"
+    return np.array([[finger.normal_force for finger in t.fingers] for t in readings])
+
+
+def _seconds(stamp) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
+def test_a_grasp_holds_its_force_until_a_move(robot):
+    # franka_gripper's grasp: the hand squeezes with the grasp's force from then on, through the
+    # arm's motion and while no command comes, until a move (or another grasp) replaces it.
+    robot.reset(seed=5, object_position=[0.6, 0.0, 0.15], grasp_start=True)
+    goal = Grasp.Goal(width=0.04, speed=0.05, force=20.0)
+    goal.epsilon.inner, goal.epsilon.outer = 0.012, 0.005
+    assert robot.gripper(robot.grasp, goal).success
+    robot.spin_for(0.2)
+    arm = np.array(robot.joint_states[-1].position[:7])
+    start = _seconds(robot.joint_states[-1].header.stamp)
+    for k in range(10):  # the arm turns; its commands say nothing of the hand
+        target = arm.copy()
+        target[0] += 0.01 * (k + 1)
+        robot.send(target, mode=ArmCommand.MODE_JOINT_POSITION)
+        robot.spin_for(1.0 / CONTROL_RATE)
+    robot.spin_for(1.0)  # and then no command at all: the backend holds the arm
+    forces = _pad_forces(robot, start)
+    assert len(forces) >= 5
+    np.testing.assert_allclose(forces, 20.0, rtol=0.2)
+    moved = robot.joint_states[-1].position[0] - arm[0]
+    assert moved == pytest.approx(0.1, abs=0.02)
+    # A move opens the hand and ends the squeeze.
+    result = robot.gripper(robot.move, Move.Goal(width=0.08, speed=0.1))
+    assert result.success, result.error
+    opened = _seconds(robot.joint_states[-1].header.stamp)
+    robot.spin_for(0.5)
+    assert np.all(_pad_forces(robot, opened) < 1.0)
+
+
 @pytest.fixture
 def fast_robot(ros_domain, rclpy_node, tmp_path):
     """The backend publishing joint states at its physics (or control-loop) rate: the sim node

@@ -68,16 +68,16 @@ def test_the_expert_succeeds_on_seeded_episodes(task, episodes, threshold) -> No
 
 
 @pytest.mark.parametrize(
-    ("fruit", "threshold"), [("firm", 0.95), ("peach", 0.9), ("tomato", 0.7), ("strawberry", 0.9)]
+    ("fruit", "threshold"), [("firm", 0.95), ("peach", 0.9), ("tomato", 0.75), ("strawberry", 0.9)]
 )
 def test_the_expert_picks_and_places_soft_fruit_unharmed(fruit: str, threshold: float) -> None:
     # Measured over 100 episodes (seeds 500-599) on the arm within the Panda's limits, in the
-    # soft task's 100-step episodes: firm 1.00, peach 0.98, tomato 0.84, strawberry 1.00 (in
-    # 50 steps: 0.86, 0.93, 0.79, 0.82, short of the goal for time).
+    # soft task's 100-step episodes, the force-band hand held at each band's low end: firm
+    # 1.00, tomato 0.88, peach 0.97, strawberry 1.00 (in 2 s episodes with the force channel
+    # before the band: 0.86, 0.79, 0.93, 0.82).
     rate = success_rate(
         "soft_pick_and_place",
         range(FIRST_SEED, FIRST_SEED + 20),
-        grip=expert_module.SOFT_GRIPS[fruit],
         soft_object=fruit,
     )
     print(f"soft_pick_and_place ({fruit}): expert success {rate:.2f} over 20 episodes")
@@ -157,8 +157,8 @@ def main() -> None:
     parser.add_argument("--noise", type=float, default=0.0)
     options = parser.parse_args()
     runs = [(task, {}) for task in ("pick_and_place", "push", "slide", "reach")] + [
-        ("soft_pick_and_place", {"soft_object": fruit, "grip": grip})
-        for fruit, grip in expert_module.SOFT_GRIPS.items()
+        ("soft_pick_and_place", {"soft_object": fruit})
+        for fruit in ("firm", "tomato", "peach", "strawberry")
     ]
     for task, options_of_task in runs:
         started = time.perf_counter()

@@ -1,14 +1,14 @@
 """The soft pick-and-place task: scripted grasps of each fruit through the environment core,
-the force-limited gripper action, damage in ``info`` and in the reward, and HER's rule for it."""
+the force-band gripper action, damage in ``info`` and in the reward, and HER's rule for it."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from grasp_interface import rewards
+from grasp_interface import grip_band, rewards
 from grasp_interface.backend import DamageState
-from grasp_learner.expert import SOFT_GRIPS
+from grasp_learner.expert import SOFT_GRIP
 from grasp_sim.env import GoalEnvCore
 from grasp_sim.physics import PyBullet
 from grasp_sim.robot import Panda
@@ -48,9 +48,9 @@ def least_holding_force(env: GoalEnvCore) -> float:
     return fruit.mass * GRAVITY / (2.0 * fruit.lateral_friction * SoftPickAndPlace.PAD_FRICTION)
 
 
-def scripted_grasp(env: GoalEnvCore, squeeze: float, seed: int = 0) -> tuple[float, dict]:
-    """Opens, descends slowly over the fruit, closes with gripper command ``-squeeze`` until
-    both pads touch it (and two steps more), and lifts it 10 cm.
+def scripted_grasp(env: GoalEnvCore, hold: float, seed: int = 0) -> tuple[float, dict]:
+    """Opens, descends slowly over the fruit, closes the hand (-1), holds with gripper command
+    ``hold`` once both pads touch it (and two steps more), and lifts it 10 cm.
 
     Returns:
         How far the fruit rose in metres, and the last step's info.
@@ -59,16 +59,17 @@ def scripted_grasp(env: GoalEnvCore, squeeze: float, seed: int = 0) -> tuple[flo
     env.reset(seed=seed, object_position=(0.0, 0.0, radius))
     move(env, (0.0, 0.0, radius + 0.08), 1.0, 10)
     move(env, (0.0, 0.0, radius), 1.0, 10, speed=0.3)
-    move(env, (0.0, 0.0, radius), -squeeze, 14, until=pads_touch)
-    move(env, (0.0, 0.0, radius), -squeeze, 2)
-    _, info = move(env, (0.0, 0.0, radius + 0.1), -squeeze, 12, speed=0.4)
+    move(env, (0.0, 0.0, radius), -1.0, 1)
+    move(env, (0.0, 0.0, radius), hold, 14, until=pads_touch)
+    move(env, (0.0, 0.0, radius), hold, 2)
+    _, info = move(env, (0.0, 0.0, radius + 0.1), hold, 12, speed=0.4)
     rise = env.poses()["object"][0][2] - radius
     return float(rise), info
 
 
 def gentle_squeeze(env: GoalEnvCore) -> float:
-    """The squeeze measured to lift the fruit unharmed (the scripted expert's)."""
-    return SOFT_GRIPS[task_of(env).preset.name]
+    """The gripper command the scripted expert holds a fruit with: the middle of its band."""
+    return grip_band.command_for(SOFT_GRIP)
 
 
 @pytest.mark.parametrize("name", [*SOFT, "firm"])
@@ -84,21 +85,33 @@ def test_a_gentle_scripted_grasp_lifts_each_fruit_undamaged(name: str) -> None:
 
 
 @pytest.mark.parametrize("name", SOFT)
-def test_a_crushing_grasp_damages_each_fruit(name: str) -> None:
+def test_the_top_of_the_band_lifts_each_fruit_undamaged(name: str) -> None:
     with GoalEnvCore(TASK, soft_object=name) as env:
-        env.reset(seed=0)
-        _, info = scripted_grasp(env, 1.0)
-        damage = info["damage"]
-        assert info[rewards.DAMAGED] and damage.damaged
-        assert damage.reason.split(":")[0] in ("force", "pressure")
-        assert damage.peak_force > task_of(env).episode_object.safe_force
+        rise, info = scripted_grasp(env, -1.0)
+        assert rise > 0.08 and not info[rewards.DAMAGED], info["damage"].reason
+        assert info["damage"].peak_force <= task_of(env).episode_object.safe_force
+
+
+@pytest.mark.parametrize("name", SOFT)
+def test_a_grasp_beyond_the_band_damages_each_fruit(name: str) -> None:
+    # A driver's grasp request is not bound by the band: twice the safe force bruises.
+    with GoalEnvCore(TASK, soft_object=name) as env:
+        radius = task_of(env).preset.radius
+        env.reset(seed=0, object_position=(0.0, 0.0, radius))
+        move(env, (0.0, 0.0, radius + 0.08), 1.0, 10)
+        move(env, (0.0, 0.0, radius), 1.0, 10, speed=0.3)
+        fruit = task_of(env).episode_object
+        env.gripper_grasp(2.0 * radius, 0.05, min(2.0 * fruit.safe_force, Panda.FINGER_FORCE))
+        damage = env.damage()
+        assert damage.damaged and damage.reason.split(":")[0] in ("force", "pressure")
+        assert damage.peak_force > fruit.safe_force
 
 
 def test_the_firm_control_is_never_damaged_by_the_full_grip() -> None:
     with GoalEnvCore(TASK, soft_object="firm") as env:
-        _, info = scripted_grasp(env, 1.0)
+        _, info = scripted_grasp(env, -1.0)
         assert not info[rewards.DAMAGED]
-        assert task_of(env).grip_force == SoftPickAndPlace.MAX_GRIP_FORCE
+        assert task_of(env).grip_band[1] == Panda.FINGER_FORCE
 
 
 def test_the_pads_indent_the_fruit_force_over_stiffness() -> None:
@@ -141,8 +154,9 @@ def test_damage_costs_reward_and_success_and_stays_for_the_episode() -> None:
         assert info["is_success"] and reward == 0.0 and not info[rewards.DAMAGED]
         move(env, (0.0, 0.0, radius + 0.08), 1.0, 10)
         move(env, (0.0, 0.0, radius), 1.0, 10, speed=0.3)
-        _, info = move(env, (0.0, 0.0, radius), -1.0, 10)  # crush it where it lies, at the goal
-        assert info[rewards.DAMAGED]
+        # Crush it where it lies, at the goal (a grasp request beyond the band).
+        env.gripper_grasp(2.0 * radius, 0.05, 20.0)
+        assert env.damage().damaged
         _, reward, _, _, info = env.step(np.array([0.0, 0.0, 0.0, 1.0]))
         assert not info["is_success"] and reward == -SoftPickAndPlace.DAMAGE_PENALTY
         recomputed = rewards.compute_reward(
@@ -201,13 +215,74 @@ def test_soft_object_options_are_checked() -> None:
         assert env.soft_object is None and env.damage() is None
 
 
-def test_a_grip_force_needs_a_gripper_that_opens() -> None:
+def test_a_grip_band_needs_a_gripper_that_opens_and_a_band_the_hand_has() -> None:
     sim = PyBullet()
     try:
-        with pytest.raises(ValueError, match="grip_force"):
-            Panda(sim, block_gripper=True, grip_force=5.0)
+        with pytest.raises(ValueError, match="grip_band"):
+            Panda(sim, block_gripper=True, grip_band=(1.0, 5.0))
+        for band in ((5.0, 1.0), (0.0, 5.0), (1.0, 80.0)):
+            with pytest.raises(ValueError, match="grip_band"):
+                Panda(sim, block_gripper=False, grip_band=band)
     finally:
         sim.close()
+
+
+@pytest.mark.parametrize("name", [*SOFT, "firm"])
+@pytest.mark.parametrize("place", [0.0, 0.5, 1.0])
+def test_a_closing_grip_overshoots_its_force_by_at_most_a_tenth(name: str, place: float) -> None:
+    # The closing ramp: the fingers approach at the hand's speed, are stopped by their motor
+    # when they touch and then raise the force, so the pads' peak over every substep stays
+    # within 10 % of the command (at once, the fingers' momentum overshot a strawberry by 40 %).
+    with GoalEnvCore(TASK, soft_object=name) as env:
+        radius = task_of(env).preset.radius
+        env.reset(seed=0, object_position=(0.0, 0.0, radius))
+        move(env, (0.0, 0.0, radius + 0.08), 1.0, 10)
+        move(env, (0.0, 0.0, radius), 1.0, 10, speed=0.3)
+        peaks: list[float] = []
+        pads = (Panda.BODY_NAME, Panda.FINGER_JOINTS)
+
+        def record() -> None:
+            peaks.append(float(env.sim.get_link_contacts("object", *pads)[0].max(initial=0.0)))
+
+        env.sim.add_substep_hook(record, after=True)
+        hold = grip_band.command_for(place)
+        move(env, (0.0, 0.0, radius), -1.0, 1)
+        move(env, (0.0, 0.0, radius), hold, 24)
+        low, high = task_of(env).grip_band
+        command = low + place * (high - low)
+        assert env._robot.grip_force == pytest.approx(command)  # noqa: SLF001
+        assert max(peaks) <= 1.1 * command
+        assert peaks[-1] == pytest.approx(command, rel=0.05)  # and it holds the force
+
+
+def test_one_step_of_noise_does_not_drop_a_held_fruit_and_two_do() -> None:
+    with GoalEnvCore(TASK, soft_object="tomato") as env:
+        rise, _ = scripted_grasp(env, gentle_squeeze(env))
+        assert rise > 0.08
+        radius = task_of(env).preset.radius
+        up = (0.0, 0.0, radius + 0.1)
+        for noise in (1.0, 0.0, 1.0, -1.0, 0.8):
+            move(env, up, noise, 1)
+        move(env, up, gentle_squeeze(env), 10)
+        assert env._robot.gripping  # noqa: SLF001
+        assert env.poses()["object"][0][2] - radius > 0.08
+        move(env, up, 1.0, 2)  # a release said twice
+        assert not env._robot.gripping  # noqa: SLF001
+        move(env, up, 0.0, 15)
+        assert env.poses()["object"][0][2] < radius + 0.01
+
+
+def test_an_open_hand_never_presses_on_the_fruit() -> None:
+    with GoalEnvCore(TASK, soft_object="strawberry") as env:
+        radius = task_of(env).preset.radius
+        env.reset(seed=0, object_position=(0.0, 0.0, radius))
+        move(env, (0.0, 0.0, radius + 0.08), 1.0, 10)
+        obs, _ = move(env, (0.0, 0.0, radius), 1.0, 10, speed=0.3)
+        width = obs["observation"][6]
+        for g in (0.0, -0.2, -0.49, -0.3):
+            obs, _ = move(env, (0.0, 0.0, radius), g, 3)
+            assert obs["observation"][6] == pytest.approx(width, abs=1e-3)
+            assert np.all(obs["observation"][19:21] == 0.0)
 
 
 # --- the reward rule, without a simulator ------------------------------------------------------

@@ -24,12 +24,11 @@
     # clipping to [-1, 1]); 0 demonstrates deterministically.
     # range: 0.0..
     noise: 0.0
-    # soft_pick_and_place only: the expert's squeeze, the magnitude of its (negative) gripper
-    # command, a fraction of the task's full-scale grip force, which is twice the fruit's largest
-    # safe pad force. grasp_learner.expert.SOFT_GRIPS gives the value measured for each preset;
-    # this default is the tomato's.
+    # soft_pick_and_place only: where in the fruit's grip band (its preset's grip_band) the
+    # expert holds it, from 0 (the low end, enough to hold it) to 1 (the high end, just short of
+    # bruising it); the low end, the gentlest squeeze that holds, by default.
     # range: 0.0..1.0
-    grip: 0.38
+    grip: 0.0
     # How long to wait for the environments' services at start-up, in seconds.
     # range: 0.0..
     connect_timeout: 30.0

@@ -12,8 +12,8 @@ Actions follow the contract of the ``ee`` control mode: components in [-1, 1], t
 an end-effector displacement of up to :data:`EE_STEP` metres per 25 Hz step along the base
 frame's axes; for PickAndPlace a fourth changes the finger width by up to :data:`FINGER_STEP`
 metres per step (``+`` opens, ``-`` closes). SoftPickAndPlace is PickAndPlace with a
-force-limited close: its fourth component, when negative, sets the grip force as a fraction of
-the task's full scale, and the expert closes with :data:`SOFT_GRIP` instead of a full close.
+force-band gripper (:mod:`grasp_interface.grip_band`): the expert closes the hand with -1 and,
+once both pads press on the fruit, holds it :data:`SOFT_GRIP` of the way up the fruit's band.
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from grasp_interface import grip_band
 from grasp_interface.spec import ObservationField, TaskSpec
 
 EE_STEP = 0.05
@@ -33,15 +34,13 @@ CUBE_SIZE = 0.04
 PUCK_RADIUS = 0.03
 """Radius of the Slide puck, metres."""
 
-SOFT_GRIP = 0.38
-"""The expert's default squeeze on a soft object: the magnitude of its gripper command, a fraction
-of the soft task's full-scale grip force (twice the fruit's largest safe pad force). Too little
-and the fruit slips out when lifted, too much and the fingers' impact on closing bruises it;
-the window is narrowest for the tomato (measured: 0.37 to 0.40 holds it unharmed). Other fruits
-want other values: :data:`SOFT_GRIPS`."""
-SOFT_GRIPS = {"firm": 1.0, "tomato": 0.38, "peach": 0.26, "strawberry": 0.3}
-"""A squeeze measured to lift each preset of ``grasp_sim/config/soft_objects.yaml`` unharmed; the
-firm control, which nothing damages, gets the full grip its 1 kg needs."""
+SOFT_GRIP = 0.0
+"""Where in the fruit's grip band the expert holds a soft object, from 0 (the band's low end,
+three times what holds the heaviest fruit still) to 1 (its high end, just short of bruising the
+stiffest): the low end, the gentlest squeeze that holds. The carry's accelerations press the
+fruit on one pad beyond the squeeze (the tomato's band is 3.7-4.0 N below a 4.5 N cap): held at
+the band's middle, 0.67 of tomato episodes (seeds 500-1019) ended bruised or short; at its low
+end 0.88 succeed (seeds 500-599)."""
 SOFT_HELD_WIDTH = (0.01, 0.079)
 """Finger widths (m) between which the closed fingers hold a soft object of any preset (the
 fruits are 30 to 60 mm across); below, they missed it."""
@@ -97,7 +96,7 @@ class ScriptedExpert:
         noise: Standard deviation of Gaussian noise added to every action component before
             clipping, in action units; 0 acts deterministically.
         rng: Source of the noise; a fresh unseeded generator when omitted.
-        grip: Soft tasks: the squeeze, in (0, 1] (see :data:`SOFT_GRIP`).
+        grip: Soft tasks: where in the grip band to hold, in [0, 1] (see :data:`SOFT_GRIP`).
 
     Raises:
         ValueError: If the task or control mode is not one the expert handles, the layout lacks
@@ -127,8 +126,8 @@ class ScriptedExpert:
             )
         if not (noise >= 0.0 and np.isfinite(noise)):
             raise ValueError(f"noise must be a finite number >= 0, got {noise!r}")
-        if not 0.0 < grip <= 1.0:
-            raise ValueError(f"grip must lie in (0, 1], got {grip!r}")
+        if not 0.0 <= grip <= 1.0:
+            raise ValueError(f"grip must lie in [0, 1], got {grip!r}")
         fields = {field.name: field for field in layout}
         missing = [name for name in _NEEDED[spec.task] if name not in fields]
         if missing:
@@ -145,7 +144,8 @@ class ScriptedExpert:
         self._slices = {name: slice(field.start, field.stop) for name, field in fields.items()}
         soft = spec.task == "soft_pick_and_place"
         self._soft = soft
-        self._close = -grip if soft else -1.0
+        self._close = -1.0
+        self._hold = grip_band.command_for(grip) if soft else -1.0
         self._held_width = SOFT_HELD_WIDTH if soft else self.HELD_WIDTH
         self._policy = {
             "reach": self._reach,
@@ -255,8 +255,8 @@ class ScriptedExpert:
         if lateral < self.HOLD_REACH and vertical < self.HOLD_REACH and held:
             # Held: carry the cube so that its centre reaches the goal, fingers kept closed.
             if soft:
-                return np.append(self._soft_carry(ee, cube, goal, width), self._close)
-            return np.append(_toward(ee, goal + (ee - cube)), self._close)
+                return np.append(self._soft_carry(ee, cube, goal, width), self._hold)
+            return np.append(_toward(ee, goal + (ee - cube)), self._hold)
         if lateral < self.GRASP_REACH and vertical < grasp_height and width > low:
             return np.append(_toward(ee, cube), self._close)
         if lateral < self.DESCEND_REACH or (

@@ -19,6 +19,14 @@
 # a = (3 F R / (4 E*))^(1/3)), force_cap (normal force of one pad), impact_energy (kinetic energy
 # on landing; a drop from height h lands with m g h, g = 9.81 m/s^2). .inf means no limit.
 #
+# grip_band: [low, high] pad forces (N) a closed force-band gripper squeezes within (the soft
+# task's gripper channel). design: low = 3 x the least Coulomb hold of the heaviest fruit,
+# 3 m_max g / (2 mu) (the pads' own friction is 1; the margin covers the lift's acceleration),
+# rounded up; high = the safe force of the stiffest fruit of the randomisation range (the
+# largest pad force no damage rule forbids in any episode) / 1.1, the closing ramp's largest
+# overshoot, rounded down; for the firm control, the Franka Hand's 70 N continuous. The loader
+# refuses a band outside these bounds.
+#
 # randomisation: per-episode uniform ranges [low, high] for E (Pa) and mass (kg). Their widths
 # are a training design choice (domain randomisation), not measured spreads: +-25 % on E and
 # +-10 % on the mass around the nominal values.
@@ -46,7 +54,8 @@ presets:
     randomisation:
       youngs_modulus: [1.0e+9, 1.0e+9]  # design: the control is not randomised
       mass: [1.0, 1.0]
-    assumed: [radius, mass, youngs_modulus, poisson_ratio, reference_force, damping_ratio,
+    grip_band: [30.0, 70.0]       # design: 3 x 1.0 x 9.81 / (2 x 0.5) = 29.4, and the hand's 70 N
+    assumed: [grip_band, radius, mass, youngs_modulus, poisson_ratio, reference_force, damping_ratio,
               lateral_friction, critical_pressure, force_cap, impact_energy]
 
   tomato:
@@ -81,7 +90,8 @@ presets:
     randomisation:
       youngs_modulus: [3.0e+5, 5.0e+5]
       mass: [0.1018, 0.1244]
-    assumed: [radius, mass, damping_ratio, lateral_friction]
+    grip_band: [3.7, 4.0]         # design: 3 x 0.1244 x 9.81 / (2 x 0.5) = 3.66; 4.5 / 1.1
+    assumed: [grip_band, radius, mass, damping_ratio, lateral_friction]
 
   peach:
     # published: arithmetic mean diameter 60.14 mm, mass 137.37 g ('Tabrizi' peaches; Emadi et
@@ -108,7 +118,10 @@ presets:
     randomisation:
       youngs_modulus: [7.5e+5, 1.25e+6]
       mass: [0.12363, 0.15111]
-    assumed: [youngs_modulus, poisson_ratio, damping_ratio, lateral_friction, critical_pressure]
+    grip_band: [4.5, 25.0]        # design: 3 x 0.15111 x 9.81 / (2 x 0.5) = 4.45; the
+                                  # pressure rule at the stiffest E (1.25 MPa), 28.2 N / 1.1
+    assumed: [grip_band, youngs_modulus, poisson_ratio, damping_ratio, lateral_friction,
+              critical_pressure]
 
   strawberry:
     # derived: an 18 cm drop was 0.026 J (Aliasgarian Najafabadi, Ghasemzadeh and Moghaddam,
@@ -137,5 +150,6 @@ presets:
     randomisation:
       youngs_modulus: [1.5e+5, 2.5e+5]
       mass: [0.01325, 0.01619]
-    assumed: [radius, youngs_modulus, poisson_ratio, damping_ratio, lateral_friction,
+    grip_band: [0.48, 0.7]        # design: 3 x 0.01619 x 9.81 / (2 x 0.5) = 0.476; 0.77 / 1.1
+    assumed: [grip_band, radius, youngs_modulus, poisson_ratio, damping_ratio, lateral_friction,
               critical_pressure, force_cap]

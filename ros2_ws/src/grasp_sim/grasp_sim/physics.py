@@ -1206,6 +1206,17 @@ class PyBullet:
                 forces[i] += point[9]
         return forces
 
+    def get_link_touch_force(self, name: str, links: Sequence[int]) -> float:
+        """The largest total normal force in N that anything exerts on one of a body's links
+        (a finger's pad, whatever it touches), with one query per link.
+        """
+        body, client = self._body(name), self._id
+        largest = 0.0
+        for link in links:
+            points = pybullet.getContactPoints(bodyA=body, linkIndexA=link, physicsClientId=client)
+            largest = max(largest, sum(point[9] for point in points))
+        return largest
+
     def get_base_velocity(self, name: str) -> tuple[float, float, float]:
         """Returns a body's base linear velocity (x, y, z) in m/s with one query."""
         linear, _ = pybullet.getBaseVelocity(self._body(name), physicsClientId=self._id)

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from grasp_interface import grip_band as band
 from grasp_interface import robot_limits
 from grasp_interface.backend import JointState
 from grasp_interface.frames import NO_FRAME
@@ -57,11 +58,11 @@ class Panda:
         workspace_low: Lower corner of the box end-effector targets are clipped to.
         workspace_high: Upper corner of the box end-effector targets are clipped to.
         control_mode: ``"ee"`` or ``"joints"``.
-        grip_force: Full-scale finger force in N of a force-limited gripper action (soft
+        grip_band: The ``(low, high)`` finger forces in N of a force-band gripper action (soft
             objects), or ``None`` for the width action; see :meth:`set_action`.
 
     Raises:
-        ValueError: If the workspace bounds, the control mode or the grip force are invalid.
+        ValueError: If the workspace bounds, the control mode or the grip band are invalid.
     """
 
     BODY_NAME = "panda"
@@ -84,6 +85,15 @@ class Panda:
     """Largest speed in m/s of each finger: the width changes at up to the hand's speed."""
     GRIP_SPEED = FINGER_SPEED
     """Speed in m/s of each finger under a force-limited gripper action: the hand's largest."""
+    GRIP_RAMP_TIME = 0.1
+    """Seconds in which a force-band grip that touches raises its force from nothing to the
+    band's top: slowly against the pads' and the fruit's oscillation (a strawberry's lasts
+    ~35 ms), so that the pads come to the commanded force without overshooting it. Pushing at
+    once with the full force at :attr:`GRIP_SPEED`, the fingers' momentum overshoots a
+    strawberry's 0.6 N by 40 %."""
+    TOUCH_FORCE = 0.01
+    """Normal force in N on a finger above which a closing force-band grip counts as touching:
+    the fingers are then stopped by their motor (not by the object) and the force ramps up."""
     COUPLING_FORCE = robot_limits.HAND_PEAK_FORCE
     """Largest force in N that keeps the two fingers together: the hand's peak force."""
     WORKSPACE_LOW = (-0.3, -0.3, 0.0)
@@ -102,12 +112,17 @@ class Panda:
         workspace_low: Sequence[float] = WORKSPACE_LOW,
         workspace_high: Sequence[float] = WORKSPACE_HIGH,
         control_mode: str = "ee",
-        grip_force: float | None = None,
+        grip_band: tuple[float, float] | None = None,
     ) -> None:
         self._sim = sim
         self.block_gripper = block_gripper
-        self._grip_force: float | None = None
-        self.grip_force = grip_force
+        self._grip_band: tuple[float, float] | None = None
+        self.grip_band = grip_band
+        self._band = band.BandState()
+        self._grip_force = 0.0
+        self._touching = False
+        self._grip_cap = 0.0  # the finger motors' force limit as the grip's ramp has it
+        self._finger_command_due = False
         self.control_mode = validate_control_mode(control_mode)
         self.workspace_low = np.array(workspace_low, dtype=np.float64)
         self.workspace_high = np.array(workspace_high, dtype=np.float64)
@@ -150,6 +165,8 @@ class Panda:
             self.BODY_NAME, self.ARM_JOINTS, self.JOINT_FORCES[: len(self.ARM_JOINTS)]
         )
         sim.add_substep_hook(self._follow_motion)
+        if not block_gripper:
+            sim.add_substep_hook(self._follow_grip)
         self.reset()
 
     @property
@@ -185,18 +202,31 @@ class Panda:
         return self._ee_position
 
     @property
-    def grip_force(self) -> float | None:
-        """Full-scale finger force in N of the force-limited gripper action, or ``None``."""
-        return self._grip_force
+    def grip_band(self) -> tuple[float, float] | None:
+        """The ``(low, high)`` finger forces in N of the force-band gripper action, or ``None``."""
+        return self._grip_band
 
-    @grip_force.setter
-    def grip_force(self, force: float | None) -> None:
-        if force is not None and (self.block_gripper or not 0.0 < force <= self.FINGER_FORCE):
-            raise ValueError(
-                f"grip_force must be in (0, {self.FINGER_FORCE}] N with a gripper that opens, "
-                f"got {force}"
-            )
-        self._grip_force = force
+    @grip_band.setter
+    def grip_band(self, band: tuple[float, float] | None) -> None:
+        if band is not None:
+            low, high = (float(v) for v in band)
+            if self.block_gripper or not 0.0 < low < high <= self.FINGER_FORCE:
+                raise ValueError(
+                    f"grip_band must be (low, high) with 0 < low < high <= {self.FINGER_FORCE} N "
+                    f"and a gripper that opens, got {band}"
+                )
+            band = (low, high)
+        self._grip_band = band
+
+    @property
+    def gripping(self) -> bool:
+        """Whether the force-band gripper is closed (squeezing), as its last command left it."""
+        return self._band.closed
+
+    @property
+    def grip_force(self) -> float:
+        """The squeeze in N per finger that the closed force-band gripper was last given."""
+        return self._grip_force
 
     @property
     def finger_width(self) -> float:
@@ -213,6 +243,7 @@ class Panda:
         """
         self._targets[:] = self.NEUTRAL_ANGLES
         self._forces[:] = self.JOINT_FORCES
+        self._band.open()
         self._motion.reset(self.NEUTRAL_ANGLES[: len(self.ARM_JOINTS)])
         self._drive_arm(self._motion.position, self._motion.velocity)
         self._apply()
@@ -255,6 +286,7 @@ class Panda:
                 "of the requested position with the gripper pointing down"
             )
         self._targets[: len(self.ARM_JOINTS)] = arm
+        self._band.open()
         self._motion.reset(arm)
         self._drive_arm(self._motion.position, self._motion.velocity)
         if not self.block_gripper:
@@ -291,10 +323,12 @@ class Panda:
 
         The gripper component ``g`` (last, when the gripper is not blocked) changes the finger
         width target by ``g *`` :attr:`FINGER_STEP`, each finger pushing with up to
-        :attr:`FINGER_FORCE`. With a ``grip_force`` it commands a force instead when ``g < 0``,
-        as franka_gripper's grasp does: the fingers close at up to :attr:`GRIP_SPEED`, each
-        pushing with at most ``-g * grip_force`` newtons, so that the magnitude sets the
-        grasping force on an object between them; ``g >= 0`` opens (or holds) as before.
+        :attr:`FINGER_FORCE`.
+
+        With a ``grip_band`` it is a force-band gripper (:mod:`grasp_interface.grip_band`), open
+        or closed, as franka_gripper's move and grasp are: the decision to close or open is
+        hysteretic, and a closed gripper squeezes with a force inside the band, never below
+        what the band says holds the object and never above its top.
 
         Args:
             action: Float array of shape ``(action_dim,)`` with components in [-1, 1].
@@ -316,15 +350,40 @@ class Panda:
                 self.arm_joint_high,
             )
         self._targets[: len(self.ARM_JOINTS)] = arm_angles
-        gripper = float(action[n_arm]) if not self.block_gripper else 0.0
-        squeeze = self._grip_force is not None and gripper < 0.0
-        if squeeze:
-            self._set_finger(0.0)
-            self._forces[-2:] = -gripper * self._grip_force
-        else:
-            if not self.block_gripper:
-                self._set_finger(self._finger_width + gripper * self.FINGER_STEP)
+        if self._grip_band is not None:
+            self._command_band(float(action[n_arm]))
+        elif not self.block_gripper:
+            self._set_finger(self._finger_width + float(action[n_arm]) * self.FINGER_STEP)
             self._forces[-2:] = self.FINGER_FORCE
+        self._apply()
+
+    def _command_band(self, gripper: float) -> None:
+        was_closed = self._band.closed
+        if self._band.step(gripper):
+            if not was_closed:
+                self._touching = False  # a new grasp: closing until a finger touches
+            low, high = self._grip_band
+            self._grip_force = band.band_force(gripper, low, high)
+            self._set_finger(0.0)
+            self._forces[-2:] = self._grip_force
+        else:
+            self._set_finger(self._finger_width + max(gripper, 0.0) * self.FINGER_STEP)
+            self._forces[-2:] = self.FINGER_FORCE
+
+    def grip(self, force: float) -> None:
+        """Closes the force-band gripper with ``force`` N per finger, the arm holding its target
+        (a grasp start; the next action's component then sets the force).
+
+        Raises:
+            ValueError: If the gripper has no band, or ``force`` lies outside it.
+        """
+        if self._grip_band is None or not self._grip_band[0] <= force <= self._grip_band[1]:
+            raise ValueError(f"a grip needs a force within the band {self._grip_band}, got {force}")
+        self._band.close()
+        self._touching = False
+        self._grip_force = float(force)
+        self._set_finger(0.0)
+        self._forces[-2:] = self._grip_force
         self._apply()
 
     def set_joint_targets(self, positions: np.ndarray, finger_width: float | None) -> None:
@@ -354,6 +413,7 @@ class Panda:
             force: Maximum force of each finger motor in newtons; the grasping force on an
                 object held between the fingers.
         """
+        self._band.open()
         self._set_finger(width)
         self._forces[-2:] = force
         self._apply()
@@ -369,6 +429,9 @@ class Panda:
         jacobian = self._sim.linear_jacobian(self.BODY_NAME, self.EE_LINK, self._controlled)
         self._motion.plan(self._targets[:arm], jacobian[:, :arm], self._horizon)
         if self.block_gripper:
+            return
+        if self._band.closed:
+            self._finger_command_due = True  # the substep hook commands a closed band gripper
             return
         # A motor keeps the speed limit it was last given: set it on every command.
         self._sim.control_joints_at_speed(
@@ -386,6 +449,37 @@ class Panda:
         motion = self._motion
         if motion.advance(self._substep_dt):
             self._drive_arm(motion.position, motion.velocity)
+
+    def _follow_grip(self) -> None:
+        """Before each physics substep: a closed force-band gripper closes at
+        :attr:`GRIP_SPEED` until a finger touches; it is then stopped where it is by the hand's
+        full force, so that the fingers' momentum does not land on the object, and its force
+        rises from nothing to the commanded one in :attr:`GRIP_RAMP_TIME` (for the band's top;
+        a lower force sooner). A lower command takes effect at once.
+        """
+        if not self._band.closed:
+            return
+        sim, fingers = self._sim, self.FINGER_JOINTS
+        touching = sim.get_link_touch_force(self.BODY_NAME, fingers) > self.TOUCH_FORCE
+        if touching and not self._touching:
+            self._touching, self._grip_cap = True, 0.0
+            held = sim.get_joint_angles(self.BODY_NAME, fingers)
+            sim.control_joints_at_speed(
+                self.BODY_NAME, fingers, held, (self.FINGER_FORCE,) * 2, self.FINGER_SPEED
+            )
+            return
+        target = self._grip_force
+        if touching:
+            rise = self._grip_band[1] / self.GRIP_RAMP_TIME * self._substep_dt
+            cap = min(target, self._grip_cap + rise)
+        else:
+            cap = target
+        if cap == self._grip_cap and touching == self._touching and not self._finger_command_due:
+            return
+        self._touching, self._grip_cap, self._finger_command_due = touching, cap, False
+        sim.control_joints_at_speed(
+            self.BODY_NAME, fingers, (0.0, 0.0), (cap,) * 2, self.GRIP_SPEED
+        )
 
     def get_obs(self) -> np.ndarray:
         """Returns the proprioceptive observation from the cached state.

@@ -142,6 +142,7 @@ class SimNode(Node):
         self._last_seq = 0
         self._latest: ArmCommand | None = None
         self._latest_time = 0.0
+        self._hold: ArmCommand | None = None
         self.commands_received = 0
         self.commands_rejected = 0
         self.commands_stale = 0  # of an earlier episode, delivered after the reset that ended it
@@ -316,6 +317,7 @@ class SimNode(Node):
         # A new episode starts a new command stream: a restarted learner counts from 1 again.
         self._last_seq = 0
         self._latest = None
+        self._hold = None
         response.success = True
         response.session = grant.token
         response.observation = self._make_observation(0, 0.0, False, False)
@@ -360,11 +362,17 @@ class SimNode(Node):
             return
         fresh = time.monotonic() - self._latest_time <= self._command_timeout
         if self._latest is not None and fresh:
+            self._hold = None
             self._apply(self._latest)
         else:
-            hold = ArmCommand(seq=self._last_seq, mode=ArmCommand.MODE_ACTION)
-            hold.values = messages.to_float_array(np.zeros(self._backend.spec.action_dim))
-            self._apply(hold)
+            if self._hold is None:
+                # Hold the arm where it is, and leave the hand alone: a grasp keeps its force
+                # until a move, as on the robot (an action would command the fingers too).
+                arm = self._backend.joint_state().positions[:N_ARM_JOINTS]
+                self._hold = ArmCommand(mode=ArmCommand.MODE_JOINT_POSITION)
+                self._hold.values = messages.to_float_array(np.asarray(arm, dtype=np.float64))
+            self._hold.seq = self._last_seq
+            self._apply(self._hold)
 
     def _check_command(self, msg: ArmCommand) -> str | None:
         """Say what is wrong with a command, or ``None`` when it can be stepped."""

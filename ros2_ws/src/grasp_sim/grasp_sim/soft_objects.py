@@ -45,10 +45,15 @@ from typing import Any
 import numpy as np
 import yaml
 
+from grasp_interface.robot_limits import HAND_CONTINUOUS_FORCE as HAND_FORCE
+
 PRESETS_FILE = "soft_objects.yaml"
 PACKAGE = "grasp_sim"
 GRAVITY = 9.81
 """Gravitational acceleration in m/s^2, for energies derived from drop heights."""
+GRIP_OVERSHOOT = 0.1
+"""The most a closing force-band grip may overshoot its commanded force (as a fraction): a
+preset's grip band tops out this far below the force that damages it."""
 STIFFNESS_TOLERANCE = 0.01
 """Largest relative difference between a file's stated ``contact_stiffness`` and the formula."""
 
@@ -133,6 +138,10 @@ class SoftObjectPreset:
             is damaged; ``math.inf`` for none.
         youngs_modulus_range: ``(low, high)`` in Pa that :meth:`randomised` draws ``E`` from.
         mass_range: ``(low, high)`` in kg that :meth:`randomised` draws the mass from.
+        grip_band: ``(low, high)`` pad forces in N that a closed force-band gripper squeezes
+            within: the low end holds the heaviest fruit of :attr:`mass_range` by Coulomb
+            friction with a margin, the high end lies :data:`GRIP_OVERSHOOT` below the
+            :attr:`least_safe_force`, so that no squeeze within the band damages the fruit.
         pad: The finger pad the object is pressed by.
         assumed: Names of the fields whose values are assumptions or design choices rather than
             published measurements (the file says why).
@@ -151,6 +160,7 @@ class SoftObjectPreset:
     impact_energy: float
     youngs_modulus_range: tuple[float, float]
     mass_range: tuple[float, float]
+    grip_band: tuple[float, float]
     pad: FingerPad
     assumed: tuple[str, ...] = ()
 
@@ -191,11 +201,26 @@ class SoftObjectPreset:
         so the critical pressure is reached at ``F = p_c^3 pi^3 R^2 / (6 E*^2)``.
         ``math.inf`` when nothing limits it.
         """
+        return self._safe_force(self.effective_modulus)
+
+    @property
+    def least_safe_force(self) -> float:
+        """The :attr:`safe_force` of the stiffest fruit :meth:`randomised` draws.
+
+        The pressure under a force grows with ``E``: this is the most any episode's fruit takes
+        unharmed.
+        """
+        stiffest = effective_modulus(
+            self.youngs_modulus_range[1],
+            self.poisson_ratio,
+            self.pad.youngs_modulus,
+            self.pad.poisson_ratio,
+        )
+        return self._safe_force(stiffest)
+
+    def _safe_force(self, modulus: float) -> float:
         pressure_limited = (
-            self.critical_pressure**3
-            * math.pi**3
-            * self.radius**2
-            / (6.0 * self.effective_modulus**2)
+            self.critical_pressure**3 * math.pi**3 * self.radius**2 / (6.0 * modulus**2)
         )
         return min(self.force_cap, pressure_limited)
 
@@ -256,6 +281,16 @@ def _validate(preset: SoftObjectPreset) -> None:
                 f"must be finite (low, high) with 0 < low <= {field} ({nominal!r}) <= high, "
                 f"got {(low, high)!r}",
             )
+    low, high = preset.grip_band
+    hold = preset.mass_range[1] * GRAVITY / (2.0 * preset.lateral_friction)
+    top = min(preset.least_safe_force / (1.0 + GRIP_OVERSHOOT), HAND_FORCE)
+    if not (hold <= low < high <= top):
+        fail(
+            "grip_band",
+            f"must be (low, high) with the least hold of the heaviest fruit ({hold:.4g} N) <= "
+            f"low < high <= the safe force of the stiffest fruit less the grip's overshoot, and "
+            f"the hand's {HAND_FORCE:g} N ({top:.4g} N), got {(low, high)!r}",
+        )
     unknown = sorted(set(preset.assumed) - {f.name for f in dataclasses.fields(preset)})
     if unknown:
         fail("assumed", f"names fields that do not exist: {unknown}")
@@ -282,7 +317,7 @@ def preset_from_mapping(name: str, entry: Mapping[str, Any], pad: FingerPad) -> 
     Args:
         name: Preset name.
         entry: The preset's keys: those of :data:`_FIELDS`, ``randomisation`` (with
-            ``youngs_modulus`` and ``mass`` ranges) and optionally ``assumed``.
+            ``youngs_modulus`` and ``mass`` ranges), ``grip_band`` and optionally ``assumed``.
         pad: The finger pad.
 
     Raises:
@@ -293,8 +328,8 @@ def preset_from_mapping(name: str, entry: Mapping[str, Any], pad: FingerPad) -> 
     where = f"soft object preset {name!r}"
     if not isinstance(entry, Mapping):
         raise ValueError(f"{where}: must be a mapping, got {type(entry).__name__}")
-    expected = {*_FIELDS, "randomisation", "assumed"}
-    missing = sorted({*_FIELDS, "randomisation"} - set(entry))
+    expected = {*_FIELDS, "randomisation", "grip_band", "assumed"}
+    missing = sorted({*_FIELDS, "randomisation", "grip_band"} - set(entry))
     unknown = sorted(set(entry) - expected)
     if missing or unknown:
         raise ValueError(f"{where}: missing keys {missing}, unknown keys {unknown}")
@@ -310,6 +345,7 @@ def preset_from_mapping(name: str, entry: Mapping[str, Any], pad: FingerPad) -> 
         name=name,
         youngs_modulus_range=_range(where, "randomisation.youngs_modulus", ranges),
         mass_range=_range(where, "randomisation.mass", ranges),
+        grip_band=_range(where, "grip_band", entry),
         pad=pad,
         assumed=tuple(assumed),
         **values,

@@ -22,7 +22,7 @@ from grasp_interface.spec import MAX_EPISODE_STEPS, ObservationField, build_layo
 from grasp_sim.frames import WORLD_FRAME
 from grasp_sim.physics import PyBullet
 from grasp_sim.robot import Panda
-from grasp_sim.soft_objects import GRAVITY, DamageModel, SoftObjectPreset, load_presets
+from grasp_sim.soft_objects import DamageModel, SoftObjectPreset, load_presets
 
 _IDENTITY_QUATERNION = np.array([0.0, 0.0, 0.0, 1.0])
 _GOAL_COLOUR = (0.1, 0.9, 0.1, 0.3)
@@ -734,7 +734,7 @@ class PickAndPlace(Push):
             hold = np.array(object_position, dtype=np.float64)
         self._sim.set_base_pose("object", hold)
         self._robot.place(hold, self._grasp_start_width())
-        self._robot.set_finger_target(0.0, self.grasp_start_force)
+        self._close_for_grasp_start()
         for _ in range(self.GRASP_SETTLE_STEPS):
             self.step_physics()
         self._grasp_started()
@@ -745,6 +745,9 @@ class PickAndPlace(Push):
     def grasp_start_force(self) -> float:
         """Finger force in N of a grasp start: a full closing action's."""
         return Panda.FINGER_FORCE
+
+    def _close_for_grasp_start(self) -> None:
+        self._robot.set_finger_target(0.0, self.grasp_start_force)
 
     def _grasp_start_width(self) -> float:
         """Finger opening in metres that a grasp start places the fingers at."""
@@ -775,11 +778,11 @@ class SoftPickAndPlace(PickAndPlace):
     goal and grasp-start ranges are PickAndPlace's with the sphere's radius for the cube's half
     edge.
 
-    The gripper component commands a force-limited grasp (:meth:`Panda.set_action` with a
-    ``grip_force``): ``g < 0`` closes the fingers pushing with up to ``-g`` times the
-    task's :attr:`grip_force`, twice the preset's largest safe pad force
-    (:attr:`~grasp_sim.soft_objects.SoftObjectPreset.safe_force`; at most the Franka Hand's
-    70 N), so that the forces holding the object without damage lie inside the action's range.
+    The gripper component drives a force-band gripper (:meth:`Panda.set_action` with a
+    ``grip_band``): below -0.5 an open hand closes, and a closed one opens only after two
+    steps above +0.5; closed, the component sets the squeeze linearly inside the preset's
+    :attr:`~grasp_sim.soft_objects.SoftObjectPreset.grip_band`, from its low end (enough to
+    hold the fruit) at +1 to its high end (the largest force no damage rule forbids) at -1.
 
     Every physics substep feeds a :class:`~grasp_sim.soft_objects.DamageModel` with the pad
     forces, the table's force and the object's vertical speed: :meth:`damage` reports it.
@@ -804,8 +807,6 @@ class SoftPickAndPlace(PickAndPlace):
     observation_dim = ObjectTask.observation_dim + 2
     DEFAULT_OBJECT = "tomato"
     DAMAGE_PENALTY = 1.0
-    MAX_GRIP_FORCE = 70.0
-    """The Franka Hand's continuous grasping force in N, the largest :attr:`grip_force`."""
     ROLLING_FRICTION = 0.002
     """Rolling friction of the fruit: a real one is not a perfect ball and does not roll away
     from a touch as a rigid sphere would (a design value, not measured)."""
@@ -842,8 +843,8 @@ class SoftPickAndPlace(PickAndPlace):
             (0.15, 0.15, radius + self.MAX_GOAL_HEIGHT),
         )
         super().__init__(sim, robot)
-        self.grip_force = min(2.0 * self.preset.safe_force, self.MAX_GRIP_FORCE)
-        robot.grip_force = self.grip_force
+        self.grip_band = self.preset.grip_band
+        robot.grip_band = self.grip_band
         for link in Panda.FINGER_JOINTS:
             sim.set_contact_compliance(
                 Panda.BODY_NAME, self.FINGER_CONTACT_STIFFNESS, self.FINGER_CONTACT_DAMPING, link
@@ -907,16 +908,13 @@ class SoftPickAndPlace(PickAndPlace):
     def grasp_start_force(self) -> float:
         """Finger force in N of a grasp start.
 
-        60 % of the episode's fruit's largest safe pad force (the squeeze overshoots by up to a
-        fifth on the softest fruit), or, where nothing damages it, three times the least force
-        that holds it against gravity with the pads' and the fruit's friction. PyBullet's
-        compliant contacts hold less than Coulomb's law promises: the tomato, held by 1.1 N in
-        theory, slips out of a lift below 3.3 N.
+        The middle of the preset's grip band: the force a gripper component of 0 holds with.
         """
-        fruit = self.episode_object
-        if math.isfinite(fruit.safe_force):
-            return 0.6 * fruit.safe_force
-        return 3.0 * fruit.mass * GRAVITY / (2.0 * fruit.lateral_friction * self.PAD_FRICTION)
+        low, high = self.grip_band
+        return 0.5 * (low + high)
+
+    def _close_for_grasp_start(self) -> None:
+        self._robot.grip(self.grasp_start_force)
 
     def step_physics(self) -> None:
         sim = self._sim
