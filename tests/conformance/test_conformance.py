@@ -442,7 +442,9 @@ def test_a_grasp_holds_its_force_until_a_move(robot):
     robot.spin_for(1.0)  # and then no command at all: the backend holds the arm
     forces = _pad_forces(robot, start)
     assert len(forces) >= 5
-    np.testing.assert_allclose(forces, 20.0, rtol=0.2)
+    # The grasp force is the two pads' mean: as the arm turns, the cube's inertia loads one
+    # pad more than the other (measured 16 and 24 N while joint 1 accelerates).
+    np.testing.assert_allclose(forces.mean(axis=1), 20.0, rtol=0.1)
     moved = robot.joint_states[-1].position[0] - arm[0]
     assert moved == pytest.approx(0.1, abs=0.02)
     # A move opens the hand and ends the squeeze.
