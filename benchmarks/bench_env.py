@@ -7,7 +7,9 @@ in the same process. The environments take turns one episode (a reset and 50 ste
 in an order that flips every round, so that other load on the machine affects them alike; the
 table gives the median over rounds of the steps per second (reset time included) and the median
 over rounds of the per-round speed ratio. Both simulators advance 20 physics steps of 2 ms per
-control step and use the same random actions.
+control step and use the same random actions. The last column is what our arm's trajectory
+generator costs per control step (planning, and sampling the trajectory at every substep for
+the joint motors), timed inside the same episodes, with its share of our step.
 
 Usage::
 
@@ -27,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from grasp_sim import motion
 from grasp_sim.env import GoalEnvCore
 
 EPISODE_STEPS = 50
@@ -39,6 +42,32 @@ PANDA_GYM_IDS = {
 
 StepFn = Callable[[np.ndarray], Any]
 ResetFn = Callable[[int], Any]
+
+
+class MotionTimer:
+    """Accumulates the seconds our trajectory generator spends while :attr:`on`.
+
+    That is :class:`motion.JointMotion`'s ``plan`` (once per control step) and ``advance`` (the
+    sample the joint motors follow, every substep).
+    """
+
+    def __init__(self) -> None:
+        self.seconds = 0.0
+        self.on = False
+        for name in ("plan", "advance"):
+            setattr(motion.JointMotion, name, self._timed(getattr(motion.JointMotion, name)))
+
+    def _timed(self, method):
+        def timed(*args, **kwargs):
+            if not self.on:
+                return method(*args, **kwargs)
+            start = time.perf_counter()
+            try:
+                return method(*args, **kwargs)
+            finally:
+                self.seconds += time.perf_counter() - start
+
+        return timed
 
 
 def time_episode(reset: ResetFn, step: StepFn, actions: np.ndarray, seed: int) -> float:
@@ -85,6 +114,8 @@ def main() -> None:
     makers = {"ours": make_ours, "ours (gym)": make_ours_gym, "panda-gym": make_panda_gym}
     rates: dict[tuple[str, str], list[float]] = {}
     ratios: dict[str, list[float]] = {}
+    timer = MotionTimer()
+    motion_cost: dict[str, list[tuple[float, float]]] = {}
     for task in args.tasks:
         envs = {}
         for label, make in makers.items():
@@ -104,8 +135,13 @@ def main() -> None:
             elapsed = {}
             for label in order if round_index % 2 == 0 else order[::-1]:
                 reset, step, _, _ = envs[label]
+                timer.on, timer.seconds = label == "ours", 0.0
                 elapsed[label] = time_episode(reset, step, actions, seed=round_index)
                 rates.setdefault((task, label), []).append(EPISODE_STEPS / elapsed[label])
+                if timer.on:
+                    cost = (timer.seconds / EPISODE_STEPS, timer.seconds / elapsed[label])
+                    motion_cost.setdefault(task, []).append(cost)
+            timer.on = False
             if "panda-gym" in elapsed:
                 ratios.setdefault(task, []).append(elapsed["panda-gym"] / elapsed["ours"])
         for _, _, close, _ in envs.values():
@@ -120,6 +156,7 @@ def main() -> None:
     header = f"{'task':<16}" + "".join(f"{label:>14}" for label in labels)
     if ratios:
         header += f"{'ours/panda-gym':>16}"
+    header += f"{'trajectory ms/step':>21}"
     print(header)
     for task in args.tasks:
         row = f"{task:<16}"
@@ -127,6 +164,9 @@ def main() -> None:
             row += f"{statistics.median(rates.get((task, label), [float('nan')])):>14.0f}"
         if task in ratios:
             row += f"{statistics.median(ratios[task]):>15.2f}x"
+        per_step = statistics.median(c[0] for c in motion_cost[task]) * 1000.0
+        share = statistics.median(c[1] for c in motion_cost[task])
+        row += f"{per_step:>12.3f} ({share:4.0%})"
         print(row)
 
 
