@@ -76,8 +76,14 @@ The exploration lever (as grasp starts are for PickAndPlace), against ``today``:
                              layer of both networks (as ``layer_norm``, which ran without
                              contact starts)
 ``contact_x2_ln_averaged``   ``contact_x2_layer_norm`` tested with the averaged weights
-                             (``averaged_policy``): the ``push`` preset now. It trains as
-                             ``contact_x2_layer_norm`` does, whose runs are scored both ways
+                             (``averaged_policy``): the ``push`` preset on the arm before the
+                             limits. It trains as ``contact_x2_layer_norm`` does, whose runs
+                             are scored both ways
+``episodes_4s``              the ``push`` preset now, on the arm within the Panda's limits in
+                             100-step episodes: ``contact_x2_ln_averaged`` in 25 cycles of 160
+                             updates an epoch (10k env steps, 0.4 updates per env step)
+``episodes_4s_correlated``   ``episodes_4s`` with exploration noise correlated from step to
+                             step (``noise_correlation`` 0.9) and action L2 weight 0.1
 ===========================  =================================================================
 
 Every run is scored on 100 held-out episodes (seed 12345, never a training seed), twice: with
@@ -111,6 +117,7 @@ import sys
 import time
 from pathlib import Path
 
+import yaml
 from machine import reference_line
 from short_training import (
     VALIDATION_EPISODES,
@@ -125,13 +132,21 @@ from grasp_interface.domains import isolate
 from grasp_learner.config import make_config
 from grasp_learner.evaluate_node import POLICIES
 from grasp_learner.plot import plot_groups
+from grasp_sim.tasks import Push
 
 TASK = "push"
 ENVS = 2
-# Every setting is a change to the push preset as it first shipped with contact starts (40
-# updates per cycle, uniform batches), written out here so that a later preset does not change
-# what an earlier setting measured.
-CONTACT_PRESET = {"contact_start_fraction": "0.5", "n_batches": "40", "movement_priority": "0"}
+# Every setting is a change to the push preset as it first shipped with contact starts (50
+# cycles of 40 updates an epoch, uniform batches), written out here so that a later preset does
+# not change what an earlier setting measured. Those settings were measured on the arm before
+# the Panda's limits, in 50-step episodes; Push episodes now last 100 steps, so an epoch of 50
+# cycles holds 20k env steps (each run still gets the budget's env steps: epochs_for).
+CONTACT_PRESET = {
+    "contact_start_fraction": "0.5",
+    "n_cycles": "50",
+    "n_batches": "40",
+    "movement_priority": "0",
+}
 
 
 def changed(*params: str) -> list[str]:
@@ -148,6 +163,13 @@ def changed(*params: str) -> list[str]:
 WITHOUT_CONTACT = ["contact_start_fraction:=0"]
 MRL = ["layer_norm:=true", "action_l2:=0.01", "random_eps:=0.2", "noise_eps:=0.1"]
 MOVEMENT_X2 = ["n_batches:=80", "movement_priority:=0.5"]
+EPISODES_4S = [
+    *MOVEMENT_X2,
+    "layer_norm:=true",
+    "averaged_policy:=true",
+    "n_cycles:=25",
+    "n_batches:=160",
+]
 SETTINGS: dict[str, tuple[list[str], list[str]]] = {
     # name: (learner parameters, launcher options)
     "today": (changed(*WITHOUT_CONTACT), []),
@@ -187,9 +209,17 @@ SETTINGS: dict[str, tuple[list[str], list[str]]] = {
         [],
     ),
     "contact_x2_layer_norm": (changed(*MOVEMENT_X2, "layer_norm:=true"), []),
-    # The push preset as shipped.
+    # The push preset as it shipped on the arm before the limits.
     "contact_x2_ln_averaged": (
         changed(*MOVEMENT_X2, "layer_norm:=true", "averaged_policy:=true"),
+        [],
+    ),
+    # On the arm within the limits, in 100-step episodes: the push preset now (half the
+    # cycles, of twice the updates: 10k env steps and 0.4 updates per env step as before).
+    "episodes_4s": (changed(*EPISODES_4S), []),
+    # The same with correlated exploration noise and a tenth of the action penalty.
+    "episodes_4s_correlated": (
+        changed(*EPISODES_4S, "noise_correlation:=0.9", "action_l2:=0.1"),
         [],
     ),
 }
@@ -197,10 +227,12 @@ WORKERS_QUESTION = ["today", "batch_2048", "updates_x2", "learners_2", "hidden_2
 RESULT_FILE = "result.json"
 
 
-def epochs_for(env_steps: int) -> int:
-    """Epochs of the push preset that collect ``env_steps`` with ENVS environments."""
-    config = make_config(TASK, {})
-    per_epoch = config.n_cycles * config.n_rollouts_per_cycle * ENVS * 50
+def epochs_for(env_steps: int, name: str) -> int:
+    """Epochs of a setting that collect ``env_steps`` with ENVS environments."""
+    params, _launcher = SETTINGS[name]
+    overrides = {key: yaml.safe_load(value) for key, value in (p.split(":=", 1) for p in params)}
+    config = make_config(TASK, overrides)
+    per_epoch = config.n_cycles * config.n_rollouts_per_cycle * ENVS * Push.max_episode_steps
     return max(1, math.ceil(env_steps / per_epoch))
 
 
@@ -332,11 +364,12 @@ def main(argv: list[str] | None = None) -> int:
     options = parser.parse_args(argv)
     domain, _lease = isolate()  # a ROS domain of its own, held until the benchmark ends
     print(f"ROS domain {domain}")
-    epochs = epochs_for(options.env_steps)
     print(reference_line())
-    print(f"{TASK}: {epochs} epoch(s) of the {TASK} preset per run, {ENVS} sim nodes")
+    print(f"{TASK}: {options.env_steps} env steps per run, {ENVS} sim nodes")
     results: dict[str, list[dict]] = {}
     for name in options.settings:
+        epochs = epochs_for(options.env_steps, name)
+        print(f"{name}: {epochs} epoch(s)")
         for seed in options.seeds:
             result = run_setting(name, seed, epochs, options.work, options.validate)
             results.setdefault(name, []).append(result)

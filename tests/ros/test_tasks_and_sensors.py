@@ -264,7 +264,7 @@ def test_reset_with_contact_start_puts_the_gripper_beside_the_cube(start_node, r
         pick.close()
 
 
-def test_a_crushed_fruit_is_damaged_in_every_message_and_for_the_learner(start_node, rclpy_node):
+def test_a_dropped_fruit_is_damaged_in_every_message_and_for_the_learner(start_node, rclpy_node):
     from grasp_learner.ros_env import RosVecEnv
     from grasp_msgs.msg import Damage
 
@@ -284,8 +284,11 @@ def test_a_crushed_fruit_is_damaged_in_every_message_and_for_the_learner(start_n
         first = env.reset(seeds=[2], grasp_start=[True])
         assert not first["damaged"][0]
         flags, rewards = [], []
-        for _ in range(env.spec.max_episode_steps):  # full squeeze: 9 N against a 4.5 N cap
-            batch, reward, success = env.step(np.array([[0.0, 0.0, 0.0, -1.0]]))
+        # No squeeze of the force-band hand bruises it: lifted high and let go, it lands hard
+        # (from 30 cm or more: over 0.3 J against its 0.18 J).
+        for t in range(env.spec.max_episode_steps):
+            action = [0.0, 0.0, 1.0, 0.0] if t < 20 else [0.0, 0.0, 0.0, 1.0]
+            batch, reward, success = env.step(np.array([action]))
             flags.append(bool(batch["damaged"][0]))
             rewards.append(float(reward[0]))
         assert flags[-1] and flags == sorted(flags)  # once damaged, damaged to the end
@@ -299,6 +302,7 @@ def test_a_crushed_fruit_is_damaged_in_every_message_and_for_the_learner(start_n
     finally:
         env.close()
     (summary,) = summaries
-    assert summary.damaged and summary.peak_force > 4.5 and summary.peak_pressure > 0.0
-    assert reports[-1].damaged and reports[-1].reason.startswith("force")
+    assert summary.damaged and summary.peak_force > 0.0 and summary.peak_pressure > 0.0
+    assert reports[-1].damaged and reports[-1].reason.startswith("impact")
+    assert reports[-1].peak_impact_energy > 0.18
     assert reports[-1].step == env.spec.max_episode_steps

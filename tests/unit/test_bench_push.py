@@ -34,13 +34,17 @@ def test_every_setting_names_learner_fields_and_pins_the_first_contact_preset(be
         make_config("push", overrides)  # valid values
     assert _overrides(bench_push.SETTINGS["contact_starts"][0]) == {
         "contact_start_fraction": 0.5,
+        "n_cycles": 50,
         "n_batches": 40,
         "movement_priority": 0,
     }
+    # Each run collects the budget's env steps, whatever its epoch holds (100-step episodes).
+    assert bench_push.epochs_for(150_000, "contact_starts") == 8
+    assert bench_push.epochs_for(150_000, "episodes_4s") == 15
 
 
 def test_the_shipped_push_preset_is_the_setting_that_says_so(bench_push) -> None:
-    shipped = _overrides(bench_push.SETTINGS["contact_x2_ln_averaged"][0])
+    shipped = _overrides(bench_push.SETTINGS["episodes_4s"][0])
     assert make_config("push", shipped) == make_config("push", {})
 
 

@@ -121,7 +121,8 @@ def test_presets_present_and_reach_is_small() -> None:
     assert make_config("push", {}) == dataclasses.replace(
         object_tasks,
         contact_start_fraction=0.5,
-        n_batches=80,
+        n_cycles=25,
+        n_batches=160,
         movement_priority=0.5,
         layer_norm=True,
         averaged_policy=True,
@@ -612,6 +613,27 @@ def test_gaussian_noise_scale() -> None:
     mean_action = agent.act(obs[:1], obs[:1], deterministic=True, rng=np.random.default_rng(0))
     noisy = agent.act(obs, obs, deterministic=False, rng=np.random.default_rng(13))
     assert (noisy - mean_action).std(axis=0) == pytest.approx([0.1, 0.1], rel=0.05)
+
+
+def test_correlated_noise_keeps_its_scale_and_follows_its_state() -> None:
+    obs = np.zeros((4_000, 2))
+    plain = make_agent(random_eps=0.0, noise_eps=0.1)
+    mean_action = plain.act(obs[:1], obs[:1], deterministic=True, rng=np.random.default_rng(0))
+    # Correlation 0 draws exactly what independent noise draws, with or without a state.
+    white = plain.act(obs, obs, deterministic=False, rng=np.random.default_rng(5))
+    stateful = plain.act(
+        obs, obs, deterministic=False, rng=np.random.default_rng(5), noise=np.zeros((4_000, 2))
+    )
+    np.testing.assert_array_equal(white, stateful)
+    agent = make_agent(random_eps=0.0, noise_eps=0.1, noise_correlation=0.9)
+    rng, state = np.random.default_rng(6), np.zeros((4_000, 2))
+    steps = [agent.act(obs, obs, False, rng, noise=state) - mean_action for _ in range(60)]
+    noise = np.stack(steps)  # (steps, rows, dims)
+    settled = noise[30:]  # the state starts at 0; 30 steps of 0.9 leave 4 % of that start
+    assert settled.std() == pytest.approx(0.1, rel=0.05)
+    lag_one = np.mean(settled[1:] * settled[:-1]) / settled.var()
+    assert lag_one == pytest.approx(0.9, abs=0.02)
+    np.testing.assert_allclose(state * 0.1, noise[-1], atol=1e-6)  # the state is the last draw
 
 
 def snapshot(module: torch.nn.Module) -> list[torch.Tensor]:

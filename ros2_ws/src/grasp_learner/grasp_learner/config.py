@@ -100,6 +100,12 @@ class DDPGHERConfig:
         n_test_rollouts: Deterministic test episodes at the end of each epoch.
         random_eps: Probability that an exploration action is replaced by a uniform random one.
         noise_eps: Standard deviation of the Gaussian exploration noise, as a fraction of max_u.
+        noise_correlation: Correlation from one step to the next of each training episode's
+            exploration noise, an AR(1) process ``n_t = rho n_(t-1) + sqrt(1 - rho^2) e_t`` of
+            the same standard deviation (0: independent every step, as Plappert et al.). An
+            arm that comes to rest at each step's target low-passes the actions, so white noise
+            mostly cancels; correlated noise moves it (DDPG's Ornstein-Uhlenbeck noise, and the
+            coloured noise of Eberhard et al. 2023, serve the same end).
         grasp_start_fraction: Fraction of the training episodes that start with the object
             already held in the closed gripper (``Reset.grasp_start``), each episode drawn
             from the run's seeded generator; test episodes never do. Andrychowicz et al.
@@ -168,6 +174,7 @@ class DDPGHERConfig:
     n_test_rollouts: int = 10
     random_eps: float = 0.3
     noise_eps: float = 0.2
+    noise_correlation: float = 0.0
     grasp_start_fraction: float = 0.0
     contact_start_fraction: float = 0.0
     replay_strategy: str = "future"
@@ -299,6 +306,7 @@ FIELD_BOUNDS: dict[str, Bounds] = {
     "n_test_rollouts": _POSITIVE,
     "random_eps": _FRACTION,
     "noise_eps": _NON_NEGATIVE,
+    "noise_correlation": Bounds(0.0, 1.0, high_open=True),
     "grasp_start_fraction": _FRACTION,
     "contact_start_fraction": _FRACTION,
     "replay_k": _NON_NEGATIVE,

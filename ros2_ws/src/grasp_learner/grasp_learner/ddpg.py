@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import math
 from collections.abc import Iterator, Sequence
 from typing import Any
 
@@ -233,12 +234,16 @@ class DDPGAgent:
         deterministic: bool,
         rng: np.random.Generator,
         actor: Actor | None = None,
+        noise: np.ndarray | None = None,
     ) -> np.ndarray:
         """Chooses actions for a batch of states.
 
         Exploration (``deterministic=False``): Gaussian noise of standard deviation
         ``noise_eps * max_u`` is added and the result clipped to ``+-max_u``; then each row is,
         with probability ``random_eps``, replaced by an action uniform in ``[-max_u, max_u]``.
+        With ``noise_correlation`` rho > 0 and a ``noise`` state, the Gaussian part is
+        ``rho * noise + sqrt(1 - rho^2) * e``, written back into ``noise`` (zeros at an
+        episode's start); rho 0 draws exactly what independent noise draws.
 
         Args:
             obs: Observations (N, obs_dim).
@@ -247,6 +252,8 @@ class DDPGAgent:
             rng: Source of exploration randomness.
             actor: The policy to act with (e.g. :meth:`snapshot_policy`); by default the
                 actor, or when deterministic :meth:`test_policy`.
+            noise: Each row's exploration noise state (N, action_dim) in units of the noise's
+                standard deviation, updated in place; ``None`` for independent noise.
 
         Returns:
             Actions (N, action_dim), float32.
@@ -258,7 +265,13 @@ class DDPGAgent:
             actions = actor(self.inputs(obs, goals)).cpu().numpy()
         if deterministic:
             return actions
-        actions = actions + self.config.noise_eps * max_u * rng.standard_normal(actions.shape)
+        draw = rng.standard_normal(actions.shape)
+        rho = self.config.noise_correlation
+        if noise is not None and rho > 0.0:
+            noise *= rho
+            noise += math.sqrt(1.0 - rho * rho) * draw
+            draw = noise
+        actions = actions + self.config.noise_eps * max_u * draw
         actions = np.clip(actions, -max_u, max_u)
         random_rows = rng.random(actions.shape[0]) < self.config.random_eps
         actions[random_rows] = rng.uniform(-max_u, max_u, (int(random_rows.sum()), self.action_dim))

@@ -665,6 +665,7 @@ class Trainer:
         if self.episodes is not None:
             self.episodes.episode_started(deterministic, seeds)
         returns = np.zeros(n, dtype=np.float64)
+        noise = np.zeros((n, spec.action_dim))  # each episode's exploration noise starts anew
         for t in range(horizon):
             if self._stopping(boundary=False):
                 return None
@@ -675,6 +676,7 @@ class Trainer:
                 deterministic=deterministic,
                 rng=self.action_rng,
                 actor=policy,
+                noise=noise,
             )
             obs_dict, rewards, success = self.env.step(actions[:, t])
             returns += rewards
