@@ -272,6 +272,17 @@ def test_one_step_of_noise_does_not_drop_a_held_fruit_and_two_do() -> None:
         assert env.poses()["object"][0][2] < radius + 0.01
 
 
+def test_a_width_command_ends_a_band_grip() -> None:
+    with GoalEnvCore(TASK, soft_object="tomato") as env:
+        rise, _ = scripted_grasp(env, gentle_squeeze(env))
+        assert rise > 0.08 and env._robot.gripping  # noqa: SLF001
+        arm = env.joint_state().positions[:7]
+        for _ in range(10):  # a driver's joint command with a finger width: a move to open
+            env.step_joint_targets(arm, Panda.MAX_FINGER_WIDTH)
+        assert not env._robot.gripping  # noqa: SLF001
+        assert env.finger_width() > 0.07
+
+
 def test_an_open_hand_never_presses_on_the_fruit() -> None:
     with GoalEnvCore(TASK, soft_object="strawberry") as env:
         radius = task_of(env).preset.radius

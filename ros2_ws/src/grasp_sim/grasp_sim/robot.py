@@ -400,6 +400,7 @@ class Panda:
             positions, self.arm_joint_low, self.arm_joint_high
         )
         if finger_width is not None:
+            self._band.open()  # a width command is a move: it ends a band grip
             self._set_finger(finger_width)
             self._forces[-2:] = self.FINGER_FORCE
         self._apply()
