@@ -152,6 +152,7 @@ soft_pick_and_place:
 # bc_weight 1000 is their lambda_2 * N_D / lambda_1 = 0.0078 * 128 / 1e-3 (see DDPGHERConfig).
 # Without --demos it trains as pick_and_place without grasp starts. Measured (2 cores, 2 sim
 # nodes, 100 scripted demonstrations, 30 epochs = 300k env steps), on 100 held-out episodes:
+# on the arm within the Panda's limits seed 0 0.78 (28.9 min); on the arm before the limits
 # seeds 0, 1, 2 0.90, 0.93, 0.86 (29-35 min of training), against 0.4 test success after 910k
 # without demonstrations. docs/results holds the runs.
 pick_and_place_demos:
