@@ -360,12 +360,7 @@ class Panda:
     def _command_band(self, gripper: float) -> None:
         was_closed = self._band.closed
         if self._band.step(gripper):
-            if not was_closed:
-                self._touching = False  # a new grasp: closing until a finger touches
-            low, high = self._grip_band
-            self._grip_force = band.band_force(gripper, low, high)
-            self._set_finger(0.0)
-            self._forces[-2:] = self._grip_force
+            self._squeeze(band.band_force(gripper, *self._grip_band), new_grasp=not was_closed)
         else:
             self._set_finger(self._finger_width + max(gripper, 0.0) * self.FINGER_STEP)
             self._forces[-2:] = self.FINGER_FORCE
@@ -380,11 +375,16 @@ class Panda:
         if self._grip_band is None or not self._grip_band[0] <= force <= self._grip_band[1]:
             raise ValueError(f"a grip needs a force within the band {self._grip_band}, got {force}")
         self._band.close()
-        self._touching = False
-        self._grip_force = float(force)
-        self._set_finger(0.0)
-        self._forces[-2:] = self._grip_force
+        self._squeeze(float(force), new_grasp=True)
         self._apply()
+
+    def _squeeze(self, force: float, new_grasp: bool) -> None:
+        """Sets a closed band grip's force; a new grasp closes until a finger touches."""
+        if new_grasp:
+            self._touching = False
+        self._grip_force = force
+        self._set_finger(0.0)
+        self._forces[-2:] = force
 
     def set_joint_targets(self, positions: np.ndarray, finger_width: float | None) -> None:
         """Sets absolute arm joint targets, clipped to the joint limits.
