@@ -782,7 +782,8 @@ class SoftPickAndPlace(PickAndPlace):
     ``grip_band``): below -0.5 an open hand closes, and a closed one opens only after two
     steps above +0.5; closed, the component sets the squeeze linearly inside the preset's
     :attr:`~grasp_sim.soft_objects.SoftObjectPreset.grip_band`, from its low end (enough to
-    hold the fruit) at +1 to its high end (the largest force no damage rule forbids) at -1.
+    hold the fruit) at +0.5 and above to its high end (10 % below the force that bruises the
+    stiffest fruit) at -1 (:func:`grasp_interface.grip_band.band_force`).
 
     Every physics substep feeds a :class:`~grasp_sim.soft_objects.DamageModel` with the pad
     forces, the table's force and the object's vertical speed: :meth:`damage` reports it.
@@ -908,7 +909,7 @@ class SoftPickAndPlace(PickAndPlace):
     def grasp_start_force(self) -> float:
         """Finger force in N of a grasp start.
 
-        The middle of the preset's grip band: the force a gripper component of 0 holds with.
+        The middle of the preset's grip band (a gripper component of -0.25 holds it).
         """
         low, high = self.grip_band
         return 0.5 * (low + high)
