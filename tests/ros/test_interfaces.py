@@ -1,5 +1,6 @@
 """grasp_msgs builds, is registered, and its types round-trip through rclpy serialization."""
 
+import dataclasses
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -9,6 +10,7 @@ from ament_index_python.packages import get_package_share_directory
 from rclpy.serialization import deserialize_message, serialize_message
 
 from grasp_interface import messages
+from grasp_interface.spec import TaskSpec as TaskSpecCore
 from grasp_msgs.msg import ArmCommand, EpisodeSummary, GoalObservation, TaskSpec
 from grasp_msgs.srv import GetTaskSpec, Reset
 
@@ -72,6 +74,32 @@ def test_round_trip(message):
     data = serialize_message(message)
     assert isinstance(data, bytes) and data
     assert deserialize_message(data, type(message)) == message
+
+
+def test_every_task_spec_field_survives_the_wire():
+    # Values that differ from every default: a field the conversion forgot comes back changed.
+    spec = TaskSpecCore(
+        task="pick_and_place",
+        reward_type="dense",
+        observation_dim=25,
+        goal_dim=3,
+        action_dim=4,
+        action_low=-2.0,
+        action_high=3.0,
+        distance_threshold=0.07,
+        max_episode_steps=123,
+        control_dt=0.05,
+        control_mode="joints",
+        goal_frame_id="panda_link0",
+        damage_penalty=0.5,
+        arm_action_scale=0.03,
+        finger_action_scale=0.1,
+    )
+    assert [getattr(spec, f.name) != f.default for f in dataclasses.fields(TaskSpecCore)].count(
+        False
+    ) == 1  # goal_frame_id: the contract has one frame
+    wire = deserialize_message(serialize_message(messages.spec_to_msg(spec)), TaskSpec)
+    assert messages.spec_from_msg(wire) == spec
 
 
 def test_observation_arrays_survive_the_wire():

@@ -8,6 +8,7 @@ The success rates over more episodes (the numbers the documentation quotes)::
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import time
 
 import numpy as np
@@ -20,7 +21,6 @@ from grasp_interface.spec import ObservationField  # noqa: E402
 from grasp_learner import expert as expert_module  # noqa: E402
 from grasp_learner.expert import ScriptedExpert  # noqa: E402
 from grasp_sim.gym_env import TASK_IDS  # noqa: E402
-from grasp_sim.robot import Panda  # noqa: E402
 from grasp_sim.tasks import Push, Slide  # noqa: E402
 
 # Seeds of the episodes below: none of them was used to tune the expert's constants.
@@ -90,11 +90,22 @@ def test_exploration_noise_perturbs_but_does_not_break_pick_and_place() -> None:
     assert rate >= 0.7
 
 
-def test_its_scales_and_sizes_are_the_simulators() -> None:
-    assert expert_module.EE_STEP == Panda.EE_STEP
-    assert expert_module.FINGER_STEP == Panda.FINGER_STEP
+def test_its_sizes_are_the_simulators() -> None:
     assert expert_module.CUBE_SIZE == Push.OBJECT_SIZE
     assert expert_module.PUCK_RADIUS == Slide.PUCK_RADIUS
+
+
+def test_it_scales_its_actions_by_the_specs_action_scale() -> None:
+    # A target 1 cm away along x: a step of the spec's scale, whatever the scale is.
+    env, spec, layout = _make("reach")
+    obs, _ = env.reset(seed=FIRST_SEED)
+    env.close()
+    goal = obs["observation"][:3] + np.array([0.01, 0.0, 0.0])
+    obs = {**obs, "desired_goal": goal}
+    for scale in (spec.arm_action_scale, 2.0 * spec.arm_action_scale):
+        scaled = dataclasses.replace(spec, arm_action_scale=scale)
+        action = ScriptedExpert(scaled, layout).act(obs)
+        np.testing.assert_allclose(action, [0.01 / scale, 0.0, 0.0], atol=1e-9)
 
 
 def test_actions_depend_on_the_observation_alone_and_batch_row_by_row() -> None:

@@ -14,7 +14,7 @@ from builtin_interfaces.msg import Time
 from grasp_interface import messages, rewards
 from grasp_interface.backend import InvalidActionError, ResetNeededError
 from grasp_interface.frames import BASE_FRAME
-from grasp_interface.spec import TaskSpec
+from grasp_interface.spec import ARM_ACTION_SCALE, TaskSpec
 from grasp_sim.env import TASKS, GoalEnvCore
 from grasp_sim.frames import WORLD_FRAME, WorldToBase
 from grasp_sim.physics import PyBullet
@@ -567,7 +567,7 @@ def test_reward_from_distance_matches_compute_reward() -> None:
 
 def toward(target: np.ndarray, position: np.ndarray, limit: float = 1.0) -> np.ndarray:
     """A proportional end-effector action toward ``target``, saturated at ``limit``."""
-    return np.clip((target - position) / Panda.EE_STEP, -limit, limit)
+    return np.clip((target - position) / ARM_ACTION_SCALE, -limit, limit)
 
 
 def scripted_push(env: GoalEnvCore, seed: int) -> bool:
@@ -664,6 +664,27 @@ def arm_angles(env: GoalEnvCore) -> np.ndarray:
     return env.joint_state().positions[:7]
 
 
+def test_a_tasks_action_scale_sets_how_far_an_action_moves_the_hand(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    def travel(scale: float | None) -> tuple[TaskSpec, float]:
+        if scale is not None:
+            monkeypatch.setattr(Reach, "arm_action_scale", scale)
+        with GoalEnvCore(task="reach") as env:
+            start = env.reset(seed=0)["observation"][:3]
+            for _ in range(10):
+                obs, *_ = env.step(np.array([0.0, 1.0, 0.0]))
+            return env.spec, float(obs["observation"][1] - start[1])
+
+    spec, full = travel(None)
+    assert spec.arm_action_scale == Reach.arm_action_scale == ARM_ACTION_SCALE
+    # A target 1 cm ahead moves the hand about 1 cm a step; 5 cm ahead, as fast as it can go.
+    small_spec, small = travel(0.01)
+    assert small_spec.arm_action_scale == 0.01
+    assert 0.07 < small < 0.105, small
+    assert full > 1.5 * small, (full, small)
+
+
 def test_joint_actions_move_each_joint_by_the_scaled_step(
     envs: dict[tuple[str, str], GoalEnvCore],
 ) -> None:
@@ -674,12 +695,13 @@ def test_joint_actions_move_each_joint_by_the_scaled_step(
     for _ in range(8):
         before = arm_angles(env)
         env.step(action)
-    # Each step's target lies JOINT_STEP * action ahead; within its acceleration limits the arm
-    # settles at a share of it per step, about the same for every joint.
+    # Each step's target lies the task's arm_action_scale * action ahead; within its acceleration
+    # limits the arm settles at a share of it per step, about the same for every joint.
+    scale = env.spec.arm_action_scale
     step = arm_angles(env) - before
-    share = step[0] / Panda.JOINT_STEP
+    share = step[0] / scale
     assert 0.4 < share <= 1.0, step
-    np.testing.assert_allclose(step, share * action * Panda.JOINT_STEP, atol=0.006)
+    np.testing.assert_allclose(step, share * action * scale, atol=0.006)
     moved = arm_angles(env) - start
     assert np.all(np.sign(moved[action != 0]) == np.sign(action[action != 0]))
 

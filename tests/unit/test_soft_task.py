@@ -8,6 +8,7 @@ import pytest
 
 from grasp_interface import grip_band, rewards
 from grasp_interface.backend import DamageState
+from grasp_interface.spec import ARM_ACTION_SCALE
 from grasp_learner.expert import SOFT_GRIP
 from grasp_sim.env import GoalEnvCore
 from grasp_sim.physics import PyBullet
@@ -28,7 +29,7 @@ def move(
     obs, info = None, None
     for _ in range(steps):
         ee = env.ee_pose()[0]
-        arm = np.clip((np.asarray(target) - ee) / Panda.EE_STEP, -speed, speed)
+        arm = np.clip((np.asarray(target) - ee) / ARM_ACTION_SCALE, -speed, speed)
         obs, _, _, _, info = env.step(np.append(arm, gripper))
         if until is not None and until(obs):
             break

@@ -82,6 +82,8 @@ def spec_to_msg(spec: TaskSpec, layout: Sequence[ObservationField] = ()) -> Task
         max_episode_steps=spec.max_episode_steps,
         control_dt=float(spec.control_dt),
         damage_penalty=float(spec.damage_penalty),
+        arm_action_scale=float(spec.arm_action_scale),
+        finger_action_scale=float(spec.finger_action_scale),
     )
 
 
@@ -101,6 +103,8 @@ def spec_from_msg(msg: TaskSpecMsg) -> TaskSpec:
         max_episode_steps=msg.max_episode_steps,
         control_dt=msg.control_dt,
         damage_penalty=msg.damage_penalty,
+        arm_action_scale=msg.arm_action_scale,
+        finger_action_scale=msg.finger_action_scale,
     )
 
 

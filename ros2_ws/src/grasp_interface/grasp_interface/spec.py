@@ -23,6 +23,14 @@ MAX_EPISODE_STEPS = 50
 """Control steps per episode."""
 CONTROL_MODES = ("ee", "joints")
 """Action spaces: end-effector displacements or arm joint displacements."""
+ARM_ACTION_SCALE = 0.05
+"""How far ahead an arm action component of 1 puts the arm's target: metres of end-effector
+displacement along a base axis (``ee``), radians of one joint (``joints``). Within the Panda's
+limits the hand covers at most about half of 0.05 m in one 25 Hz step near the table (0.4-0.6
+m/s, docs/arm.md): a steady action of 1 keeps it at full speed, a smaller one slows it."""
+FINGER_ACTION_SCALE = 0.2
+"""Metres of finger-width target change for a gripper action component of 1 (width-controlled
+grippers; a force-band gripper reads the component as :mod:`grasp_interface.grip_band` says)."""
 
 
 class ObservationField(NamedTuple):
@@ -122,6 +130,11 @@ class TaskSpec:
             :data:`~grasp_interface.frames.BASE_FRAME` on the contract.
         damage_penalty: Reward subtracted for each step on which the object is damaged (soft
             objects; 0 where nothing can be damaged): see :mod:`grasp_interface.rewards`.
+        arm_action_scale: Where an arm action component of 1 puts the target, metres (``ee``)
+            or radians (``joints``) ahead of where the arm is: see :data:`ARM_ACTION_SCALE`.
+            A driver scales the policy's actions by it.
+        finger_action_scale: Metres of finger-width target change for a gripper component of 1
+            (tasks whose gripper opens): see :data:`FINGER_ACTION_SCALE`.
     """
 
     task: str
@@ -137,6 +150,8 @@ class TaskSpec:
     control_mode: str = "ee"
     goal_frame_id: str = BASE_FRAME
     damage_penalty: float = 0.0
+    arm_action_scale: float = ARM_ACTION_SCALE
+    finger_action_scale: float = FINGER_ACTION_SCALE
 
     def __post_init__(self) -> None:
         rewards.validate_reward_type(self.reward_type)
@@ -151,7 +166,7 @@ class TaskSpec:
             raise ValueError(
                 f"action_low must be < action_high, got {self.action_low} and {self.action_high}"
             )
-        for name in ("distance_threshold", "control_dt"):
+        for name in ("distance_threshold", "control_dt", "arm_action_scale", "finger_action_scale"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"{name} must be finite and > 0, got {value!r}")

@@ -9,11 +9,12 @@ observation stream, a recorded or a real robot's included, and resumes sensibly 
 disturbed.
 
 Actions follow the contract of the ``ee`` control mode: components in [-1, 1], the first three
-an end-effector displacement of up to :data:`EE_STEP` metres per 25 Hz step along the base
-frame's axes; for PickAndPlace a fourth changes the finger width by up to :data:`FINGER_STEP`
-metres per step (``+`` opens, ``-`` closes). SoftPickAndPlace is PickAndPlace with a
-force-band gripper (:mod:`grasp_interface.grip_band`): the expert closes the hand with -1 and,
-once both pads press on the fruit, holds it :data:`SOFT_GRIP` of the way up the fruit's band.
+an end-effector displacement of up to the spec's ``arm_action_scale`` metres per 25 Hz step
+along the base frame's axes; for PickAndPlace a fourth changes the finger width by up to its
+``finger_action_scale`` metres per step (``+`` opens, ``-`` closes). SoftPickAndPlace is
+PickAndPlace with a force-band gripper (:mod:`grasp_interface.grip_band`): the expert closes the
+hand with -1 and, once both pads press on the fruit, holds it :data:`SOFT_GRIP` of the way up
+the fruit's band.
 """
 
 from __future__ import annotations
@@ -25,10 +26,6 @@ import numpy as np
 from grasp_interface import grip_band
 from grasp_interface.spec import ObservationField, TaskSpec
 
-EE_STEP = 0.05
-"""Metres the end effector moves per step for an action component of 1 (``ee`` mode)."""
-FINGER_STEP = 0.2
-"""Metres the finger width changes per step for a gripper component of 1."""
 CUBE_SIZE = 0.04
 """Edge of the Push and PickAndPlace cube, metres."""
 PUCK_RADIUS = 0.03
@@ -68,11 +65,6 @@ def _horizontal(vector: np.ndarray) -> np.ndarray:
 def _unit(vector: np.ndarray) -> tuple[np.ndarray, float]:
     norm = float(np.linalg.norm(vector))
     return (vector / norm if norm > 1e-9 else np.zeros_like(vector)), norm
-
-
-def _toward(ee: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """The arm action that moves the end effector to ``target`` (as far as one step allows)."""
-    return np.clip((target - ee) / EE_STEP, -1.0, 1.0)
 
 
 def _funnel(ee: np.ndarray, target: np.ndarray, height: float) -> np.ndarray:
@@ -177,13 +169,17 @@ class ScriptedExpert:
             action = action + self._rng.normal(0.0, self.noise, size=action.shape)
         return np.clip(action, -1.0, 1.0)
 
+    def _toward(self, ee: np.ndarray, target: np.ndarray) -> np.ndarray:
+        """The arm action that moves the end effector to ``target`` (as far as one step allows)."""
+        return np.clip((target - ee) / self.spec.arm_action_scale, -1.0, 1.0)
+
     def _field(self, observation: np.ndarray, name: str) -> np.ndarray:
         return observation[self._slices[name]]
 
     # -- policies -------------------------------------------------------------------------------
 
     def _reach(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        return _toward(self._field(observation, "ee_position"), goal)
+        return self._toward(self._field(observation, "ee_position"), goal)
 
     # PickAndPlace: how close (m) the grasp point must be to the cube's centre, horizontally
     # and vertically, to close the fingers; a held cube stays within the looser bound.
@@ -230,7 +226,7 @@ class ScriptedExpert:
         target = goal.copy()
         if float(np.linalg.norm(goal[:2] - fruit[:2])) > self.SOFT_GOAL_REACH:
             target[2] = max(float(goal[2]), 0.5 * width + self.SOFT_CARRY_HEIGHT)
-        carry = _toward(ee, target + (ee - fruit))
+        carry = self._toward(ee, target + (ee - fruit))
         if rise < self.SOFT_LIFT_HEIGHT:
             return np.array([0.0, 0.0, self.SOFT_LIFT_SPEED])
         ramp = min(self.SOFT_SPEED_GAIN * (rise - self.SOFT_LIFT_HEIGHT), 1.0)
@@ -256,22 +252,22 @@ class ScriptedExpert:
             # Held: carry the cube so that its centre reaches the goal, fingers kept closed.
             if soft:
                 return np.append(self._soft_carry(ee, cube, goal, width), self._hold)
-            return np.append(_toward(ee, goal + (ee - cube)), self._hold)
+            return np.append(self._toward(ee, goal + (ee - cube)), self._hold)
         if lateral < self.GRASP_REACH and vertical < grasp_height and width > low:
-            return np.append(_toward(ee, cube), self._close)
+            return np.append(self._toward(ee, cube), self._close)
         if lateral < self.DESCEND_REACH or (
             lateral < self.GRASP_REACH and ee[2] < cube[2] + 0.5 * self.APPROACH_HEIGHT
         ):
             # Above the cube: straight down onto it, fingers open.
-            return np.append(self._gently(_toward(ee, cube), self.SOFT_DESCEND_SPEED), 1.0)
+            return np.append(self._gently(self._toward(ee, cube), self.SOFT_DESCEND_SPEED), 1.0)
         height = self.SOFT_APPROACH_HEIGHT if soft else self.APPROACH_HEIGHT
         above = cube + np.array([0.0, 0.0, height])
         approach = self.SOFT_APPROACH_SPEED if soft else 1.0
         if ee[2] < cube[2] + 0.5 * height and lateral < 2.0 * CUBE_SIZE:
             # Low beside the cube (a missed grasp): rise first, so the fingers do not strike it.
-            rise = _toward(ee, np.array([ee[0], ee[1], above[2]]))
+            rise = self._toward(ee, np.array([ee[0], ee[1], above[2]]))
             return np.append(np.clip(rise, -approach, approach), 1.0)
-        return np.append(np.clip(_toward(ee, above), -approach, approach), 1.0)
+        return np.append(np.clip(self._toward(ee, above), -approach, approach), 1.0)
 
     # Push and Slide: half the footprint (m) of the closed fingers along the base frame's x and
     # y axes (they close along y), and the clearance (m) kept from an object while getting
@@ -313,7 +309,7 @@ class ScriptedExpert:
         across = relative - float(relative @ direction) * direction
         target = ee + self.PUSH_STEP * direction - across
         target[2] = self.PUSH_HEIGHT
-        return _toward(ee, target)
+        return self._toward(ee, target)
 
     def _behind(
         self, ee: np.ndarray, thing: np.ndarray, direction: np.ndarray, contact: np.ndarray
@@ -334,10 +330,10 @@ class ScriptedExpert:
         start = thing + contact - self.CLEARANCE * direction
         start[2] = self.PUSH_HEIGHT
         if float(np.linalg.norm(_horizontal(start - ee))) < self.LINE_TOLERANCE:
-            return _toward(ee, start)
+            return self._toward(ee, start)
         if low:
-            return _toward(ee, np.array([ee[0], ee[1], self.SAFE_HEIGHT]))
-        return _toward(ee, _funnel(ee, start, self.SAFE_HEIGHT))
+            return self._toward(ee, np.array([ee[0], ee[1], self.SAFE_HEIGHT]))
+        return self._toward(ee, _funnel(ee, start, self.SAFE_HEIGHT))
 
     # Slide: the puck's deceleration (m/s^2) when sliding freely (measured). The fingers' flat
     # face pushes the low-friction puck along the face's normal whatever the direction of the
@@ -369,7 +365,7 @@ class ScriptedExpert:
         if distance < self.PUSH_DONE or speed >= needed:
             # Fast enough to slide to the goal: stop and rise, so that the puck leaves the
             # fingers and the arm stays out of its way.
-            return _toward(ee, np.array([ee[0], ee[1], self.SAFE_HEIGHT]))
+            return self._toward(ee, np.array([ee[0], ee[1], self.SAFE_HEIGHT]))
         side = float(np.clip(direction[1] / self.CORNER_MIN_SINE, -1.0, 1.0))
         corner = np.array([self.FINGER_CORNER[0], side * self.FINGER_CORNER[1], 0.0])
         contact = -PUCK_RADIUS * direction - corner
@@ -386,9 +382,9 @@ class ScriptedExpert:
             dt = self.spec.control_dt
             speed = max(speed, 0.0)
             step = (speed + self.SLIDE_SPEED_GAIN * (needed - speed)) * dt / self.ARM_TRACKING
-            target = puck + contact + min(step, EE_STEP) * direction
+            target = puck + contact + min(step, self.spec.arm_action_scale) * direction
         target[2] = self.PUSH_HEIGHT
-        return _toward(ee, target)
+        return self._toward(ee, target)
 
 
 def _coast(velocity: np.ndarray, direction: np.ndarray, deceleration: float) -> float:

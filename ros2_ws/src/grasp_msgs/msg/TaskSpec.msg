@@ -20,6 +20,11 @@ string goal_frame_id
 # Reward subtracted on every step after a soft object was damaged (0: nothing can be damaged);
 # success needs the goal reached and no damage. See grasp_interface.rewards.
 float64 damage_penalty
+# Where an arm action component of 1 puts the arm's target: metres of end-effector displacement
+# ("ee") or radians of one joint ("joints") ahead of where the arm is.
+float64 arm_action_scale
+# Metres of finger-width target change for a gripper action component of 1.
+float64 finger_action_scale
 
 # Layout of the observation vector: entry i spans [observation_starts[i], observation_stops[i])
 # and is named observation_names[i], in observation_units[i]. observation_frames[i] is the frame

@@ -118,7 +118,11 @@ class GoalEnvCore:
         self._sim = PyBullet(timestep=TIMESTEP, n_substeps=N_SUBSTEPS)
         try:
             self._robot = Panda(
-                self._sim, block_gripper=task_cls.block_gripper, control_mode=control_mode
+                self._sim,
+                block_gripper=task_cls.block_gripper,
+                control_mode=control_mode,
+                arm_action_scale=task_cls.arm_action_scale,
+                finger_action_scale=task_cls.finger_action_scale,
             )
             self._task = task_cls(self._sim, self._robot, **task_options)
             if contact_start_aim > 0.0:
@@ -139,6 +143,8 @@ class GoalEnvCore:
             max_episode_steps=task_cls.max_episode_steps,
             goal_frame_id=WORLD_FRAME,
             damage_penalty=task_cls.DAMAGE_PENALTY if soft else 0.0,
+            arm_action_scale=task_cls.arm_action_scale,
+            finger_action_scale=task_cls.finger_action_scale,
         )
         self._rng = np.random.default_rng()
         self._obs: Observation = {}

@@ -11,7 +11,13 @@ from grasp_interface import grip_band as band
 from grasp_interface import robot_limits
 from grasp_interface.backend import JointState
 from grasp_interface.frames import NO_FRAME
-from grasp_interface.spec import ObservationField, build_layout, validate_control_mode
+from grasp_interface.spec import (
+    ARM_ACTION_SCALE,
+    FINGER_ACTION_SCALE,
+    ObservationField,
+    build_layout,
+    validate_control_mode,
+)
 from grasp_sim.frames import WORLD_FRAME
 from grasp_sim.motion import JointMotion
 from grasp_sim.physics import PyBullet
@@ -22,15 +28,15 @@ class Panda:
 
     An action has components in [-1, 1]:
 
-    * ``"ee"`` mode: ``[dx, dy, dz]``, scaled by :attr:`EE_STEP` (metres) and added to the current
-      end-effector position; the target is clipped to the workspace box and converted to arm
-      joint targets by inverse kinematics with the gripper pointing down.
-    * ``"joints"`` mode: seven arm joint displacements, scaled by :attr:`JOINT_STEP` (radians)
+    * ``"ee"`` mode: ``[dx, dy, dz]``, scaled by ``arm_action_scale`` (metres) and added to the
+      current end-effector position; the target is clipped to the workspace box and converted
+      to arm joint targets by inverse kinematics with the gripper pointing down.
+    * ``"joints"`` mode: seven arm joint displacements, scaled by ``arm_action_scale`` (radians)
       and added to the current joint positions; the targets are clipped to the joint limits of
       the URDF.
 
     When the gripper is not blocked, a last component changes the finger width by up to
-    :attr:`FINGER_STEP` metres. A blocked gripper has its finger joints welded shut: a closed
+    ``finger_action_scale`` metres. A blocked gripper has its finger joints welded shut: a closed
     gripper that cannot open, with no finger degrees of freedom for the solver to handle.
 
     Besides the learning actions, :meth:`set_joint_targets` takes absolute joint targets and
@@ -60,9 +66,13 @@ class Panda:
         control_mode: ``"ee"`` or ``"joints"``.
         grip_band: The ``(low, high)`` finger forces in N of a force-band gripper action (soft
             objects), or ``None`` for the width action; see :meth:`set_action`.
+        arm_action_scale: Metres (``ee``) or radians (``joints``) of target per arm action
+            component of 1; the task's (:data:`grasp_interface.spec.ARM_ACTION_SCALE`).
+        finger_action_scale: Metres of finger-width target per gripper component of 1.
 
     Raises:
-        ValueError: If the workspace bounds, the control mode or the grip band are invalid.
+        ValueError: If the workspace bounds, the control mode, the grip band or the action
+            scales are invalid.
     """
 
     BODY_NAME = "panda"
@@ -77,9 +87,6 @@ class Panda:
     """Largest force in N of each finger: the grasping force on an object between them."""
     JOINT_FORCES = (*robot_limits.JOINT_TORQUE, FINGER_FORCE, FINGER_FORCE)
     EE_ORIENTATION = (1.0, 0.0, 0.0, 0.0)
-    EE_STEP = 0.05
-    JOINT_STEP = 0.05
-    FINGER_STEP = 0.2
     MAX_FINGER_WIDTH = robot_limits.HAND_MAX_WIDTH
     FINGER_SPEED = robot_limits.HAND_MAX_SPEED / 2.0
     """Largest speed in m/s of each finger: the width changes at up to the hand's speed."""
@@ -113,7 +120,16 @@ class Panda:
         workspace_high: Sequence[float] = WORKSPACE_HIGH,
         control_mode: str = "ee",
         grip_band: tuple[float, float] | None = None,
+        arm_action_scale: float = ARM_ACTION_SCALE,
+        finger_action_scale: float = FINGER_ACTION_SCALE,
     ) -> None:
+        if not (arm_action_scale > 0.0 and finger_action_scale > 0.0):  # also refuses NaN
+            raise ValueError(
+                "the action scales must be > 0, got "
+                f"arm {arm_action_scale!r} and finger {finger_action_scale!r}"
+            )
+        self.arm_action_scale = float(arm_action_scale)
+        self.finger_action_scale = float(finger_action_scale)
         self._sim = sim
         self.block_gripper = block_gripper
         self._grip_band: tuple[float, float] | None = None
@@ -322,7 +338,7 @@ class Panda:
         """Sets joint motor targets for one control step from a normalised action.
 
         The gripper component ``g`` (last, when the gripper is not blocked) changes the finger
-        width target by ``g *`` :attr:`FINGER_STEP`, each finger pushing with up to
+        width target by ``g *`` :attr:`finger_action_scale`, each finger pushing with up to
         :attr:`FINGER_FORCE`.
 
         With a ``grip_band`` it is a force-band gripper (:mod:`grasp_interface.grip_band`), open
@@ -336,7 +352,7 @@ class Panda:
         n_arm = self.action_dim - (0 if self.block_gripper else 1)
         if self.control_mode == "ee":
             target = np.clip(
-                self._ee_position + action[:3] * self.EE_STEP,
+                self._ee_position + action[:3] * self.arm_action_scale,
                 self.workspace_low,
                 self.workspace_high,
             )
@@ -345,7 +361,7 @@ class Panda:
             )[: len(self.ARM_JOINTS)]
         else:
             arm_angles = np.clip(
-                self._arm_angles + action[:n_arm] * self.JOINT_STEP,
+                self._arm_angles + action[:n_arm] * self.arm_action_scale,
                 self.arm_joint_low,
                 self.arm_joint_high,
             )
@@ -353,7 +369,7 @@ class Panda:
         if self._grip_band is not None:
             self._command_band(float(action[n_arm]))
         elif not self.block_gripper:
-            self._set_finger(self._finger_width + float(action[n_arm]) * self.FINGER_STEP)
+            self._set_finger(self._finger_width + float(action[n_arm]) * self.finger_action_scale)
             self._forces[-2:] = self.FINGER_FORCE
         self._apply()
 
@@ -362,7 +378,7 @@ class Panda:
         if self._band.step(gripper):
             self._squeeze(band.band_force(gripper, *self._grip_band), new_grasp=not was_closed)
         else:
-            self._set_finger(self._finger_width + max(gripper, 0.0) * self.FINGER_STEP)
+            self._set_finger(self._finger_width + max(gripper, 0.0) * self.finger_action_scale)
             self._forces[-2:] = self.FINGER_FORCE
 
     def grip(self, force: float) -> None:

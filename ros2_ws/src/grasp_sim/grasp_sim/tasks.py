@@ -18,7 +18,13 @@ import numpy as np
 
 from grasp_interface.backend import DamageState, Pose
 from grasp_interface.frames import NO_FRAME
-from grasp_interface.spec import MAX_EPISODE_STEPS, ObservationField, build_layout
+from grasp_interface.spec import (
+    ARM_ACTION_SCALE,
+    FINGER_ACTION_SCALE,
+    MAX_EPISODE_STEPS,
+    ObservationField,
+    build_layout,
+)
 from grasp_sim.frames import WORLD_FRAME
 from grasp_sim.physics import PyBullet
 from grasp_sim.robot import Panda
@@ -98,6 +104,10 @@ class Task(abc.ABC):
     distance_threshold: ClassVar[float] = 0.05
     max_episode_steps: ClassVar[int] = MAX_EPISODE_STEPS
     """Control steps per episode (25 Hz): panda-gym's 2 s, unless the task needs longer."""
+    arm_action_scale: ClassVar[float] = ARM_ACTION_SCALE
+    """Metres (``ee``) or radians (``joints``) of arm target per action component of 1."""
+    finger_action_scale: ClassVar[float] = FINGER_ACTION_SCALE
+    """Metres of finger-width target per gripper action component of 1."""
     table_length: ClassVar[float] = 1.1
     table_width: ClassVar[float] = 0.7
     table_height: ClassVar[float] = 0.4
