@@ -116,6 +116,15 @@ object_tasks: &object_tasks
 # On the arm within the Panda's limits Push episodes last 100 steps (grasp_sim.tasks.Push says
 # why): half the cycles of twice the length keep an epoch at 10k env steps, and 160 updates per
 # cycle keep the 0.4 updates per env step the 80 gave with 50-step episodes.
+# On that arm the goal is lost (the README's Push row): a touch no longer kicks the cube away (the
+# unlimited arm's 100-460 m/s^2 did), and under the exploration noise contact starts move the cube
+# more than 5 cm in 9 of 100 episodes of 100 steps, against 54 in 50 steps on the unlimited arm
+# (benchmarks/push_exploration.py), so HER has few moved cubes to relabel. Seed 0, 100 held-out
+# episodes: 0.15 at 150k env steps; from 100 scripted demonstrations (`./grasp demonstrate --task
+# push`, then `train ... demos:=[BAG]`: every update also draws 128 demonstration transitions
+# with the Q-filtered behaviour cloning of pick_and_place_demos, the learner's defaults) 0.39 at
+# 140k env steps and the demonstrations' 10k, 0.49 with action_l2 0.1 as well.
+# docs/results/push_limits.
 push:
   <<: *object_tasks
   contact_start_fraction: 0.5
@@ -152,7 +161,8 @@ soft_pick_and_place:
 # bc_weight 1000 is their lambda_2 * N_D / lambda_1 = 0.0078 * 128 / 1e-3 (see DDPGHERConfig).
 # Without --demos it trains as pick_and_place without grasp starts. Measured (2 cores, 2 sim
 # nodes, 100 scripted demonstrations, 30 epochs = 300k env steps), on 100 held-out episodes:
-# on the arm within the Panda's limits seed 0 0.78 (28.9 min); on the arm before the limits
+# on the arm within the Panda's limits seeds 0, 1, 2 0.78, 0.84, 0.70 (median 0.78: the goal of
+# 0.90 is not met; 18-29 min); on the arm before the limits
 # seeds 0, 1, 2 0.90, 0.93, 0.86 (29-35 min of training), against 0.4 test success after 910k
 # without demonstrations. docs/results holds the runs.
 pick_and_place_demos:
