@@ -549,17 +549,18 @@ def test_spec_control_mode_round_trips_and_defaults_to_ee(
         TaskSpec.from_dict({**data, "control_mode": "velocity"})
 
 
-def test_reward_from_distance_matches_compute_reward() -> None:
-    distance = rewards.goal_distance(ACHIEVED, DESIRED)
-    for reward_type in rewards.REWARD_TYPES:
-        np.testing.assert_array_equal(
-            rewards.reward_from_distance(
-                distance, reward_type=reward_type, distance_threshold=0.06
-            ),
-            rewards.compute_reward(
-                ACHIEVED, DESIRED, reward_type=reward_type, distance_threshold=0.06
-            ),
+@pytest.mark.parametrize("reward_type", rewards.REWARD_TYPES)
+def test_the_envs_reward_is_the_relabelling_reward_function(reward_type: str) -> None:
+    # HER recomputes rewards with make_reward_fn from the spec: the env's must be the same.
+    with GoalEnvCore(task="push", reward_type=reward_type) as env:
+        reward_fn = rewards.make_reward_fn(
+            env.spec.reward_type, env.spec.distance_threshold, env.spec.damage_penalty
         )
+        env.reset(seed=3, contact_start=True)
+        rng = np.random.default_rng(3)
+        for _ in range(40):
+            obs, reward, _, _, info = env.step(rng.uniform(-1.0, 1.0, 3))
+            assert reward == reward_fn(obs["achieved_goal"], obs["desired_goal"], info)
 
 
 # --- scripted policies ---------------------------------------------------------------------------

@@ -192,29 +192,6 @@ def compute_reward(
     return _penalise(reward, info, damage_penalty)
 
 
-def reward_from_distance(
-    distance: ArrayLike, *, reward_type: str, distance_threshold: float
-) -> np.ndarray:
-    """Reward for given goal distances, as :func:`compute_reward` gives for goals that far apart.
-
-    Lets a caller that needs the distance anyway (for success) compute it only once.
-
-    Args:
-        distance: Non-negative goal distances of any shape.
-        reward_type: ``"sparse"`` or ``"dense"``.
-        distance_threshold: Success radius for the sparse reward.
-
-    Returns:
-        Float64 rewards of the shape of ``distance``.
-
-    Raises:
-        ValueError: If ``reward_type`` is unknown or ``distance_threshold`` is not positive.
-    """
-    validate_reward_type(reward_type)
-    _validate_threshold(distance_threshold)
-    return _reward(np.asarray(distance, dtype=np.float64), reward_type, distance_threshold)
-
-
 def _penalise(reward: np.ndarray, info: Any, damage_penalty: float) -> np.ndarray:
     if damage_penalty == 0.0:
         return reward

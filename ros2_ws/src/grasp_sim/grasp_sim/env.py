@@ -146,6 +146,10 @@ class GoalEnvCore:
             arm_action_scale=task_cls.arm_action_scale,
             finger_action_scale=task_cls.finger_action_scale,
         )
+        spec = self._spec
+        self._reward_fn = rewards.make_reward_fn(
+            spec.reward_type, spec.distance_threshold, spec.damage_penalty
+        )
         self._rng = np.random.default_rng()
         self._obs: Observation = {}
         self._step_count = 0
@@ -491,20 +495,14 @@ class GoalEnvCore:
         else:
             truncated = self._step_count >= self._spec.max_episode_steps
         self._needs_reset = truncated
-        distance = rewards.goal_distance(obs["achieved_goal"], obs["desired_goal"])
-        reward = float(
-            rewards.reward_from_distance(
-                distance,
-                reward_type=self._spec.reward_type,
-                distance_threshold=self._spec.distance_threshold,
-            )
-        )
         damage = self._task.damage()
         damaged = damage is not None and damage.damaged
         if damage is not None:
             info[rewards.DAMAGED] = damaged
             info["damage"] = damage
-            reward -= self._spec.damage_penalty * damaged
+        # The reward function HER relabels with, given this step's damage flag: one reward path.
+        reward = float(self._reward_fn(obs["achieved_goal"], obs["desired_goal"], info))
+        distance = rewards.goal_distance(obs["achieved_goal"], obs["desired_goal"])
         info["is_success"] = bool(
             rewards.success_from_distance(distance, self._spec.distance_threshold, damaged)
         )
