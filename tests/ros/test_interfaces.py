@@ -43,6 +43,26 @@ def _observation() -> GoalObservation:
     return msg
 
 
+ODD_SPEC = TaskSpecCore(
+    task="pick_and_place",
+    reward_type="dense",
+    observation_dim=25,
+    goal_dim=3,
+    action_dim=4,
+    action_low=-2.0,
+    action_high=3.0,
+    distance_threshold=0.07,
+    max_episode_steps=123,
+    control_dt=0.05,
+    control_mode="joints",
+    goal_frame_id="panda_link0",
+    damage_penalty=0.5,
+    arm_action_scale=0.03,
+    finger_action_scale=0.1,
+)
+"""A task spec whose every field but the frame differs from its default."""
+
+
 @pytest.mark.parametrize(
     "message",
     [
@@ -51,18 +71,7 @@ def _observation() -> GoalObservation:
             session=2**62 + 1, seq=2**40, mode=ArmCommand.MODE_ACTION, values=[0.5, -1.0, 0.25]
         ),
         EpisodeSummary(episode=3, steps=50, episode_return=-37.0, is_success=True, seed=-1),
-        TaskSpec(
-            task="reach",
-            reward_type="sparse",
-            observation_dim=6,
-            goal_dim=3,
-            action_dim=3,
-            action_low=-1.0,
-            action_high=1.0,
-            distance_threshold=0.05,
-            max_episode_steps=50,
-            control_dt=0.04,
-        ),
+        messages.spec_to_msg(ODD_SPEC),
         Reset.Request(seed=42, session=7, client="/learner", release=False),
         Reset.Response(success=False, message="bad seed", observation=_observation()),
         Reset.Response(success=True, session=2**63 - 1, observation=_observation()),
@@ -77,29 +86,13 @@ def test_round_trip(message):
 
 
 def test_every_task_spec_field_survives_the_wire():
-    # Values that differ from every default: a field the conversion forgot comes back changed.
-    spec = TaskSpecCore(
-        task="pick_and_place",
-        reward_type="dense",
-        observation_dim=25,
-        goal_dim=3,
-        action_dim=4,
-        action_low=-2.0,
-        action_high=3.0,
-        distance_threshold=0.07,
-        max_episode_steps=123,
-        control_dt=0.05,
-        control_mode="joints",
-        goal_frame_id="panda_link0",
-        damage_penalty=0.5,
-        arm_action_scale=0.03,
-        finger_action_scale=0.1,
-    )
-    assert [getattr(spec, f.name) != f.default for f in dataclasses.fields(TaskSpecCore)].count(
-        False
-    ) == 1  # goal_frame_id: the contract has one frame
-    wire = deserialize_message(serialize_message(messages.spec_to_msg(spec)), TaskSpec)
-    assert messages.spec_from_msg(wire) == spec
+    # A field the conversion forgot would come back as its default, which ODD_SPEC never holds.
+    defaults = [
+        f.name for f in dataclasses.fields(TaskSpecCore) if getattr(ODD_SPEC, f.name) == f.default
+    ]
+    assert defaults == ["goal_frame_id"]  # the contract has one frame
+    wire = deserialize_message(serialize_message(messages.spec_to_msg(ODD_SPEC)), TaskSpec)
+    assert messages.spec_from_msg(wire) == ODD_SPEC
 
 
 def test_observation_arrays_survive_the_wire():
