@@ -60,7 +60,7 @@ def test_resume_refuses_a_checkpoint_from_the_old_frame(start_node, tmp_path):
     from grasp_learner.checkpoint import save_checkpoint
     from grasp_learner.config import make_config
     from grasp_learner.run_dir import CHECKPOINT_FILE, CONFIG_FILE, MANIFEST_FILE, write_json
-    from grasp_learner.trainer import CHECKPOINT_FORMAT
+    from grasp_learner.trainer_checkpoint import CHECKPOINT_FORMAT
 
     start_node("grasp_sim", "sim_node")
     run_dir = tmp_path / "old-run"

@@ -19,10 +19,12 @@ import torch
 
 from grasp_interface.contract import BASE_FRAME
 from grasp_learner.agent_file import OBSERVATION_FRAME, load_agent
+from grasp_learner.callbacks import Checkpoints
 from grasp_learner.checkpoint import CheckpointError, load_checkpoint, save_checkpoint
 from grasp_learner.her import EpisodeBatch
 from grasp_learner.run_dir import AGENT_FILE, CHECKPOINT_FILE
-from grasp_learner.trainer import CHECKPOINT_VERSION, Trainer
+from grasp_learner.trainer import Trainer
+from grasp_learner.trainer_checkpoint import CHECKPOINT_VERSION
 from grasp_learner.vec_env import InProcessVecEnv
 from tests.unit.test_learner_core import PointGoalEnv, PointSpec, small_config, sparse_reward
 
@@ -193,7 +195,7 @@ def test_resume_reproduces_the_uninterrupted_run(
     assert [r["epoch"] for r in straight] == [1, 2, 3, 4]
 
     first = make_trainer(resume_config(**sizes, n_epochs=2))
-    first.checkpoint_dir = tmp_path
+    first.callbacks.append(Checkpoints(tmp_path))
     first_history = first.run()
     assert comparable(first_history) == comparable(straight[:2])
     assert {p.name for p in tmp_path.iterdir()} == {CHECKPOINT_FILE, AGENT_FILE}

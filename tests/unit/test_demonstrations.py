@@ -22,7 +22,8 @@ from grasp_learner.ddpg import DDPGAgent
 from grasp_learner.her import EpisodeBatch, TransitionBatch
 from grasp_learner.run_dir import CHECKPOINT_FILE
 from grasp_learner.train_node import load_demonstrations
-from grasp_learner.trainer import CHECKPOINT_VERSION, Trainer
+from grasp_learner.trainer import Trainer
+from grasp_learner.trainer_checkpoint import CHECKPOINT_VERSION
 from grasp_learner.vec_env import InProcessVecEnv
 from grasp_msgs.msg import ArmCommand, GoalObservation
 from tests.unit.test_checkpoint import comparable, resume_config
@@ -227,7 +228,7 @@ def test_the_demonstration_buffer_keeps_each_transitions_label() -> None:
         expert_actions=np.tile(np.array([[[-0.9, 0.9]]], np.float32), (1, HORIZON, 1))
     )
     trainer = make_trainer(small_config())
-    buffer = trainer._new_buffer(n_episodes=3)
+    buffer = trainer.new_buffer(n_episodes=3)
     buffer.store_episodes(demo_episode(1))  # stored before any label: its actions label it
     buffer.store_episodes(labelled)
     buffer.store_episodes(demo_episode(2))
@@ -237,12 +238,12 @@ def test_the_demonstration_buffer_keeps_each_transitions_label() -> None:
     unlabelled = index != 0
     np.testing.assert_array_equal(sample.expert_actions[unlabelled], sample.actions[unlabelled])
     assert np.all(sample.actions[index == 0] == [0.5, 0.0])  # executed: the episode's own
-    restored = trainer._new_buffer(n_episodes=3)
+    restored = trainer.new_buffer(n_episodes=3)
     restored.load_state_dict(buffer.state_dict())
     np.testing.assert_array_equal(
         restored.state_dict()["expert_actions"], buffer.state_dict()["expert_actions"]
     )
-    assert "expert_actions" not in trainer._new_buffer(n_episodes=1).state_dict()
+    assert "expert_actions" not in trainer.new_buffer(n_episodes=1).state_dict()
     joined = concatenate_episodes([demo_episode(1), labelled])
     np.testing.assert_array_equal(joined.expert_actions[0], demo_episode(1).actions[0])
     np.testing.assert_array_equal(joined.expert_actions[1], labelled.expert_actions[0])

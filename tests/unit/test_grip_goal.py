@@ -16,6 +16,7 @@ from grasp_interface.spec import ARM_ACTION_SCALE, TaskSpec
 from grasp_learner.config import FIELD_BOUNDS, FIELD_DESCRIPTIONS, DDPGHERConfig, make_config
 from grasp_learner.expert import ScriptedExpert
 from grasp_learner.her import LIMIT_RELABEL_RANGE, HerReplayBuffer
+from grasp_learner.rollouts import Rollout
 from grasp_learner.trainer import Trainer
 from grasp_learner.vec_env import InProcessVecEnv
 from grasp_sim.env import GoalEnvCore
@@ -549,7 +550,8 @@ def test_the_trainer_relabels_the_limit_in_both_buffers_and_counts_a_crush_as_da
         actions=np.zeros((4, horizon, 2), dtype=np.float32),
         damaged=damaged,
     )
-    monkeypatch.setattr(trainer, "_rollout", lambda deterministic: (episodes, np.zeros(4, bool)))
+    rollout = Rollout(episodes, np.zeros(4, bool), 0)
+    monkeypatch.setattr(trainer, "_rollout", lambda deterministic: rollout)
     assert trainer._test() == (0.0, 0.5)  # noqa: SLF001
 
 

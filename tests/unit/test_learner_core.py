@@ -1156,6 +1156,6 @@ def test_movement_priority_is_the_replay_buffers_and_not_the_demonstrations() ->
     config = small_config(movement_priority=0.5)
     trainer = Trainer(InProcessVecEnv(PointGoalEnv, 1), config, sparse_reward)
     assert trainer.buffer.movement_priority == 0.5
-    assert trainer._new_buffer(n_episodes=4).movement_priority == 0.0
+    assert trainer.new_buffer(n_episodes=4).movement_priority == 0.0
     with pytest.raises(ValueError, match="movement_priority"):
         make_config("push", {"movement_priority": 1.5})

@@ -141,3 +141,32 @@ def final_damage(episodes: EpisodeBatch, grip_limit: bool) -> np.ndarray:
     if grip_limit:
         flags = flags | (episodes.ag[:, -1, -1] > episodes.g[:, -1, -1])
     return flags
+
+
+def test_rates(
+    rollout: Callable[[], Rollout | None], n_test: int, grip_limit: bool
+) -> tuple[float, float] | None:
+    """Success and damage rates (:func:`final_damage`) of the first ``n_test`` episodes of
+    deterministic rollouts; episodes an environment failed in are dropped, and more rollouts
+    run until ``n_test`` are in.
+
+    Args:
+        rollout: Runs one deterministic rollout (:func:`collect_rollout`); None stops.
+        n_test: Episodes to score.
+        grip_limit: Whether the goal carries a grip limit (see :func:`final_damage`).
+
+    Returns:
+        The two rates (0 damage where nothing can be damaged), or None if a rollout was stopped.
+    """
+    successes: list[np.ndarray] = []
+    damaged: list[np.ndarray] = []
+    while sum(len(batch) for batch in successes) < n_test:
+        result = rollout()
+        if result is None:
+            return None
+        successes.append(result.success)
+        damaged.append(final_damage(result.episodes, grip_limit))
+    return (
+        float(np.mean(np.concatenate(successes)[:n_test])),
+        float(np.mean(np.concatenate(damaged)[:n_test])),
+    )

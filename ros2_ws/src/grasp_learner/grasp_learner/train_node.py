@@ -34,6 +34,7 @@ from grasp_interface.process import init_ros
 from grasp_interface.rewards import is_success, make_reward_fn
 from grasp_interface.spec import TaskSpec
 from grasp_learner import distributed
+from grasp_learner.callbacks import TrainerCallback
 from grasp_learner.checkpoint import CheckpointError
 from grasp_learner.config import (
     FIELD_BOUNDS,
@@ -61,7 +62,8 @@ from grasp_learner.run_dir import (
     read_json,
     write_json,
 )
-from grasp_learner.trainer import RESUME_MAY_CHANGE, Trainer
+from grasp_learner.trainer import Trainer
+from grasp_learner.trainer_checkpoint import RESUME_MAY_CHANGE
 
 PACKAGE = "grasp_learner"
 PARAMETER_FILE = "learner.yaml"
@@ -281,7 +283,7 @@ _TENSORBOARD_TAGS = {
 }
 
 
-class _RunLog:
+class _RunLog(TrainerCallback):
     """Prints one line per epoch, appends it to the run's progress.csv and TensorBoard events.
 
     ``history`` (the records of a resumed run) is written first, so the CSV always matches the
@@ -300,7 +302,7 @@ class _RunLog:
         self._tensorboard = SummaryWriter(str(run_dir / TENSORBOARD_DIR))
         self._bar = sys.stderr.isatty()
 
-    def progress(self, epoch: int, cycle: int, cycles: int) -> None:
+    def on_cycle_end(self, trainer: Trainer, epoch: int, cycle: int, cycles: int) -> None:
         if self._bar:
             done = round(30 * cycle / cycles)
             sys.stderr.write(
@@ -308,7 +310,7 @@ class _RunLog:
             )
             sys.stderr.flush()
 
-    def __call__(self, row: dict) -> None:
+    def on_epoch_end(self, trainer: Trainer, row: dict) -> None:
         if self._bar:
             sys.stderr.write("\r\033[K")
         self._csv.writerow(row)
@@ -549,8 +551,7 @@ def main(args: list[str] | None = None) -> int:
         run_log = None
         if main_rank:
             run_log = _RunLog(node, run_dir, trainer.history)
-            trainer.log = run_log
-            trainer.progress = run_log.progress
+            trainer.callbacks.append(run_log)  # after the checkpoint: a logged epoch is saved
         history = trainer.run()
         if run_log is not None:
             run_log.close()

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import threading
 import time
@@ -15,38 +14,15 @@ import torch
 
 from grasp_interface.rewards import GRIP_LIMIT_REWARD_TYPES
 from grasp_interface.spec import ObservationField, kept_indices
-from grasp_learner.agent_file import OBSERVATION_FRAME, check_observation_frame, save_agent
-from grasp_learner.checkpoint import (
-    CheckpointError,
-    arrays_to_tensors,
-    load_checkpoint,
-    save_checkpoint,
-    tensors_to_arrays,
-)
+from grasp_learner import trainer_checkpoint
+from grasp_learner.callbacks import Checkpoints, EpochLog, TrainerCallback
 from grasp_learner.config import DDPGHERConfig
 from grasp_learner.ddpg import Actor, DDPGAgent
 from grasp_learner.distributed import DataParallel
 from grasp_learner.her import EpisodeBatch, HerReplayBuffer, RewardFn
-from grasp_learner.rollouts import collect_rollout, final_damage
-from grasp_learner.run_dir import AGENT_FILE, checkpoint_file
+from grasp_learner.rollouts import Rollout, collect_rollout, test_rates
+from grasp_learner.trainer_checkpoint import BUFFER_POLICIES
 from grasp_learner.vec_env import EpisodeListener, VecGoalEnv
-
-CHECKPOINT_FORMAT = "grasp_learner.trainer_checkpoint"
-"""Value of the ``format`` entry that marks a file as a :class:`Trainer` checkpoint."""
-
-CHECKPOINT_VERSION = 3
-"""Layout version of the trainer checkpoint (2: the replay buffer keeps its write position;
-3: the demonstration buffer)."""
-
-READABLE_CHECKPOINT_VERSIONS = (2, CHECKPOINT_VERSION)
-"""Versions :meth:`Trainer.resume` reads: a version 2 checkpoint is one without demonstrations."""
-
-BUFFER_POLICIES = ("full", "none")
-"""What a checkpoint keeps of the replay buffer: every stored episode, or nothing."""
-
-RESUME_MAY_CHANGE = ("n_epochs", "success_target", "success_window", "device")
-"""Config fields that may differ from the checkpoint's on resume: when to stop, and where the
-networks live (a run started on a CPU may go on on a GPU, or back)."""
 
 
 class Trainer:
@@ -60,25 +36,12 @@ class Trainer:
     during the rollouts instead, on the episodes of the earlier cycles (see
     :meth:`_overlapped_cycle`).
 
-    With a ``checkpoint_dir``, every epoch ends by writing ``checkpoint.pt`` there (atomically,
-    see :mod:`grasp_learner.checkpoint`): the agent (networks, targets, optimisers,
-    normalisers), the replay buffer (unless ``buffer_policy`` is ``"none"``), the states of all
-    random streams, the counters, the config and the epoch records. :meth:`resume` restores it,
-    and :meth:`run` then continues with the next epoch exactly as the uninterrupted run would
-    have, provided the environment is deterministic given its reset seeds. ``agent.pt`` beside
-    it holds ``DDPGAgent.state_dict()`` alone, for evaluation. Both record the frame the
-    observations were in (:mod:`grasp_learner.agent_file`).
-
-    Checkpoint size: the buffer dominates. It keeps every stored episode as float32,
-    ``4 * ((T + 1) * (obs_dim + goal_dim) + T * (goal_dim + action_dim))`` bytes per episode of
-    T steps, up to ``buffer_size // T`` episodes. For reach (6 observation, 3 goal and 3 action
-    values, T = 50) that is about 3 kB per episode and 61 MB for a full 1e6-transition buffer;
-    for pick and place (19, 3, 4) about 118 MB. The rest (each network's parameters, its target
-    and two Adam moments, and the normaliser sums) is about 0.2 MB for the reach preset's
-    networks. ``buffer_policy="none"`` leaves the buffer out; a run resumed from such a
-    checkpoint starts with an empty buffer and is then no longer an exact continuation. The
-    demonstration buffer (:meth:`load_demonstrations`), of the same layout, is always kept:
-    without it the run would go on without its demonstrations.
+    The loop is the algorithm alone: rollouts (:func:`grasp_learner.rollouts.collect_rollout`),
+    updates, tests and the stop rule. Everything else hooks in as callbacks
+    (:mod:`grasp_learner.callbacks`), called after every cycle and every epoch's record:
+    writing the checkpoint (:class:`~grasp_learner.callbacks.Checkpoints`, with
+    ``checkpoint_dir``; :mod:`grasp_learner.trainer_checkpoint` says what it holds and how
+    :meth:`resume` continues it exactly), logging, progress.
 
     Data-parallel learners (``parallel``): each rank runs this loop on its own environment
     copies and buffer, with its own random streams; the agent averages gradients and normaliser
@@ -92,15 +55,19 @@ class Trainer:
         env: Environment with ``num_envs == config.n_workers``.
         config: Hyperparameters.
         reward_fn: The task's vectorised reward function, used to relabel rewards.
-        log: Called with each epoch's record, after its checkpoint is written.
-        progress: Called after every cycle with (epoch, cycles done, cycles per epoch).
-        checkpoint_dir: Directory for ``checkpoint.pt`` and ``agent.pt`` (created if missing);
-            None writes no checkpoints.
+        log: Called with each epoch's record, after its checkpoint is written (an
+            :class:`~grasp_learner.callbacks.EpochLog`).
+        checkpoint_dir: Directory for ``checkpoint.pt`` and ``agent.pt`` (created if missing),
+            written after every epoch (a :class:`~grasp_learner.callbacks.Checkpoints`, the
+            first callback); None writes no checkpoints.
+        callbacks: Called after these two, in order.
         buffer_policy: ``"full"`` to checkpoint the replay buffer, ``"none"`` to leave it out.
         parallel: The process group of data-parallel learners, if this is one of them.
         episodes: Told about each rollout's start and end (e.g. to publish episode events).
 
     Attributes:
+        callbacks: The loop's hooks, in the order they are called; a caller may add more
+            before :meth:`run`.
         epoch: Epochs completed (the number of the last record).
         env_steps: Training transitions collected, over all copies.
         updates: Gradient updates performed.
@@ -123,9 +90,9 @@ class Trainer:
         log: Callable[[dict[str, Any]], None] | None = None,
         checkpoint_dir: Path | None = None,
         buffer_policy: str = "full",
-        progress: Callable[[int, int, int], None] | None = None,
         parallel: DataParallel | None = None,
         episodes: EpisodeListener | None = None,
+        callbacks: Sequence[TrainerCallback] = (),
     ) -> None:
         if env.num_envs != config.n_workers:
             raise ValueError(
@@ -143,13 +110,15 @@ class Trainer:
                 "task with grip_goal (reward type sparse_grip_limit or dense_grip_limit), or "
                 "leave limit_relabel_p at 0"
             )
-        self.checkpoint_dir = Path(checkpoint_dir) if checkpoint_dir is not None else None
+        self.callbacks: list[TrainerCallback] = [
+            *([Checkpoints(checkpoint_dir)] if checkpoint_dir is not None else []),
+            *([EpochLog(log)] if log is not None else []),
+            *callbacks,
+        ]
         self.buffer_policy = buffer_policy
         self.reward_fn = reward_fn
         self.env = env
         self.config = config
-        self.log = log
-        self.progress = progress
         self.parallel = parallel
         self.episodes = episodes
         self.rank = parallel.rank if parallel is not None else 0
@@ -170,7 +139,7 @@ class Trainer:
             parallel,
             observation_index(config, getattr(env, "layout", None)),
         )
-        self.buffer = self._new_buffer()
+        self.buffer = self.new_buffer()
         self.demo_buffer: HerReplayBuffer | None = None
         self.epoch = 0
         self.env_steps = 0
@@ -181,7 +150,7 @@ class Trainer:
         self.history: list[dict[str, Any]] = []
         self._stop_requested = False
 
-    def _new_buffer(self, n_episodes: int | None = None) -> HerReplayBuffer:
+    def new_buffer(self, n_episodes: int | None = None) -> HerReplayBuffer:
         """An empty replay buffer for this environment and config.
 
         Args:
@@ -256,7 +225,7 @@ class Trainer:
             raise ValueError("no demonstration episodes to load")
         if self.demo_buffer is not None:
             raise ValueError("demonstrations are already loaded")
-        self.demo_buffer = self._new_buffer(n_episodes=len(episodes.obs))
+        self.demo_buffer = self.new_buffer(n_episodes=len(episodes.obs))
         self.demo_buffer.store_episodes(episodes)
         self.agent.update_normalizers(
             *self.demo_buffer.sample_for_normalizer(episodes, self.sample_rng)
@@ -340,8 +309,8 @@ class Trainer:
                 if not cycle_fn(train_success, update_stats):
                     return history
                 self.agent.soft_update_targets()
-                if self.progress is not None:
-                    self.progress(self.epoch + 1, cycle + 1, config.n_cycles)
+                for callback in self.callbacks:
+                    callback.on_cycle_end(self, self.epoch + 1, cycle + 1, config.n_cycles)
             test = self._test()
             if test is None:
                 return history
@@ -384,10 +353,8 @@ class Trainer:
             history.append(record)
             self.epoch += 1
             self.elapsed = wall_time
-            if self.checkpoint_dir is not None:
-                self.save(self.checkpoint_dir)
-            if self.log is not None:
-                self.log(record)
+            for callback in self.callbacks:
+                callback.on_epoch_end(self, record)
             if self.target_reached():
                 break
         return history
@@ -402,7 +369,7 @@ class Trainer:
             rollout = self._rollout(deterministic=False)
             if rollout is None:
                 return False
-            self._store(*rollout, train_success)
+            self._store(rollout, train_success)
         return self._update_batches(update_stats)
 
     def _overlapped_cycle(
@@ -433,7 +400,7 @@ class Trainer:
         if self.buffer.n_episodes > 0:
             updater = threading.Thread(target=update, name="grasp-updates", daemon=True)
             updater.start()
-        rollouts: list[tuple[EpisodeBatch, np.ndarray]] = []
+        rollouts: list[Rollout] = []
         try:
             for _ in range(self.config.n_rollouts_per_cycle):
                 rollout = self._rollout(deterministic=False, policy=policy)
@@ -450,19 +417,18 @@ class Trainer:
         if len(rollouts) < self.config.n_rollouts_per_cycle or outcome == [False]:
             return False
         for rollout in rollouts:
-            self._store(*rollout, train_success)
+            self._store(rollout, train_success)
         return True
 
-    def _store(
-        self, episodes: EpisodeBatch, success: np.ndarray, train_success: list[np.ndarray]
-    ) -> None:
+    def _store(self, rollout: Rollout, train_success: list[np.ndarray]) -> None:
         """Adds a training rollout to the buffer, the normaliser statistics and the counts."""
+        episodes = rollout.episodes
         if episodes.n_episodes == 0:  # every environment failed during it
             return
         self.buffer.store_episodes(episodes)
         self.agent.update_normalizers(*self.buffer.sample_for_normalizer(episodes, self.sample_rng))
         self.env_steps += episodes.actions.shape[0] * episodes.actions.shape[1]
-        train_success.append(success)
+        train_success.append(rollout.success)
 
     def _update_batches(
         self, update_stats: list[dict[str, float]], abort: threading.Event | None = None
@@ -491,152 +457,37 @@ class Trainer:
         return float(np.mean(recent)) >= target
 
     def state_dict(self) -> dict[str, Any]:
-        """Everything needed to continue training exactly, as tensors and plain data.
-
-        Returns:
-            The checkpoint state (loadable with ``weights_only=True``); see the class docstring.
-        """
-        buffer = None
-        if self.buffer_policy == "full":
-            buffer = arrays_to_tensors(self.buffer.state_dict())
-        return {
-            "format": CHECKPOINT_FORMAT,
-            "version": CHECKPOINT_VERSION,
-            "observation_frame": OBSERVATION_FRAME,
-            "config": _config_to_dict(self.config),
-            "agent": self.agent.state_dict(),
-            "buffer_policy": self.buffer_policy,
-            "buffer": buffer,
-            "demo_buffer": (
-                None
-                if self.demo_buffer is None
-                else arrays_to_tensors(self.demo_buffer.state_dict())
-            ),
-            "rng": {
-                "env": self.env_rng.bit_generator.state,
-                "action": self.action_rng.bit_generator.state,
-                "sample": self.sample_rng.bit_generator.state,
-                "torch": torch.get_rng_state(),
-            },
-            "counters": {
-                "epoch": self.epoch,
-                "env_steps": self.env_steps,
-                "updates": self.updates,
-                "elapsed": self.elapsed,
-            },
-            "history": [dict(record) for record in self.history],
-        }
+        """The checkpoint state (:func:`grasp_learner.trainer_checkpoint.trainer_state`)."""
+        return trainer_checkpoint.trainer_state(self)
 
     def save(self, directory: Path) -> None:
-        """Writes ``checkpoint.pt`` (see :meth:`state_dict`) and ``agent.pt``, each atomically.
-
-        Data-parallel ranks other than 0 write their own checkpoint
-        (:func:`grasp_learner.run_dir.checkpoint_file`) and no ``agent.pt``.
-
-        Args:
-            directory: Where to write; created if missing.
+        """Writes the checkpoint into ``directory``
+        (:func:`grasp_learner.trainer_checkpoint.save_trainer`).
         """
-        directory = Path(directory)
-        directory.mkdir(parents=True, exist_ok=True)
-        save_checkpoint(directory / checkpoint_file(self.rank), self.state_dict())
-        if self.rank == 0:
-            save_agent(directory / AGENT_FILE, self.agent.state_dict())
+        trainer_checkpoint.save_trainer(self, directory)
 
     def resume(self, path: Path | str) -> None:
-        """Restores a checkpoint written by this class, so that :meth:`run` continues it.
-
-        The trainer must have been built for the same environment and, apart from
-        :data:`RESUME_MAY_CHANGE`, the same config. A checkpoint saved with
-        ``buffer_policy="none"`` leaves the replay buffer empty.
-
-        Args:
-            path: A ``checkpoint.pt`` file.
+        """Restores a checkpoint, so that :meth:`run` continues it exactly
+        (:func:`grasp_learner.trainer_checkpoint.restore_trainer`, which says what it checks).
 
         Raises:
-            CheckpointError: If the file is missing or damaged, is not a trainer checkpoint,
-                was trained in another observation frame (see :mod:`grasp_learner.agent_file`)
-                or with another config, or does not fit this environment. The trainer
-                should then be discarded, as it may have been partly restored.
+            grasp_learner.checkpoint.CheckpointError: If the file cannot be resumed here.
         """
-        state = load_checkpoint(path)
-        if state.get("format") != CHECKPOINT_FORMAT:
-            raise CheckpointError(path, "not a trainer checkpoint (no format marker)")
-        check_observation_frame(path, state)
-        if state.get("version") not in READABLE_CHECKPOINT_VERSIONS:
-            raise CheckpointError(
-                path,
-                f"checkpoint version {state.get('version')!r}, but this learner reads versions "
-                f"{list(READABLE_CHECKPOINT_VERSIONS)}; start a new run, or resume with the "
-                "version that wrote it",
-            )
-        current = _config_to_dict(self.config)
-        # A field added since the checkpoint was written has a default that keeps the old
-        # behaviour, which is what the saved run used.
-        saved = {**_config_to_dict(DDPGHERConfig()), **state["config"]}
-        differing = sorted(
-            name
-            for name in current
-            if name not in RESUME_MAY_CHANGE and saved.get(name) != current[name]
-        )
-        if differing:
-            details = ", ".join(
-                f"{name}: saved {saved.get(name)!r}, now {current[name]!r}" for name in differing
-            )
-            raise CheckpointError(path, f"made with another config ({details})")
-        try:
-            self.agent.load_state_dict(state["agent"])
-            self.buffer = self._new_buffer()
-            if state["buffer"] is not None:
-                self.buffer.load_state_dict(tensors_to_arrays(state["buffer"]))
-            self.demo_buffer = None
-            if state.get("demo_buffer") is not None:
-                demos = tensors_to_arrays(state["demo_buffer"])
-                self.demo_buffer = self._new_buffer(n_episodes=int(demos["n_episodes"]))
-                self.demo_buffer.load_state_dict(demos)
-            rng = state["rng"]
-            self.env_rng.bit_generator.state = rng["env"]
-            self.action_rng.bit_generator.state = rng["action"]
-            self.sample_rng.bit_generator.state = rng["sample"]
-            torch.set_rng_state(rng["torch"])
-            counters = state["counters"]
-            self.epoch = int(counters["epoch"])
-            self.env_steps = int(counters["env_steps"])
-            self.updates = int(counters["updates"])
-            self.elapsed = float(counters["elapsed"])
-            self.history = [dict(record) for record in state["history"]]
-        except (KeyError, TypeError, ValueError, RuntimeError) as error:
-            raise CheckpointError(path, f"does not fit this trainer ({error!r})") from error
+        trainer_checkpoint.restore_trainer(self, path)
 
     @property
     def _can_damage(self) -> bool:
         return getattr(self.env.spec, "damage_penalty", 0.0) > 0.0
 
     def _test(self) -> tuple[float, float] | None:
-        """Success and damage rates of ``n_test_rollouts`` deterministic episodes, spread over
-        the copies.
-
-        Returns:
-            The rates (the share of episodes whose object ended damaged; 0 where nothing can
-            be), or None if a stop was requested.
+        """Success and damage rates of ``n_test_rollouts`` deterministic episodes
+        (:func:`grasp_learner.rollouts.test_rates`), or None if a stop was requested.
         """
-        n_test = self.config.n_test_rollouts
-        successes: list[np.ndarray] = []
-        damaged: list[np.ndarray] = []
-        # Episodes an environment failed in are dropped: run more until n_test are in.
-        while sum(len(batch) for batch in successes) < n_test:
-            rollout = self._rollout(deterministic=True)
-            if rollout is None:
-                return None
-            successes.append(rollout[1])
-            damaged.append(final_damage(rollout[0], self._grip_limit))
-        return (
-            float(np.mean(np.concatenate(successes)[:n_test])),
-            float(np.mean(np.concatenate(damaged)[:n_test])),
+        return test_rates(
+            lambda: self._rollout(deterministic=True), self.config.n_test_rollouts, self._grip_limit
         )
 
-    def _rollout(
-        self, deterministic: bool, policy: Actor | None = None
-    ) -> tuple[EpisodeBatch, np.ndarray] | None:
+    def _rollout(self, deterministic: bool, policy: Actor | None = None) -> Rollout | None:
         """One episode in every copy of the environment (:func:`collect_rollout`).
 
         Args:
@@ -644,8 +495,7 @@ class Trainer:
             policy: The actor to act with; the agent's own by default.
 
         Returns:
-            The episodes and each copy's success at the last step, or None if a stop was
-            requested.
+            The rollout, or None if a stop was requested.
         """
         rollout = collect_rollout(
             self.env,
@@ -658,10 +508,9 @@ class Trainer:
             episodes=self.episodes,
             stop=lambda: self._stopping(boundary=False),
         )
-        if rollout is None:
-            return None
-        self.dropped_episodes += rollout.dropped
-        return rollout.episodes, rollout.success
+        if rollout is not None:
+            self.dropped_episodes += rollout.dropped
+        return rollout
 
 
 def observation_index(
@@ -680,11 +529,3 @@ def observation_index(
     if layout is None:
         raise ValueError("ignore_observations needs an environment that names its fields")
     return kept_indices(layout, ignored)
-
-
-def _config_to_dict(config: DDPGHERConfig) -> dict[str, Any]:
-    """The config as plain data (tuples as lists), for a checkpoint."""
-    return {
-        name: list(value) if isinstance(value, tuple) else value
-        for name, value in dataclasses.asdict(config).items()
-    }
