@@ -7,7 +7,9 @@ import dataclasses
 import math
 from pathlib import Path
 
+import meshio
 import numpy as np
+import pybullet
 import pytest
 import yaml
 
@@ -519,9 +521,24 @@ def test_tet_mesh_volumes_and_vtk_round_trip(tmp_path: Path) -> None:
     path = ball.write_vtk(tmp_path / "ball.vtk")
     text = path.read_text().splitlines()
     assert text[0] == "# vtk DataFile Version 2.0" and text[3] == "DATASET UNSTRUCTURED_GRID"
-    read = tet_mesh.read_vtk(path)
-    np.testing.assert_allclose(read.nodes, ball.nodes, atol=1e-12)
-    np.testing.assert_array_equal(read.tets, ball.tets)
-    path.write_text(path.read_text().replace("\n10\n", "\n12\n", 1))
-    with pytest.raises(ValueError, match="not tetrahedra"):
-        tet_mesh.read_vtk(path)
+    read = meshio.read(path)  # an independent reader
+    np.testing.assert_allclose(read.points, ball.nodes, atol=1e-12)
+    assert list(read.cells_dict) == ["tetra"]
+    np.testing.assert_array_equal(read.cells_dict["tetra"], ball.tets)
+
+
+def test_pybullet_loads_our_vtk_and_refuses_meshio_s_so_the_writer_stays_our_own(
+    tmp_path: Path,
+) -> None:
+    # The reason tet_mesh writes its own VTK: if meshio's ever loads, use meshio instead.
+    ball = tet_mesh.sphere(0.03, 4)
+    ours = ball.write_vtk(tmp_path / "ours.vtk")
+    theirs = tmp_path / "meshio.vtk"
+    meshio.vtk.write(
+        theirs, meshio.Mesh(ball.nodes, [("tetra", ball.tets)]), binary=False, fmt_version="4.2"
+    )
+    sim = PyBullet(timestep=0.002, n_substeps=1, gravity=0.0, deformable=True)
+    sim.load_soft_body("ours", ours, (0.0, 0.0, 0.0), 0.1, 60.0, 200.0, 0.01, 0.001, 0.5)
+    assert len(sim.get_soft_body_nodes("ours")) == len(ball.nodes)
+    with pytest.raises(pybullet.error, match="Cannot load soft body"):
+        sim.load_soft_body("meshio", theirs, (0.2, 0.0, 0.0), 0.1, 60.0, 200.0, 0.01, 0.001, 0.5)

@@ -12,6 +12,11 @@ continuous and one-to-one, so no tetrahedron turns inside out.
 
 Meshes are written as legacy ASCII VTK (``DATASET UNSTRUCTURED_GRID``, cell type 10), the format
 PyBullet's ``loadSoftBody`` reads. Coordinates are in metres in the body's own frame.
+
+The writer is this module's own, not meshio's, for a measured reason: PyBullet's reader wants
+each cell on one line (``4 a b c d``), and meshio 5.3.5 writes legacy VTK (``fmt_version="4.2"``,
+ASCII) with one number per line, which PyBullet 3.2.7 refuses ("Only Tetrahedra are supported in
+VTK file"). The tests read what this writes back with meshio, an independent reader.
 """
 
 from __future__ import annotations
@@ -89,48 +94,6 @@ class TetMesh:
         path = Path(path)
         path.write_text(self.to_vtk())
         return path
-
-
-def read_vtk(path: str | Path) -> TetMesh:
-    """Reads a legacy ASCII VTK unstructured grid of tetrahedra, as :meth:`TetMesh.to_vtk` writes.
-
-    Args:
-        path: The file.
-
-    Returns:
-        The mesh.
-
-    Raises:
-        ValueError: If the file is not such a grid: wrong header, counts that disagree with the
-            data, or cells other than tetrahedra.
-    """
-    tokens = Path(path).read_text().split("\n")
-    if not tokens[0].startswith("# vtk DataFile Version") or tokens[2].strip() != "ASCII":
-        raise ValueError(f"{path}: not a legacy ASCII VTK file")
-    if tokens[3].split() != ["DATASET", "UNSTRUCTURED_GRID"]:
-        raise ValueError(f"{path}: not an unstructured grid")
-    words = " ".join(tokens[4:]).split()
-
-    def section(name: str) -> int:
-        try:
-            return words.index(name)
-        except ValueError:
-            raise ValueError(f"{path}: no {name} section") from None
-
-    start = section("POINTS")
-    n_points = int(words[start + 1])
-    nodes = np.array(words[start + 3 : start + 3 + 3 * n_points], dtype=float).reshape(-1, 3)
-    start = section("CELLS")
-    n_cells, size = int(words[start + 1]), int(words[start + 2])
-    cells = np.array(words[start + 3 : start + 3 + size], dtype=int).reshape(n_cells, -1)
-    start = section("CELL_TYPES")
-    types = np.array(words[start + 2 : start + 2 + n_cells], dtype=int)
-    if len(nodes) != n_points or np.any(cells[:, 0] != 4) or np.any(types != VTK_TETRA):
-        raise ValueError(f"{path}: counts disagree with the data, or cells are not tetrahedra")
-    tets = cells[:, 1:]
-    if tets.min() < 0 or tets.max() >= n_points:
-        raise ValueError(f"{path}: a cell names a node that does not exist")
-    return TetMesh(nodes, tets)
 
 
 def cube(size: float, cells: int) -> TetMesh:
