@@ -3,8 +3,9 @@ is soft?
 
 Same learner, same budget, same kind of demonstrations for every arm: the best pick-and-place
 setting (preset ``pick_and_place_demos``: DDPG + HER with a behaviour-cloning loss on about 100
-demonstrations of the scripted expert, recorded with the arm's own object), 30 epochs (300k env
-steps) with 2 sim nodes, ``--seeds`` seeds each:
+demonstrations of the scripted expert, recorded with the arm's own object), 300k env steps
+(``--env-steps``: 30 epochs of the cube's 50-step episodes, 15 of the soft task's 100-step ones)
+with 2 sim nodes, ``--seeds`` seeds each:
 
 ===================  ========================================================================
 ``rigid``            PickAndPlace, the rigid 4 cm cube
@@ -48,11 +49,13 @@ from machine import reference_line
 from short_training import ROOT, held_out, quartiles, result_groups, short_training
 
 from grasp_interface.domains import isolate
+from grasp_learner.config import make_config
 from grasp_learner.plot import plot_groups
 from grasp_learner.run_dir import MANIFEST_FILE
+from grasp_sim.env import TASKS
 
 ENVS = 2
-EPOCHS = 30
+ENV_STEPS = 300_000
 PRESET = "pick_and_place_demos"
 RESULT_FILE = "result.json"
 
@@ -111,6 +114,16 @@ ARMS = {
 }
 
 
+def epochs_for(arm: Arm, env_steps: int) -> int:
+    """Epochs of the preset that make ``env_steps`` (at least one) on the arm's task: the same
+    budget in env steps for every arm, whatever its episodes' length.
+    """
+    config = make_config(PRESET)
+    horizon = TASKS[arm.task].max_episode_steps
+    per_epoch = horizon * config.n_cycles * config.n_rollouts_per_cycle * ENVS
+    return max(1, round(env_steps / per_epoch))
+
+
 def sim_options(arm: Arm) -> list[str]:
     """The launcher's options for the arm's sim nodes."""
     return [option for param in arm.sim_params for option in ("--sim-param", param)]
@@ -141,9 +154,10 @@ def demonstrations(arm: Arm, work: Path) -> Path:
     return bags[0]
 
 
-def run_arm(name: str, seed: int, epochs: int, work: Path) -> dict:
+def run_arm(name: str, seed: int, env_steps: int, work: Path) -> dict:
     """Trains and evaluates one arm and seed, or reads the result of an earlier call."""
     arm = ARMS[name]
+    epochs = epochs_for(arm, env_steps)
     directory = work / f"{name}-seed{seed}"
     result_path = directory / RESULT_FILE
     if result_path.is_file():
@@ -199,17 +213,22 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--work", type=Path, default=Path("runs/soft_her"), help="runs go here")
     parser.add_argument("--arms", nargs="+", choices=list(ARMS), default=list(ARMS))
     parser.add_argument("--seeds", nargs="+", type=int, default=[0, 1])
-    parser.add_argument("--epochs", type=int, default=EPOCHS, help=f"per run (default {EPOCHS})")
+    parser.add_argument(
+        "--env-steps",
+        type=int,
+        default=ENV_STEPS,
+        help=f"training budget of every run (default {ENV_STEPS}), rounded to whole epochs",
+    )
     parser.add_argument("--plot", type=Path, help="PNG of the curves (median + IQR per arm)")
     options = parser.parse_args(argv)
     domain, _lease = isolate()  # a ROS domain of its own, held until the benchmark ends
     print(f"ROS domain {domain}")
     print(reference_line())
-    print(f"{options.epochs} epoch(s) of {PRESET} per run, {ENVS} sim nodes")
+    print(f"{options.env_steps} env steps of {PRESET} per run, {ENVS} sim nodes")
     results: dict[str, list[dict]] = {}
     for name in options.arms:
         for seed in options.seeds:
-            result = run_arm(name, seed, options.epochs, options.work)
+            result = run_arm(name, seed, options.env_steps, options.work)
             results.setdefault(name, []).append(result)
             force = result.get("held_out_mean_peak_force")
             print(
