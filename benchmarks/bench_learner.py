@@ -29,13 +29,13 @@ import torch
 from ament_index_python.packages import get_package_prefix
 from machine import reference_line
 
-from grasp_interface.domains import isolate
 from grasp_interface.rewards import make_reward_fn
 from grasp_learner import ddpg
 from grasp_learner.config import make_config
 from grasp_learner.ddpg import DDPGAgent
 from grasp_learner.her import EpisodeBatch, HerReplayBuffer, TransitionBatch
 from grasp_learner.ros_env import RosVecEnv
+from grasp_runtime.domains import isolate
 from grasp_sim.env import GoalEnvCore
 
 

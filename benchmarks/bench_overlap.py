@@ -27,7 +27,7 @@ from pathlib import Path
 import psutil
 from short_training import short_training
 
-from grasp_interface.domains import isolate
+from grasp_runtime.domains import isolate
 
 BASELINE = ("sequential", ["overlap_updates:=false"])
 

@@ -128,10 +128,10 @@ from short_training import (
     short_training,
 )
 
-from grasp_interface.domains import isolate
 from grasp_learner.config import make_config
 from grasp_learner.evaluate_node import POLICIES
 from grasp_learner.plot import plot_groups
+from grasp_runtime.domains import isolate
 from grasp_sim.tasks import Push
 
 TASK = "push"

@@ -34,9 +34,9 @@ from ament_index_python.packages import get_package_prefix
 from short_training import short_training
 
 from grasp_interface import contract
-from grasp_interface.domains import isolate
 from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.ros_env import RosVecEnv
+from grasp_runtime.domains import isolate
 
 NAMESPACE = "env0"
 

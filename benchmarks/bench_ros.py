@@ -19,8 +19,8 @@ import numpy as np
 import rclpy
 from ament_index_python.packages import get_package_prefix
 
-from grasp_interface.domains import isolate
 from grasp_learner.ros_env import RosVecEnv
+from grasp_runtime.domains import isolate
 from grasp_sim.pybullet_backend import PyBulletBackend
 
 EPISODE = 50

@@ -60,9 +60,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from grasp_interface.domains import isolate
 from grasp_learner.config import DDPGHERConfig, make_config
 from grasp_learner.run_dir import CONFIG_FILE, PROGRESS_FILE
+from grasp_runtime.domains import isolate
 
 ROOT = Path(__file__).resolve().parents[1]
 

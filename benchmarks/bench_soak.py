@@ -30,8 +30,8 @@ import rclpy
 from ament_index_python.packages import get_package_prefix
 from machine import reference_line
 
-from grasp_interface.domains import isolate
 from grasp_learner.ros_env import EnvProtocolError, RosVecEnv
+from grasp_runtime.domains import isolate
 
 ROOT = Path(__file__).resolve().parents[1]
 EPISODE = 50

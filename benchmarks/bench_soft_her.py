@@ -48,7 +48,7 @@ from pathlib import Path
 from machine import reference_line
 from short_training import ROOT, held_out, quartiles, result_groups, short_training
 
-from grasp_interface.domains import isolate
+from grasp_runtime.domains import isolate
 from grasp_learner.config import make_config
 from grasp_learner.plot import plot_groups
 from grasp_learner.run_dir import MANIFEST_FILE

@@ -27,7 +27,7 @@ export RMW_IMPLEMENTATION=rmw_fastrtps_cpp
 export FASTRTPS_DEFAULT_PROFILES_FILE="${GRASP_FASTDDS_PROFILE:-$_grasp_root/dds/fastdds_loopback.xml}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT
 # ROS_DOMAIN_ID stays as the caller left it: unset, each `./grasp train` (and every test and
-# benchmark) takes a domain of its own (grasp_interface/domains.py); set, it is shared on purpose.
+# benchmark) takes a domain of its own (grasp_runtime/domains.py); set, it is shared on purpose.
 
 if [[ "${1:-}" != "--no-workspace" && -f "$_grasp_root/ros2_ws/install/setup.bash" ]]; then
   # colcon's scripts read unset variables; do not let a caller's `set -u` trip them.

@@ -23,7 +23,7 @@ and learners it had. When a learner fails, the launcher stops the sim nodes and 
 command that continues the run from its last checkpoint.
 
 The run gets a ROS domain of its own unless ``ROS_DOMAIN_ID`` is set: one that no participant on
-this machine uses and no other run holds (:mod:`grasp_interface.domains`), printed so that a
+this machine uses and no other run holds (:mod:`grasp_runtime.domains`), printed so that a
 user can join it (``ROS_DOMAIN_ID=N ./grasp shell``). Two runs on one machine never meet.
 
 With ``--try NAME`` (``./grasp try NAME``) a policy that ships with grasp_learner
@@ -53,7 +53,7 @@ from pathlib import Path
 
 from ament_index_python.packages import get_package_prefix
 
-from grasp_interface.domains import isolate
+from grasp_runtime.domains import isolate
 
 STOP_GRACE_S = 10.0
 TRY_EPISODES = 20

@@ -19,7 +19,7 @@ LOOPBACK_PROFILE = ROOT / "dds" / "fastdds_loopback.xml"
 def ros_domain(monkeypatch) -> Iterator[int]:
     """Give the test, and every process it starts, a ROS domain of its own, on loopback: one no
     participant on this machine uses and no other run (a training, another test run) holds."""
-    from grasp_interface.domains import claim_domain
+    from grasp_runtime.domains import claim_domain
 
     with claim_domain() as lease:
         monkeypatch.setenv("ROS_DOMAIN_ID", str(lease.domain))

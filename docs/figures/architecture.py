@@ -124,12 +124,16 @@ def draw() -> None:
     ax.text(4, 82.4, "shared by every process", fontsize=9, style="italic", va="center")
     ax.text(4, 79.0, "grasp_msgs", fontsize=11, fontweight="bold", family="monospace",
             va="center")  # fmt: skip
-    ax.text(20, 79.0, "message, service and action types (ament_cmake, rosidl)", fontsize=9,
+    ax.text(20, 79.0, "message, service and\naction types (rosidl)", fontsize=9,
             va="center")  # fmt: skip
-    ax.text(66, 79.0, "grasp_interface", fontsize=11, fontweight="bold", family="monospace",
+    ax.text(38, 79.0, "grasp_interface", fontsize=11, fontweight="bold", family="monospace",
             va="center")  # fmt: skip
-    ax.text(87, 79.0, "the contract (every topic, service and action\n"
-            "below), rewards, RobotBackend, robot limits", fontsize=9, va="center")  # fmt: skip
+    ax.text(58.5, 79.0, "the contract: every topic, service\n"
+            "and action below; rewards, RobotBackend", fontsize=9, va="center")  # fmt: skip
+    ax.text(89, 79.0, "grasp_runtime", fontsize=11, fontweight="bold", family="monospace",
+            va="center")  # fmt: skip
+    ax.text(107, 79.0, "stops and exits, lockstep\nwait, domains, parameters", fontsize=9,
+            va="center")  # fmt: skip
 
     # The three processes.
     sim = (2, 38, 38, 34)

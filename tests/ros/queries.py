@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import time
 
-from grasp_interface.handshake import ASK_AGAIN_S
+from grasp_runtime.handshake import ASK_AGAIN_S
 
 
 def ask(node, client, request, timeout: float = 10.0):
@@ -13,7 +13,7 @@ def ask(node, client, request, timeout: float = 10.0):
 
     ``service_is_ready`` says only that this client has matched the server. Until the server has
     matched the client's response subscription too, its answer goes to no one (see
-    :mod:`grasp_interface.handshake`), and a single request can wait in vain.
+    :mod:`grasp_runtime.handshake`), and a single request can wait in vain.
 
     Raises:
         AssertionError: If no answer came within ``timeout`` seconds.

@@ -9,11 +9,11 @@ import pytest
 from rcl_interfaces.msg import ParameterType
 from rcl_interfaces.srv import DescribeParameters, ListParameters
 
-from grasp_interface.params import load_defaults
 from grasp_learner.config import DDPGHERConfig
 from grasp_learner.run_dir import CONFIG_FILE, write_json
 from grasp_learner.trainer import Trainer
 from grasp_learner.vec_env import InProcessVecEnv
+from grasp_runtime.params import load_defaults
 from tests.ros.queries import ask
 from tests.unit.test_learner_core import PointGoalEnv, small_config, sparse_reward
 

@@ -18,8 +18,8 @@ import pytest
 import yaml
 from ament_index_python.packages import get_package_prefix
 
-from grasp_interface.params import load_defaults
 from grasp_msgs.msg import GoalObservation
+from grasp_runtime.params import load_defaults
 from tests.conftest import ROOT, executable
 from tests.unit.test_bag_replay import write_bag
 

@@ -38,7 +38,7 @@ def _call(node, client, request):
 
 def _reset_client(node, namespace: str):
     """A Reset client the sim node in ``namespace`` has matched: created before a task-spec
-    client whose answer says so (grasp_interface.handshake), so that its one Reset is not lost.
+    client whose answer says so (grasp_runtime.handshake), so that its one Reset is not lost.
     """
     client = node.create_client(Reset, f"{namespace}/{contract.RESET.name}")
     spec = node.create_client(GetTaskSpec, f"{namespace}/{contract.TASK_SPEC.name}")
@@ -52,7 +52,7 @@ def _reset_client(node, namespace: str):
 def test_task_runs_through_the_node(start_node, rclpy_node, task, mode):
     start_node("grasp_sim", "sim_node", "--ros-args", "-p", f"task:={task}", "-p", f"mode:={mode}")
     # The reset client comes first: the answer to the task spec, asked after it, then says the
-    # sim node has matched it too (grasp_interface.handshake), and the one Reset is not lost.
+    # sim node has matched it too (grasp_runtime.handshake), and the one Reset is not lost.
     reset_client = rclpy_node.create_client(Reset, "reset")
     spec_client = rclpy_node.create_client(GetTaskSpec, "get_task_spec")
     spec = ask(rclpy_node, spec_client, GetTaskSpec.Request(), timeout=30.0).spec

@@ -44,8 +44,8 @@ from grasp_bag.transport.record import (
     record_parameters,
 )
 from grasp_interface import contract
-from grasp_interface.params import load_defaults
 from grasp_msgs.msg import ArmCommand, EpisodeEvent, EpisodeSummary, GoalObservation, TactileState
+from grasp_runtime.params import load_defaults
 
 ROOT = Path(__file__).resolve().parents[2]
 MSG_DIR = ROOT / "ros2_ws" / "src" / "grasp_msgs" / "msg"

@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from grasp_interface import domains
-from grasp_interface.domains import (
+from grasp_runtime import domains
+from grasp_runtime.domains import (
     bound_udp_ports,
     claim_domain,
     domain_in_use,

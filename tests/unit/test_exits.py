@@ -34,7 +34,7 @@ def test_other_errors_keep_their_status_or_their_traceback(capsys) -> None:
 
 def test_every_executable_shares_the_rule_and_a_recorder_ends_well_on_ctrl_c(capsys) -> None:
     from grasp_bag.storage.common import BagError
-    from grasp_interface import process
+    from grasp_runtime import process
 
     # A recorder, a player, a server: the stop signal is their normal end.
     assert process.exit_status("record", KeyboardInterrupt(), interrupted=0) == 0

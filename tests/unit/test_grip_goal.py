@@ -556,7 +556,7 @@ def test_the_trainer_relabels_the_limit_in_both_buffers_and_counts_a_crush_as_da
 
 
 def test_the_sim_node_declares_grip_goal_off_and_passes_it_to_its_backend() -> None:
-    from grasp_interface.params import read_parameters
+    from grasp_runtime.params import read_parameters
     from grasp_sim.sim_node import make_backend
     from tests.conftest import ROOT
 

@@ -19,7 +19,14 @@ from tests.unit.test_bag_replay import FRAME, write_bag
 
 SOURCES = ROOT / "ros2_ws" / "src"
 # As pytest.ini puts them on sys.path: the cores are imported from the source tree.
-PACKAGES = ("grasp_interface", "grasp_env_server", "grasp_sim", "grasp_learner", "grasp_bag")
+PACKAGES = (
+    "grasp_interface",
+    "grasp_runtime",
+    "grasp_env_server",
+    "grasp_sim",
+    "grasp_learner",
+    "grasp_bag",
+)
 SIMULATOR = ("pybullet", "grasp_sim")
 
 BLOCKER = """
@@ -106,15 +113,24 @@ def _run(blocked: tuple[str, ...], script: str, *argv: str) -> subprocess.Comple
 
 
 def test_interface_learner_and_bag_tools_import_without_the_simulator():
-    packages = ("grasp_interface", "grasp_learner", "grasp_bag")
+    packages = ("grasp_interface", "grasp_runtime", "grasp_learner", "grasp_bag")
     result = _run(SIMULATOR, f"PACKAGES = {packages!r}\n" + IMPORT_ALL + DRIVER)
     _assert_imported(result, packages)
     assert "driver: " in result.stdout
 
 
+def test_the_contract_needs_no_runtime_machinery():
+    # grasp_interface is what both sides agree on; how a process runs lives in grasp_runtime.
+    packages = ("grasp_interface",)
+    _assert_imported(
+        _run(("grasp_runtime", *SIMULATOR, "torch"), f"PACKAGES = {packages!r}\n" + IMPORT_ALL),
+        packages,
+    )
+
+
 def test_a_driver_is_served_without_the_simulator_and_without_torch():
     # A real robot's driver needs the contract and the server, nothing of grasp_sim or torch.
-    packages = ("grasp_interface", "grasp_env_server")
+    packages = ("grasp_interface", "grasp_runtime", "grasp_env_server")
     script = f"PACKAGES = {packages!r}\n" + IMPORT_ALL + DRIVER
     script += "from grasp_env_server.server import EnvironmentServer, main\nprint('server: ok')\n"
     result = _run((*SIMULATOR, "torch"), script)
@@ -124,7 +140,7 @@ def test_a_driver_is_served_without_the_simulator_and_without_torch():
 
 def test_bag_tools_run_without_the_simulator_and_without_torch(tmp_path):
     blocked = (*SIMULATOR, "torch")
-    packages = ("grasp_interface", "grasp_bag")
+    packages = ("grasp_interface", "grasp_runtime", "grasp_bag")
     _assert_imported(_run(blocked, f"PACKAGES = {packages!r}\n" + IMPORT_ALL), packages)
 
     bag = tmp_path / "bag"

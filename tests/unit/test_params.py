@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from grasp_interface.params import ParameterInfo, read_parameters
+from grasp_runtime.params import ParameterInfo, read_parameters
 
 ROOT = Path(__file__).resolve().parents[2]
 # Every node's parameter file (presets.yaml holds hyperparameter sets and soft_objects.yaml the

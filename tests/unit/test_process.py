@@ -12,7 +12,7 @@ import signal
 
 import pytest
 
-from grasp_interface import process
+from grasp_runtime import process
 
 
 @pytest.fixture
@@ -60,7 +60,7 @@ def test_a_swallowed_sigint_is_raised_at_every_wait_until_handled(stop_handler):
 def test_the_lockstep_wait_raises_a_deferred_interrupt(rclpy_node, stop_handler):
     from std_msgs.msg import Empty
 
-    from grasp_interface.lockstep import SubscriptionWaiter
+    from grasp_runtime.lockstep import SubscriptionWaiter
 
     subscription = rclpy_node.create_subscription(
         Empty, "deferred_interrupt_probe", lambda message: None, 1
@@ -99,7 +99,7 @@ def test_a_take_interrupted_in_conversion_raises_the_stop(rclpy_node, stop_handl
 
     from std_msgs.msg import Empty
 
-    from grasp_interface.lockstep import SubscriptionWaiter
+    from grasp_runtime.lockstep import SubscriptionWaiter
 
     subscription = rclpy_node.create_subscription(
         Empty, "interrupted_take_probe", lambda message: None, 1

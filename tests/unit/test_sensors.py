@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from grasp_interface.backend import FingerReading
-from grasp_interface.params import load_defaults
+from grasp_runtime.params import load_defaults
 from grasp_sim.camera import Camera
 from grasp_sim.camera_model import FIDELITIES, CameraConfig, camera_intrinsics, linearize_depth
 from grasp_sim.env import GoalEnvCore

@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>grasp_msgs</exec_depend>
   <exec_depend>grasp_interface</exec_depend>
+  <exec_depend>grasp_runtime</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>
   <!-- The recorded message types. -->

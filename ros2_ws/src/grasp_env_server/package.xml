@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>grasp_msgs</exec_depend>
   <exec_depend>grasp_interface</exec_depend>
+  <exec_depend>grasp_runtime</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

@@ -11,6 +11,7 @@
   <exec_depend>grasp_msgs</exec_depend>
   <!-- The contract (topics, task spec, rewards for HER relabelling) and bags (warm starts). -->
   <exec_depend>grasp_interface</exec_depend>
+  <exec_depend>grasp_runtime</exec_depend>
   <exec_depend>grasp_bag</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>ament_index_python</exec_depend>

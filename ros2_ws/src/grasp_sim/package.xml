@@ -10,6 +10,7 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>grasp_msgs</exec_depend>
   <exec_depend>grasp_interface</exec_depend>
+  <exec_depend>grasp_runtime</exec_depend>
   <!-- The ROS node that serves the PyBullet backend (sim_node) comes from here. -->
   <exec_depend>grasp_env_server</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>

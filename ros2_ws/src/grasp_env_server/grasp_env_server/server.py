@@ -52,9 +52,6 @@ from grasp_interface.backend import (
     RobotBackend,
     start_kind,
 )
-from grasp_interface.lockstep import SubscriptionWaiter
-from grasp_interface.params import declare_parameters
-from grasp_interface.process import exit_status, init_ros, raise_pending_interrupt
 from grasp_msgs.action import Grasp, Move
 from grasp_msgs.msg import (
     ArmCommand,
@@ -65,6 +62,9 @@ from grasp_msgs.msg import (
     TactileState,
 )
 from grasp_msgs.srv import GetTaskSpec, Reset
+from grasp_runtime.lockstep import SubscriptionWaiter
+from grasp_runtime.params import declare_parameters
+from grasp_runtime.process import exit_status, init_ros, raise_pending_interrupt
 
 PACKAGE = "grasp_env_server"
 PARAMETER_FILE = "server.yaml"

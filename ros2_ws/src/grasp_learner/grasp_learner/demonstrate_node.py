@@ -31,8 +31,6 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from grasp_interface import contract, messages
-from grasp_interface.params import load_parameters
-from grasp_interface.process import init_ros
 from grasp_interface.spec import ObservationField
 from grasp_learner.events import (
     EpisodeEvents,
@@ -45,6 +43,8 @@ from grasp_learner.expert import TASKS, ScriptedExpert
 from grasp_learner.ros_env import EnvUnavailableError, RosVecEnv
 from grasp_learner.run_dir import CONFIG_FILE, MANIFEST_FILE, new_run_dir, provenance, write_json
 from grasp_msgs.srv import GetTaskSpec
+from grasp_runtime.params import load_parameters
+from grasp_runtime.process import init_ros
 
 PACKAGE = "grasp_learner"
 PARAMETER_FILE = "demonstrate.yaml"

@@ -39,9 +39,6 @@ from sensor_msgs.msg import Image
 
 from grasp_bag.images import hstack_frames, write_png
 from grasp_interface import contract, messages
-from grasp_interface.handshake import SpecHandshake
-from grasp_interface.params import ParameterInfo, load_parameters
-from grasp_interface.process import init_ros
 from grasp_interface.rewards import DAMAGED, has_grip_limit
 from grasp_learner import pretrained
 from grasp_learner.agent_file import load_agent
@@ -55,6 +52,9 @@ from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecE
 from grasp_learner.run_dir import AGENT_FILE, CONFIG_FILE, MANIFEST_FILE, read_json
 from grasp_learner.trainer import observation_index
 from grasp_msgs.msg import EpisodeSummary
+from grasp_runtime.handshake import SpecHandshake
+from grasp_runtime.params import ParameterInfo, load_parameters
+from grasp_runtime.process import init_ros
 
 PACKAGE = "grasp_learner"
 PARAMETER_FILE = "evaluate.yaml"
@@ -184,7 +184,7 @@ class _FrameRecorder:
         A matched publisher says only that this side knows the camera; the environment may not
         know the subscription yet and would send the episode's first frames to no one. So the
         environment is then asked for its task spec by a client created after the subscription:
-        one that answers has matched both (:mod:`grasp_interface.handshake`).
+        one that answers has matched both (:mod:`grasp_runtime.handshake`).
 
         Raises:
             EnvUnavailableError: If no camera publisher appears within the camera timeout.

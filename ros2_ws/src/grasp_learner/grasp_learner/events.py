@@ -20,9 +20,9 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from grasp_interface import contract
-from grasp_interface.handshake import Query
 from grasp_learner.ros_env import EnvUnavailableError
 from grasp_msgs.msg import EpisodeEvent
+from grasp_runtime.handshake import Query
 
 
 class EpisodeEvents:
@@ -165,7 +165,7 @@ def wait_for_recorders(node: Node, recorders: int, timeout: float, spin_until: S
     answer its ``get_state`` service with ready: it has matched every publisher of what it
     records (this node's among them) and holds the run manifest. The clients are created here,
     after this node's publishers, so a recorder that receives the question has discovered them
-    (see :mod:`grasp_interface.handshake`). Recorders are found by their service's type, so each
+    (see :mod:`grasp_runtime.handshake`). Recorders are found by their service's type, so each
     needs a node name of its own.
 
     Args:
@@ -193,7 +193,7 @@ def wait_for_recorders(node: Node, recorders: int, timeout: float, spin_until: S
 
 
 class _RecorderQuestions:
-    """A :class:`~grasp_interface.handshake.Query` of ``get_state`` to every recorder the graph
+    """A :class:`~grasp_runtime.handshake.Query` of ``get_state`` to every recorder the graph
     shows, asked again while the answer is "not yet".
     """
 

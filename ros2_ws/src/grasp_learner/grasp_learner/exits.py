@@ -1,5 +1,5 @@
 """How the learner's executables end when they cannot go on: the rule of
-:func:`grasp_interface.process.exit_status`, with the environments' errors as its logged failures.
+:func:`grasp_runtime.process.exit_status`, with the environments' errors as its logged failures.
 
 ``train``, ``evaluate`` and ``demonstrate`` share it: an environment that fails (no answer, a
 broken protocol) ends the run with status 1 and says so in the node's log; bad parameters or
@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from rclpy.node import Node
 
-from grasp_interface import process
-from grasp_interface.process import BAD_INPUT, INTERRUPTED
-from grasp_interface.process import FAILED as ENV_FAILED
 from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError
+from grasp_runtime import process
+from grasp_runtime.process import BAD_INPUT, INTERRUPTED
+from grasp_runtime.process import FAILED as ENV_FAILED
 
 __all__ = ["BAD_INPUT", "ENV_FAILED", "INTERRUPTED", "exit_status"]
 
@@ -25,7 +25,7 @@ def exit_status(
     bad_input: tuple[type[BaseException], ...],
     failures: tuple[type[BaseException], ...] = (),
 ) -> int:
-    """:func:`grasp_interface.process.exit_status` for a learner's executable: its
+    """:func:`grasp_runtime.process.exit_status` for a learner's executable: its
     environments' errors (:class:`EnvUnavailableError`, :class:`EnvProtocolError`) go to the
     node's log with status 1.
 

@@ -31,13 +31,13 @@ from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 
 from grasp_interface import contract, messages
-from grasp_interface.lockstep import SubscriptionWaiter
-from grasp_interface.process import raise_pending_interrupt
 from grasp_interface.rewards import DAMAGED
 from grasp_interface.spec import TaskSpec
 from grasp_learner.vec_env import reset_lists
 from grasp_msgs.msg import ArmCommand, GoalObservation
 from grasp_msgs.srv import GetTaskSpec, Reset
+from grasp_runtime.lockstep import SubscriptionWaiter
+from grasp_runtime.process import raise_pending_interrupt
 
 # How often a blocked wait checks whether the environment's node is still there.
 _LIVENESS_PERIOD = 0.5
@@ -102,7 +102,7 @@ class RosVecEnv:
         namespaces: One namespace per environment ("" for the node's own namespace).
         connect_timeout: Seconds to wait for every environment's services at start-up.
         step_timeout: Seconds to wait for an answer before declaring an environment dead.
-        poll: Seconds to poll for an answer before sleeping (see ``grasp_interface.lockstep``).
+        poll: Seconds to poll for an answer before sleeping (see ``grasp_runtime.lockstep``).
         recover_timeout: Seconds a reset waits for a failed environment to come back; 0 makes
             a failure end the run (:class:`EnvUnavailableError`) instead.
         expert_labels: A demonstrator's: every :meth:`step` also takes the expert's own actions
@@ -177,7 +177,7 @@ class RosVecEnv:
 
     def _spin(self, timeout: float) -> None:
         """Serve the node's callbacks for up to ``timeout`` seconds, in a loop that waits on the
-        environments: a stop signal not handled yet (see grasp_interface.process) is raised here.
+        environments: a stop signal not handled yet (see grasp_runtime.process) is raised here.
         """
         raise_pending_interrupt()
         self._executor.spin_once(timeout_sec=timeout)

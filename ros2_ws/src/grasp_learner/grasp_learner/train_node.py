@@ -29,8 +29,6 @@ from rclpy.utilities import remove_ros_args
 from grasp_bag import BagError
 from grasp_bag.episodes import load_episodes
 from grasp_interface.episodes import EpisodeBatch, concatenate_episodes
-from grasp_interface.params import load_parameters
-from grasp_interface.process import init_ros
 from grasp_interface.rewards import is_success, make_reward_fn
 from grasp_interface.spec import TaskSpec
 from grasp_learner import distributed
@@ -64,6 +62,8 @@ from grasp_learner.run_dir import (
 )
 from grasp_learner.trainer import Trainer
 from grasp_learner.trainer_checkpoint import RESUME_MAY_CHANGE
+from grasp_runtime.params import load_parameters
+from grasp_runtime.process import init_ros
 
 PACKAGE = "grasp_learner"
 PARAMETER_FILE = "learner.yaml"

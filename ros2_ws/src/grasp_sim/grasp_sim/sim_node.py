@@ -14,7 +14,7 @@ from rclpy.node import Node
 
 from grasp_env_server import server
 from grasp_interface.backend import RobotBackend
-from grasp_interface.params import declare_parameters
+from grasp_runtime.params import declare_parameters
 
 PACKAGE = "grasp_sim"
 PARAMETER_FILE = "sim.yaml"

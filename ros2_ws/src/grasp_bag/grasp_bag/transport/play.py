@@ -646,7 +646,7 @@ def run(arguments: argparse.Namespace, warn: Warn | None = None) -> int:
     """
     import rclpy
 
-    from grasp_interface.process import exit_status, init_ros
+    from grasp_runtime.process import exit_status, init_ros
 
     warn = warn or print_warning
     try:

@@ -30,7 +30,7 @@ see :class:`EpisodeTracker`. Messages are handled in order of their receive time
 subscription they came from.
 
 Messages are taken in batches every ``take_period`` seconds through a wait set of the node's own
-(see :mod:`grasp_interface.lockstep`), deep subscription queues holding what arrives in between: a
+(see :mod:`grasp_runtime.lockstep`), deep subscription queues holding what arrives in between: a
 recorder that woke for every message would take CPU from the training it records.
 """
 
@@ -57,11 +57,11 @@ from std_msgs.msg import String
 from grasp_bag import BagError, BagWriter, EpisodeInfo, type_name_of
 from grasp_bag.storage.common import PHASES
 from grasp_interface import contract
-from grasp_interface.handshake import SpecHandshake
-from grasp_interface.lockstep import SubscriptionWaiter
-from grasp_interface.params import ParameterInfo, load_parameters
-from grasp_interface.process import exit_status, init_ros
 from grasp_msgs.msg import EpisodeEvent, EpisodeSummary, GoalObservation
+from grasp_runtime.handshake import SpecHandshake
+from grasp_runtime.lockstep import SubscriptionWaiter
+from grasp_runtime.params import ParameterInfo, load_parameters
+from grasp_runtime.process import exit_status, init_ros
 
 PACKAGE = "grasp_bag"
 PARAMETER_FILE = "record.yaml"
@@ -504,7 +504,7 @@ class RecordNode(Node):
         (empty: ready), as ``get_state`` answers a learner.
 
         Counted when a request comes: the asking learner created its client after its
-        publishers, so the graph already shows them (see :mod:`grasp_interface.handshake`).
+        publishers, so the graph already shows them (see :mod:`grasp_runtime.handshake`).
         """
         if not self._following_events:
             unmatched = [f"publishers of {topic}" for topic in self._unmatched()]
@@ -542,7 +542,7 @@ class RecordNode(Node):
         """The environment namespaces that have not answered a ``get_task_spec`` request yet.
 
         The handshakes are created after every environment subscription, so an answer means the
-        environment has matched them all (see :mod:`grasp_interface.handshake`).
+        environment has matched them all (see :mod:`grasp_runtime.handshake`).
         """
         if not self._handshakes:
             self._asked_since = now

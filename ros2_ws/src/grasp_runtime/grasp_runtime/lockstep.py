@@ -18,7 +18,7 @@ from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 from rclpy.service import Service
 from rclpy.subscription import Subscription
 
-from grasp_interface.process import raise_pending_interrupt
+from grasp_runtime.process import raise_pending_interrupt
 
 
 class SubscriptionWaiter:
@@ -52,7 +52,7 @@ class SubscriptionWaiter:
 
         Raises:
             KeyboardInterrupt: If a stop signal arrived that the node has not handled yet
-                (see :func:`grasp_interface.process.raise_pending_interrupt`).
+                (see :func:`grasp_runtime.process.raise_pending_interrupt`).
         """
         raise_pending_interrupt()
         if poll_s > 0.0:
