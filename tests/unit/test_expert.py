@@ -83,6 +83,7 @@ def test_the_expert_succeeds_on_seeded_episodes(task, episodes, threshold) -> No
         ("tomato", 0.95),
         ("tomato_harsh", 0.95),
         ("strawberry", 0.95),
+        ("produce", 0.95),  # one of tomato, peach, strawberry per episode, in the band they share
     ],
 )
 def test_the_expert_picks_and_places_soft_fruit_unharmed(fruit: str, threshold: float) -> None:

@@ -25,8 +25,11 @@ from grasp_sim.soft_objects import (
     hertz_contact_radius,
     hertz_indentation,
     hertz_peak_pressure,
+    load_mixes,
     load_presets,
     presets_path,
+    resolve_soft_object,
+    shared_grip_band,
 )
 from grasp_sim.soft_squeeze import FemSphere, squeeze_reduced
 from grasp_sim.tasks import SoftPickAndPlace
@@ -164,6 +167,44 @@ def _write_with(tmp_path: Path, change) -> Path:
 def test_a_bad_preset_is_refused_naming_the_field(tmp_path: Path, change, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         load_presets(_write_with(tmp_path, change))
+
+
+def test_the_produce_mix_holds_its_fruits_within_the_band_they_share() -> None:
+    presets = load_presets()
+    produce = load_mixes()["produce"]
+    assert [preset.name for preset in produce.presets] == ["tomato", "peach", "strawberry"]
+    # The peach's low end (what holds the heaviest peach), the strawberry's top (what bruises
+    # the stiffest strawberry): a squeeze in it suits every fruit of the mix.
+    assert produce.grip_band == (presets["peach"].grip_band[0], presets["strawberry"].grip_band[1])
+    for preset in produce.presets:
+        assert preset.grip_band[0] <= produce.grip_band[0] < produce.grip_band[1]
+        assert produce.grip_band[1] <= preset.grip_band[1]
+    one = resolve_soft_object("produce/peach")
+    assert [p.name for p in one.presets] == ["peach"] and one.grip_band == produce.grip_band
+    alone = resolve_soft_object("peach")
+    assert alone.presets == (presets["peach"],) and alone.grip_band == presets["peach"].grip_band
+    with pytest.raises(ValueError, match="'firm' is not in the mix 'produce'"):
+        resolve_soft_object("produce/firm")
+    with pytest.raises(ValueError, match="a mix of \\['produce'\\]"):
+        resolve_soft_object("banana")
+    with pytest.raises(ValueError, match="do not overlap"):
+        shared_grip_band((presets["firm"], presets["tomato"]))
+
+
+@pytest.mark.parametrize(
+    ("mixes", "message"),
+    [
+        ({"salad": ["tomato", "cucumber"]}, "two or more distinct presets"),
+        ({"salad": ["tomato"]}, "two or more distinct presets"),
+        ({"salad": ["tomato", "tomato"]}, "two or more distinct presets"),
+        ({"tomato": ["tomato", "peach"]}, "no preset's"),
+        ({"hard": ["firm", "strawberry"]}, "do not overlap"),
+    ],
+)
+def test_a_bad_mix_is_refused_naming_it(tmp_path: Path, mixes, message: str) -> None:
+    path = _write_with(tmp_path, lambda document: document.update(mixes=mixes))
+    with pytest.raises(ValueError, match=message):
+        load_mixes(path)
 
 
 def test_randomisation_stays_in_range_and_is_seeded() -> None:

@@ -252,6 +252,54 @@ def test_the_fruit_is_drawn_anew_each_episode_from_its_ranges() -> None:
         assert task_of(env).episode_object == first
 
 
+def test_a_mix_serves_one_of_its_fruits_per_episode_the_others_parked() -> None:
+    with GoalEnvCore(TASK, soft_object="produce") as env:
+        assert env.soft_object == "produce"
+        task = task_of(env)
+        served, parked_names = {}, set()
+        for seed in range(12):
+            obs = env.reset(seed=seed)
+            for _ in range(10):  # a closed hand that stays: the fruit settles where it lies
+                obs = env.step(np.zeros(4))[0]
+            fruit = task.episode_object
+            preset = PRESETS[fruit.name]
+            assert task.grip_band == (4.5, 5.7)  # the band the produce mix shares
+            assert preset.mass_range[0] <= fruit.mass <= preset.mass_range[1]
+            # The observed object is the fruit in play, resting on the table.
+            assert obs["observation"][9] == pytest.approx(preset.radius, abs=1e-3)
+            served.setdefault(fruit.name, []).append(seed)
+            sim = task._sim  # noqa: SLF001 - the test reads where the bodies are
+            parked = [name for name in sim.body_names() if "/parked/" in name]
+            assert len(parked) == 4 and fruit.name not in " ".join(parked)
+            for name in parked:  # at rest on the floor, far from the table and the camera
+                position = sim.get_base_pose(name)[0]
+                assert position[0] >= 1.5 and position[2] < -0.3
+            parked_names.update(parked)
+        assert set(served) == {"tomato", "peach", "strawberry"}
+        # Seeded: the same seed serves the same fruit of the same draw.
+        seed = served["peach"][0]
+        env.reset(seed=seed)
+        first = task.episode_object
+        env.reset(seed=served["tomato"][0])
+        env.reset(seed=seed)
+        assert task.episode_object == first
+
+
+def test_a_mix_s_fruit_alone_keeps_the_mix_s_band_and_a_start_must_suit_every_fruit() -> None:
+    with GoalEnvCore(TASK, soft_object="produce/strawberry") as env:
+        for seed in range(3):
+            env.reset(seed=seed)
+            assert task_of(env).episode_object.name == "strawberry"
+        assert task_of(env).grip_band == (4.5, 5.7)
+    # 22 cm holds a tomato (30 mm radius) below the highest goal, not a strawberry (15 mm).
+    high = [0.0, 0.0, 0.22]  # world frame
+    with GoalEnvCore(TASK, soft_object="tomato") as env:
+        env.reset(seed=0, object_position=high, start="grasp")
+    with GoalEnvCore(TASK, soft_object="produce") as env:
+        with pytest.raises(ValueError, match="cannot be held"):
+            env.reset(seed=0, object_position=high, start="grasp")
+
+
 def test_soft_object_options_are_checked() -> None:
     with pytest.raises(ValueError, match="unknown soft_object 'banana'"):
         GoalEnvCore(TASK, soft_object="banana")

@@ -9,7 +9,10 @@
     task: reach
     # soft_pick_and_place only: the fruit, a preset of config/soft_objects.yaml (firm, tomato,
     # peach, strawberry, or tomato_harsh: the tomato with a probe's puncture force as a cap, a
-    # stress test, not a bruising model); empty for the task's default (tomato).
+    # stress test, not a bruising model); a mix of its presets, one drawn per episode and held
+    # within the band they share (produce: tomato, peach, strawberry); MIX/PRESET for one of a
+    # mix's presets held with the mix's band (produce/peach: a produce policy scored on the
+    # peach); empty for the task's default (tomato).
     soft_object: ""
     # push and slide: the share of contact starts (Reset's start "contact", which the learner asks
     # for) that put the closed gripper on the side of the object away from the goal, so that

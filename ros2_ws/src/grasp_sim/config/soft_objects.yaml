@@ -218,3 +218,13 @@ presets:
                                   # = 5.70
     assumed: [grip_band, radius, youngs_modulus, poisson_ratio, reference_force, damping_ratio,
               lateral_friction, critical_pressure, force_cap]
+
+# mixes: named sets of presets, for one policy across the produce range (the soft task's
+# soft_object may name one, or MIX/PRESET for one of its presets held with the mix's band).
+# Each episode draws one of the mix's presets uniformly, then that preset's randomisation. The
+# hand squeezes within the band its presets share (the largest low end, the smallest high end),
+# as a driver that cannot know which fruit it holds must: produce 4.5-5.7 N (peach's low end,
+# strawberry's high end). design: the fruits of the presets above, not the firm control (its
+# 30 N low end would crush them) or the probe-capped tomato_harsh (a variant, not a fruit).
+mixes:
+  produce: [tomato, peach, strawberry]

@@ -52,7 +52,7 @@ class Camera:
         self._position = np.asarray(c.position, dtype=np.float64)
         self._optical = optical_frame_quaternion(c.body_orientation())
         self._intrinsics = camera_intrinsics(c)
-        self._scene: tuple[str, ...] = ()
+        self._scene: tuple[tuple[str, int], ...] = ()
         self._parts: tuple[Parts, Parts] = ([], [])
         self._renderer: Renderer | None = None
         self._worker: RenderWorker | None = RenderWorker(c) if c.worker_process else None
@@ -105,7 +105,7 @@ class Camera:
         """
         if self._closed:
             raise RuntimeError("the camera is closed")
-        if self._sim.body_names() != self._scene:
+        if self._sim.scene_key() != self._scene:
             self._build()
         frames = self._frames()
         if self._worker is not None:
@@ -161,7 +161,7 @@ class Camera:
         return read_frames(self._sim, still), read_frames(self._sim, moving)
 
     def _build(self) -> None:
-        self._scene = self._sim.body_names()
+        self._scene = self._sim.scene_key()
         self._parts = split_scene(self._sim, self._config.cache_background)
         still = layer_shapes(self._sim, self._parts[0], "visual")
         moving = layer_shapes(self._sim, self._parts[1], self._config.fidelity)

@@ -216,9 +216,9 @@ class GoalEnvCore:
 
     @property
     def soft_object(self) -> str | None:
-        """The soft task's object preset name; ``None`` for rigid tasks."""
+        """The soft task's object (a preset, a mix or ``MIX/PRESET``); ``None`` for rigid tasks."""
         task = self._task
-        return task.preset.name if isinstance(task, SoftPickAndPlace) else None
+        return task.object_name if isinstance(task, SoftPickAndPlace) else None
 
     def damage(self) -> DamageState | None:
         """The damage done to the soft object this episode; ``None`` for rigid tasks."""

@@ -667,6 +667,31 @@ class PyBullet:
         """Returns the names of all bodies, in creation order."""
         return tuple(self._bodies)
 
+    def scene_key(self) -> tuple[tuple[str, int], ...]:
+        """The bodies' names with the ids they address: it changes whenever a body is created
+        or a name is bound to another body (:meth:`swap_bodies`), so a drawing of the scene
+        knows when to rebuild."""
+        return tuple(self._bodies.items())
+
+    def swap_bodies(self, first: str, second: str) -> None:
+        """Exchanges the bodies two names address (a task that keeps one of several objects in
+        play under the name its code uses, the others parked under theirs)."""
+        ids = self._body(first), self._body(second)
+        self._bodies[first], self._bodies[second] = ids[1], ids[0]
+
+    def rename_body(self, old: str, new: str) -> None:
+        """Addresses the body named ``old`` as ``new`` from now on.
+
+        Raises:
+            KeyError: If there is no body ``old``.
+            ValueError: If a body is already named ``new``.
+        """
+        body_id = self._body(old)
+        if new in self._bodies:
+            raise ValueError(f"a body named {new!r} already exists")
+        del self._bodies[old]
+        self._bodies[new] = body_id
+
     def num_links(self, name: str) -> int:
         """Returns the number of links of a body, not counting its base."""
         return pybullet.getNumJoints(self._body(name), physicsClientId=self._id)

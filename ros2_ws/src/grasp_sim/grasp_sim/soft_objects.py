@@ -422,6 +422,15 @@ def presets_path() -> Path:
     raise FileNotFoundError(f"no config/{PRESETS_FILE} in package {PACKAGE}")
 
 
+def _document(path: Path) -> Mapping[str, Any]:
+    document = yaml.safe_load(path.read_text())
+    if not isinstance(document, Mapping) or not (
+        {"finger_pad", "presets"} <= set(document) <= {"finger_pad", "presets", "mixes"}
+    ):
+        raise ValueError(f"{path}: must map finger_pad and presets (and mixes, if any), only")
+    return document
+
+
 def load_presets(path: str | Path | None = None) -> dict[str, SoftObjectPreset]:
     """Loads and validates every preset of a presets file.
 
@@ -436,9 +445,7 @@ def load_presets(path: str | Path | None = None) -> dict[str, SoftObjectPreset]:
             preset and the field.
     """
     path = presets_path() if path is None else Path(path)
-    document = yaml.safe_load(path.read_text())
-    if not isinstance(document, Mapping) or set(document) != {"finger_pad", "presets"}:
-        raise ValueError(f"{path}: must map exactly finger_pad and presets")
+    document = _document(path)
     pad_entry = document["finger_pad"]
     if not isinstance(pad_entry, Mapping) or set(pad_entry) != {"youngs_modulus", "poisson_ratio"}:
         raise ValueError(f"{path}: finger_pad must map exactly youngs_modulus and poisson_ratio")
@@ -450,6 +457,128 @@ def load_presets(path: str | Path | None = None) -> dict[str, SoftObjectPreset]:
     if not isinstance(presets, Mapping) or not presets:
         raise ValueError(f"{path}: presets must be a non-empty mapping")
     return {str(name): preset_from_mapping(str(name), e, pad) for name, e in presets.items()}
+
+
+@dataclass(frozen=True)
+class SoftObjectMix:
+    """The objects a soft task serves: one preset, or a named mix of presets, and the grip band
+    of the hand that holds them.
+
+    Each episode of a mix draws one of its presets uniformly, then that preset's randomisation:
+    one policy for the produce range. The hand's band is the one every preset of the mix shares
+    (:func:`shared_grip_band`): a driver cannot know which fruit it holds, so the squeeze a
+    command gives must suit them all.
+
+    Attributes:
+        name: What the task was asked for: a preset (``"tomato"``), a mix (``"produce"``), or
+            one preset held with a mix's band (``"produce/tomato"``, to score a mix's policy on
+            one fruit).
+        presets: The presets an episode draws from, at least one.
+        grip_band: ``(low, high)`` in N.
+    """
+
+    name: str
+    presets: tuple[SoftObjectPreset, ...]
+    grip_band: tuple[float, float]
+
+
+def shared_grip_band(presets: tuple[SoftObjectPreset, ...]) -> tuple[float, float]:
+    """The grip band every preset allows: the largest low end and the smallest high end.
+
+    Raises:
+        ValueError: If the bands do not overlap (no squeeze suits every preset).
+    """
+    low = max(preset.grip_band[0] for preset in presets)
+    high = min(preset.grip_band[1] for preset in presets)
+    if low >= high:
+        bands = ", ".join(f"{p.name} {p.grip_band[0]:g}-{p.grip_band[1]:g} N" for p in presets)
+        raise ValueError(f"the grip bands do not overlap, no squeeze suits all of: {bands}")
+    return low, high
+
+
+def load_mixes(
+    path: str | Path | None = None, presets: Mapping[str, SoftObjectPreset] | None = None
+) -> dict[str, SoftObjectMix]:
+    """Loads the named mixes of a presets file (its ``mixes``; none is no error).
+
+    Args:
+        path: The YAML file; ``None`` for the package's ``config/soft_objects.yaml``.
+        presets: The file's presets, if loaded already.
+
+    Raises:
+        ValueError: If a mix is not a list of two or more distinct presets of the file, shares
+            its name with a preset, or its presets' grip bands do not overlap.
+    """
+    path = presets_path() if path is None else Path(path)
+    presets = load_presets(path) if presets is None else presets
+    entries = _document(path).get("mixes") or {}
+    if not isinstance(entries, Mapping):
+        raise ValueError(f"{path}: mixes must map names to lists of presets")
+    mixes = {}
+    for name, members in entries.items():
+        name = str(name)
+        where = f"{path}: mix {name!r}"
+        if name in presets or "/" in name:
+            raise ValueError(f"{where}: a mix's name must be no preset's and hold no '/'")
+        if (
+            not isinstance(members, list)
+            or len(members) < 2
+            or len(set(members)) != len(members)
+            or not all(member in presets for member in members)
+        ):
+            raise ValueError(
+                f"{where}: must list two or more distinct presets of {sorted(presets)}, "
+                f"got {members!r}"
+            )
+        chosen = tuple(presets[member] for member in members)
+        try:
+            band = shared_grip_band(chosen)
+        except ValueError as error:
+            raise ValueError(f"{where}: {error}") from None
+        mixes[name] = SoftObjectMix(name, chosen, band)
+    return mixes
+
+
+def resolve_soft_object(
+    name: str,
+    presets: Mapping[str, SoftObjectPreset] | None = None,
+    mixes: Mapping[str, SoftObjectMix] | None = None,
+) -> SoftObjectMix:
+    """What a soft task's ``soft_object`` names: a preset, a mix, or ``MIX/PRESET`` (one of the
+    mix's presets, always, held with the mix's band).
+
+    Args:
+        name: The name.
+        presets: The presets; ``None`` loads the installed file's (and its mixes).
+        mixes: The mixes; ``None`` loads the installed file's, or none where ``presets`` are
+            given.
+
+    Raises:
+        ValueError: If the name is none of these; the message lists what there is.
+    """
+    if presets is None:
+        presets = load_presets()
+        mixes = load_mixes(presets=presets) if mixes is None else mixes
+    mixes = {} if mixes is None else mixes
+    mix_name, _, member = name.partition("/")
+    if not member and name in presets:
+        preset = presets[name]
+        return SoftObjectMix(name, (preset,), preset.grip_band)
+    if mix_name in mixes:
+        mix = mixes[mix_name]
+        if not member:
+            return mix
+        for preset in mix.presets:
+            if preset.name == member:
+                return SoftObjectMix(name, (preset,), mix.grip_band)
+        raise ValueError(
+            f"soft_object {name!r}: {member!r} is not in the mix {mix_name!r} "
+            f"({[preset.name for preset in mix.presets]})"
+        )
+    raise ValueError(
+        f"unknown soft_object {name!r}; expected a preset of {sorted(presets)}, a mix of "
+        f"{sorted(mixes)}, or MIX/PRESET"
+    )
 
 
 class DamageModel:

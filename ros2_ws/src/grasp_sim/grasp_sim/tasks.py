@@ -36,7 +36,12 @@ from grasp_interface.spec import (
 from grasp_sim.frames import WORLD_FRAME
 from grasp_sim.physics import PyBullet
 from grasp_sim.robot import Panda
-from grasp_sim.soft_objects import DamageModel, SoftObjectPreset, load_presets
+from grasp_sim.soft_objects import (
+    DamageModel,
+    SoftObjectMix,
+    SoftObjectPreset,
+    resolve_soft_object,
+)
 
 _IDENTITY_QUATERNION = np.array([0.0, 0.0, 0.0, 1.0])
 _GOAL_COLOUR = (0.1, 0.9, 0.1, 0.3)
@@ -883,23 +888,11 @@ class SoftPickAndPlace(PickAndPlace):
         soft_object: str = DEFAULT_OBJECT,
         presets: Mapping[str, SoftObjectPreset] | None = None,
     ) -> None:
-        presets = load_presets() if presets is None else presets
-        if soft_object not in presets:
-            raise ValueError(
-                f"unknown soft_object {soft_object!r}; expected one of {sorted(presets)}"
-            )
-        self.preset = presets[soft_object]
-        radius = self.preset.radius
-        self.object_range = SamplingBox.rectangle((0.0, 0.0, radius), 0.3, 0.3)
-        self.goal_range = SamplingBox(
-            (-0.15, -0.15, radius), (0.15, 0.15, radius + self.MAX_GOAL_HEIGHT)
-        )
-        self.grasp_range = SamplingBox(
-            (-0.15, -0.15, radius + self.GRASP_MIN_LIFT),
-            (0.15, 0.15, radius + self.MAX_GOAL_HEIGHT),
-        )
+        self.objects: SoftObjectMix = resolve_soft_object(soft_object, presets)
+        self.preset = self.objects.presets[0]
+        self._use_ranges(self.preset)
         super().__init__(sim, robot)
-        self.grip_band = self.preset.grip_band
+        self.grip_band = self.objects.grip_band
         robot.grip_band = self.grip_band
         for link in Panda.FINGER_JOINTS:
             sim.set_contact_compliance(
@@ -913,29 +906,104 @@ class SoftPickAndPlace(PickAndPlace):
         self.episode_object = self.preset
         self.damage_model = DamageModel(self.preset)
 
+    @property
+    def object_name(self) -> str:
+        """What the task serves: a preset, a mix or ``MIX/PRESET`` (its ``soft_object``)."""
+        return self.objects.name
+
+    def _use_ranges(self, preset: SoftObjectPreset) -> None:
+        """Start, goal and grasp-start ranges of PickAndPlace, with the sphere's radius for the
+        cube's half edge."""
+        radius = preset.radius
+        self.object_range = SamplingBox.rectangle((0.0, 0.0, radius), 0.3, 0.3)
+        self.goal_range = SamplingBox(
+            (-0.15, -0.15, radius), (0.15, 0.15, radius + self.MAX_GOAL_HEIGHT)
+        )
+        self.grasp_range = SamplingBox(
+            (-0.15, -0.15, radius + self.GRASP_MIN_LIFT),
+            (0.15, 0.15, radius + self.MAX_GOAL_HEIGHT),
+        )
+
     @classmethod
     def task_observation_layout(cls) -> list[tuple[str, int, str, str]]:
         return [*super().task_observation_layout(), ("pad_normal_forces", 2, "N", NO_FRAME)]
 
+    PARKING = (2.0, -2.5)
+    """Where on the floor (x, y in m, behind the robot, out of the camera's view) a mix parks
+    the fruits not in play, one every :attr:`PARKING_SPACING` along y."""
+    PARKING_SPACING = 0.2
+
     def _create_object(self) -> None:
-        preset = self.preset
+        # One sphere and goal marker per preset in play: the episode's preset is the "object"
+        # (and "goal"), the others wait, at rest on the floor, under names of their own.
         start = self.object_range.low
-        self._sim.create_sphere(
-            "object",
-            preset.radius,
-            preset.mass,
-            start,
-            _FRUIT_COLOUR,
-            lateral_friction=preset.lateral_friction,
-        )
-        self._sim.create_sphere("goal", preset.radius, 0.0, start, _GOAL_COLOUR, ghost=True)
-        self._sim.set_base_dynamics("object", rolling_friction=self.ROLLING_FRICTION)
+        self._parked: dict[str, str] = {}
+        for index, preset in enumerate(self.objects.presets):
+            name, goal = ("object", "goal") if index == 0 else self._parking_names(preset.name)
+            position = start if index == 0 else self._parking_spot(index)
+            self._sim.create_sphere(
+                name,
+                preset.radius,
+                preset.mass,
+                position,
+                _FRUIT_COLOUR,
+                lateral_friction=preset.lateral_friction,
+            )
+            self._sim.create_sphere(goal, preset.radius, 0.0, position, _GOAL_COLOUR, ghost=True)
+            self._sim.set_base_dynamics(name, rolling_friction=self.ROLLING_FRICTION)
+        self._in_play = 0
+        """Index of the preset whose sphere is the "object" now."""
+
+    @staticmethod
+    def _parking_names(preset: str) -> tuple[str, str]:
+        return f"object/parked/{preset}", f"goal/parked/{preset}"
+
+    def _parking_spot(self, index: int) -> tuple[float, float, float]:
+        x, y = self.PARKING
+        radius = self.objects.presets[index].radius
+        return (x, y + index * self.PARKING_SPACING, -self.table_height + radius)
+
+    def _put_in_play(self, index: int) -> None:
+        """Makes preset ``index``'s sphere the "object" (and its marker the "goal") and parks
+        the others."""
+        if index != self._in_play:
+            presets = self.objects.presets
+            leaving, coming = presets[self._in_play].name, presets[index].name
+            for current, waiting, renamed in zip(
+                ("object", "goal"),
+                self._parking_names(coming),
+                self._parking_names(leaving),
+                strict=True,
+            ):
+                self._sim.swap_bodies(current, waiting)
+                # The sphere swapped out waits under the name of the one that came in.
+                self._sim.rename_body(waiting, renamed)
+            self._in_play = index
+        self.preset = self.objects.presets[index]
+        self._use_ranges(self.preset)
+
+    def _park_others(self) -> None:
+        for index, preset in enumerate(self.objects.presets):
+            if index != self._in_play:
+                for name in self._parking_names(preset.name):
+                    self._sim.set_base_pose(name, self._parking_spot(index))
 
     def _sample_goal(self, rng: np.random.Generator) -> np.ndarray:
         goal = self.goal_range.sample(rng)
         if rng.random() < self.TABLE_GOAL_PROBABILITY:
             goal[2] = self.preset.radius
         return goal
+
+    def _validate_start_position(self, start: str, object_position: np.ndarray) -> None:
+        # The episode's fruit is drawn after the start is accepted: the position must suit every
+        # fruit in play.
+        in_play = self.preset
+        try:
+            for preset in self.objects.presets:
+                self._use_ranges(preset)
+                super()._validate_start_position(start, object_position)
+        finally:
+            self._use_ranges(in_play)
 
     def reset(
         self,
@@ -944,6 +1012,10 @@ class SoftPickAndPlace(PickAndPlace):
         object_position: np.ndarray | None = None,
     ) -> None:
         self._pad_forces[:] = 0.0  # the restored world has no contact yet
+        if len(self.objects.presets) > 1:
+            # Drawn first, and only for a mix: one preset's episodes draw what they always did.
+            self._put_in_play(int(rng.integers(len(self.objects.presets))))
+            self._park_others()
         super().reset(rng, goal, object_position)
         self.episode_object = self.preset.randomised(rng)
         fruit = self.episode_object
