@@ -16,9 +16,15 @@ with 2 sim nodes, ``--seeds`` seeds each:
 ``ripe_dart``        as ``ripe``, from disturbed demonstrations (DART: ``noise:=0.2
                      random_eps:=0.3``, the learner's own exploration; the expert's labels
                      are imitated)
+``ripe_low_noise``   as ``ripe``, exploring as Nair et al. (2018) did with demonstrations:
+                     ``random_eps:=0.1 noise_eps:=0.1`` instead of the paper's 0.3 and 0.2
+                     (a random gripper action opens the hand and drops the fruit)
 ``ripe_grip_goal``   as ``ripe``, with the allowed grip in the goal (sim ``grip_goal:=true``)
                      and half the sampled limits redrawn (``limit_relabel_p:=0.5``): HER
                      adapted to soft objects
+``randomised``       soft PickAndPlace, the ``produce`` mix: each episode one of tomato, peach
+                     and strawberry, drawn from its ranges, held within the band they share;
+                     one policy, scored on the mix and on each fruit (``produce/tomato``...)
 ===================  ========================================================================
 
 Success is at the goal and undamaged. Every run is scored on 100 held-out episodes (reset seeds
@@ -48,10 +54,10 @@ from pathlib import Path
 from machine import reference_line
 from short_training import ROOT, held_out, quartiles, result_groups, short_training
 
-from grasp_runtime.domains import isolate
 from grasp_learner.config import make_config
 from grasp_learner.plot import plot_groups
 from grasp_learner.run_dir import MANIFEST_FILE
+from grasp_runtime.domains import isolate
 from grasp_sim.env import TASKS
 
 ENVS = 2
@@ -77,6 +83,8 @@ class Arm:
     """The sim nodes' parameters beyond the object."""
     variant: str = ""
     """Names the demonstrations where the demonstrator or the sim nodes differ."""
+    scored_on: tuple[str, ...] = ()
+    """Objects the policy is scored on besides its own (each another held-out evaluation)."""
 
     @property
     def sim_params(self) -> list[str]:
@@ -103,6 +111,12 @@ ARMS = {
         demonstrator=["noise:=0.2", "random_eps:=0.3"],
         demo_episodes=150,  # disturbed, some fail: about 100 successful ones
         variant="dart",
+    ),
+    "ripe_low_noise": Arm("soft_pick_and_place", "tomato", ["random_eps:=0.1", "noise_eps:=0.1"]),
+    "randomised": Arm(
+        "soft_pick_and_place",
+        "produce",
+        scored_on=("produce/tomato", "produce/peach", "produce/strawberry"),
     ),
     "ripe_grip_goal": Arm(
         "soft_pick_and_place",
@@ -182,6 +196,15 @@ def run_arm(name: str, seed: int, env_steps: int, work: Path) -> dict:
     (run_dir,) = [path.parent for path in directory.glob("*/config.json")]
     manifest = json.loads((run_dir / MANIFEST_FILE).read_text())
     scores = held_out(run_dir, arm.task, arm.sim_params)
+    for fruit in arm.scored_on:
+        sim = [param for param in arm.sim_params if not param.startswith("soft_object:=")]
+        one = held_out(
+            run_dir,
+            arm.task,
+            [f"soft_object:={fruit}", *sim],
+            record=f"held_out_{fruit.replace('/', '_')}.txt",
+        )
+        scores.update({f"{fruit}_{key}": value for key, value in one.items()})
     result = {
         "arm": name,
         "seed": seed,
@@ -244,12 +267,16 @@ def main(argv: list[str] | None = None) -> int:
     )
     for name, runs in results.items():
         minutes = statistics.median(run["train_wall_s"] / 60 for run in runs)
-        print(
-            f"| {name} | {len(runs)} | {_summary([run['held_out_success'] for run in runs])} | "
-            f"{_summary([run.get('held_out_damage_rate') for run in runs])} | "
-            f"{_summary([run.get('held_out_mean_peak_force') for run in runs])} | "
-            f"{', '.join(str(run['demonstrations']) for run in runs)} | {minutes:.1f} |"
-        )
+        demos = ", ".join(str(run["demonstrations"]) for run in runs)
+        # The arm's own object first, then each object it is scored on besides.
+        for label, prefix in [(name, "held_out_")] + [
+            (f"{name} on {fruit}", f"held_out_{fruit}_") for fruit in ARMS[name].scored_on
+        ]:
+            cells = [
+                _summary([run.get(prefix + key) for run in runs])
+                for key in ("success", "damage_rate", "mean_peak_force")
+            ]
+            print(f"| {label} | {len(runs)} | {' | '.join(cells)} | {demos} | {minutes:.1f} |")
     if options.plot is not None:
         plot_groups(
             result_groups(options.work, results),
