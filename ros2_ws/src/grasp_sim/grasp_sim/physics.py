@@ -670,12 +670,14 @@ class PyBullet:
     def scene_key(self) -> tuple[tuple[str, int], ...]:
         """The bodies' names with the ids they address: it changes whenever a body is created
         or a name is bound to another body (:meth:`swap_bodies`), so a drawing of the scene
-        knows when to rebuild."""
+        knows when to rebuild.
+        """
         return tuple(self._bodies.items())
 
     def swap_bodies(self, first: str, second: str) -> None:
         """Exchanges the bodies two names address (a task that keeps one of several objects in
-        play under the name its code uses, the others parked under theirs)."""
+        play under the name its code uses, the others parked under theirs).
+        """
         ids = self._body(first), self._body(second)
         self._bodies[first], self._bodies[second] = ids[1], ids[0]
 

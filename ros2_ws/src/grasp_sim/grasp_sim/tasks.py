@@ -913,7 +913,8 @@ class SoftPickAndPlace(PickAndPlace):
 
     def _use_ranges(self, preset: SoftObjectPreset) -> None:
         """Start, goal and grasp-start ranges of PickAndPlace, with the sphere's radius for the
-        cube's half edge."""
+        cube's half edge.
+        """
         radius = preset.radius
         self.object_range = SamplingBox.rectangle((0.0, 0.0, radius), 0.3, 0.3)
         self.goal_range = SamplingBox(
@@ -965,7 +966,8 @@ class SoftPickAndPlace(PickAndPlace):
 
     def _put_in_play(self, index: int) -> None:
         """Makes preset ``index``'s sphere the "object" (and its marker the "goal") and parks
-        the others."""
+        the others.
+        """
         if index != self._in_play:
             presets = self.objects.presets
             leaving, coming = presets[self._in_play].name, presets[index].name
