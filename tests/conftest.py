@@ -15,10 +15,9 @@ ROOT = Path(__file__).resolve().parents[1]
 LOOPBACK_PROFILE = ROOT / "dds" / "fastdds_loopback.xml"
 
 
-@pytest.fixture
-def ros_domain(monkeypatch) -> Iterator[int]:
-    """Give the test, and every process it starts, a ROS domain of its own, on loopback: one no
-    participant on this machine uses and no other run (a training, another test run) holds."""
+def _own_domain(monkeypatch: pytest.MonkeyPatch) -> Iterator[int]:
+    """Claims a ROS domain no participant on this machine uses and no other run (a training,
+    another test, another test worker) holds, and points the environment at it, on loopback."""
     from grasp_runtime.domains import claim_domain
 
     with claim_domain() as lease:
@@ -28,6 +27,19 @@ def ros_domain(monkeypatch) -> Iterator[int]:
         monkeypatch.setenv("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
         monkeypatch.setenv("PYTHONUNBUFFERED", "1")
         yield lease.domain
+
+
+@pytest.fixture
+def ros_domain(monkeypatch) -> Iterator[int]:
+    """Give the test, and every process it starts, a ROS domain of its own, on loopback."""
+    yield from _own_domain(monkeypatch)
+
+
+@pytest.fixture(scope="module")
+def module_ros_domain() -> Iterator[int]:
+    """A ROS domain of its own for a whole test module, for the nodes its tests share."""
+    with pytest.MonkeyPatch.context() as monkeypatch:
+        yield from _own_domain(monkeypatch)
 
 
 def executable(package: str, name: str) -> Path:
@@ -96,13 +108,23 @@ def start_node(ros_domain, tmp_path) -> Iterator:
         process.stop()
 
 
-@pytest.fixture
-def rclpy_node(ros_domain) -> Iterator:
-    """An rclpy node in the test process (same private domain), shut down afterwards."""
+def _probe_node(domain: int) -> Iterator:
     import rclpy
 
-    rclpy.init(domain_id=ros_domain)
+    rclpy.init(domain_id=domain)
     node = rclpy.create_node(f"test_probe_{os.getpid()}")
     yield node
     node.destroy_node()
     rclpy.shutdown()
+
+
+@pytest.fixture
+def rclpy_node(ros_domain) -> Iterator:
+    """An rclpy node in the test process (same private domain), shut down afterwards."""
+    yield from _probe_node(ros_domain)
+
+
+@pytest.fixture(scope="module")
+def module_rclpy_node(module_ros_domain) -> Iterator:
+    """An rclpy node in the test process for a whole module (in its module's domain)."""
+    yield from _probe_node(module_ros_domain)

@@ -88,6 +88,7 @@ class Robot:
 
     def __init__(self, node) -> None:
         self.node = node
+        before = (list(node.subscriptions), list(node.publishers), list(node.clients))
         deep = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.observations: list[GoalObservation] = []
         self.joint_states: list[JointState] = []
@@ -112,6 +113,13 @@ class Robot:
         )
         self.reset_client = node.create_client(Reset, contract.RESET.name)
         self.spec_client = node.create_client(GetTaskSpec, contract.TASK_SPEC.name)
+        # What this controller created on the shared node (not the node's own parameter and
+        # rosout publishers), for close().
+        self._entities = [
+            (node.destroy_subscription, [x for x in node.subscriptions if x not in before[0]]),
+            (node.destroy_publisher, [x for x in node.publishers if x not in before[1]]),
+            (node.destroy_client, [x for x in node.clients if x not in before[2]]),
+        ]
         self.move = ActionClient(node, Move, contract.GRIPPER_MOVE.name)
         self.grasp = ActionClient(node, Grasp, contract.GRIPPER_GRASP.name)
         self.seq = 0
@@ -181,30 +189,81 @@ class Robot:
     def ee(self) -> np.ndarray:
         return np.asarray(self.observations[-1].observation[:3])
 
+    def close(self) -> None:
+        """Releases the session this controller holds, if any, and drops its subscriptions,
+        publishers, clients and action clients, so that the next test's controller starts
+        afresh on the same backend."""
+        if self.session and self.reset_client.service_is_ready():
+            self.call(self.reset_client, Reset.Request(session=self.session, release=True))
+        self.session = 0
+        self.move.destroy()
+        self.grasp.destroy()
+        for destroy, entities in self._entities:
+            for entity in entities:
+                destroy(entity)
 
-@contextlib.contextmanager
-def _serving(command: list[str], rclpy_node, log_path) -> Iterator[Robot]:
-    """The backend started with ``command``, seen through a :class:`Robot`; stopped after."""
-    with log_path.open("wb") as log:
-        process = subprocess.Popen(
-            command, stdout=log, stderr=subprocess.STDOUT, start_new_session=True
-        )
+
+class _Backends:
+    """The backend process the tests share: started on first use, kept for the tests that
+    follow with the same command, stopped and started anew when a test needs another (the
+    motion and soft tests come last, so each command starts once). A test gets a fresh
+    controller (:class:`Robot`) on it, which releases its session when the test ends.
+    """
+
+    def __init__(self, node, directory) -> None:
+        self.node = node
+        self.directory = directory
+        self.command: list[str] | None = None
+        self.process: subprocess.Popen | None = None
+        self._log = None
+
+    @contextlib.contextmanager
+    def serving(self, command: list[str]) -> Iterator[Robot]:
+        if command != self.command or self.process is None or self.process.poll() is not None:
+            self.stop()
+            self._start(command)
+        robot = Robot(self.node)
         try:
-            robot = Robot(rclpy_node)
-            assert robot.spec_client.wait_for_service(timeout_sec=30.0), "backend did not come up"
+            assert robot.spec_client.wait_for_service(timeout_sec=30.0), (
+                f"backend did not come up; its log: {self._log.name}"
+            )
             robot.spin_for(0.5)
             yield robot
+            assert self.process.poll() is None, f"the backend died; its log: {self._log.name}"
         finally:
-            process.send_signal(2)
+            robot.close()
+
+    def _start(self, command: list[str]) -> None:
+        self._log = (self.directory / f"backend-{len(list(self.directory.iterdir()))}.log").open(
+            "wb"
+        )
+        self.process = subprocess.Popen(
+            command, stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True
+        )
+        self.command = command
+
+    def stop(self) -> None:
+        if self.process is not None:
+            self.process.send_signal(2)
             try:
-                process.wait(timeout=15)
+                self.process.wait(timeout=15)
             except subprocess.TimeoutExpired:
-                process.kill()
+                self.process.kill()
+                self.process.wait()
+            self._log.close()
+        self.process = self.command = None
+
+
+@pytest.fixture(scope="module")
+def backends(module_ros_domain, module_rclpy_node, tmp_path_factory):
+    shared = _Backends(module_rclpy_node, tmp_path_factory.mktemp("conformance"))
+    yield shared
+    shared.stop()
 
 
 @pytest.fixture
-def robot(ros_domain, rclpy_node, tmp_path):
-    with _serving(_node_command(), rclpy_node, tmp_path / "backend.log") as robot:
+def robot(backends):
+    with backends.serving(_node_command()) as robot:
         yield robot
 
 
@@ -455,58 +514,6 @@ def test_a_grasp_holds_its_force_until_a_move(robot):
     assert np.all(_pad_forces(robot, opened) < 1.0)
 
 
-@pytest.fixture
-def fast_robot(ros_domain, rclpy_node, tmp_path):
-    """The backend publishing joint states at its physics (or control-loop) rate: the sim node
-    is asked to; a real driver's must already come so (franka_ros2 gives 1 kHz)."""
-    command = _node_command()
-    if not os.environ.get("GRASP_CONFORMANCE_NODE"):
-        command += ["-p", "joint_states_every_substep:=true"]
-    with _serving(command, rclpy_node, tmp_path / "backend.log") as robot:
-        yield robot
-
-
-def _fast_joint_states(robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Stamps (s), arm velocities (rad/s) and finger positions (m) of the joint states since
-    the last reset, in time order; they must come every few milliseconds."""
-    states = sorted(robot.joint_states, key=lambda m: _stamp(m))
-    times = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in states])
-    assert len(times) > 100, "too few joint states"
-    period = float(np.median(np.diff(times)))
-    assert 0.0 < period <= MOTION_SAMPLE_PERIOD, (
-        f"joint_states come every {period * 1000:.1f} ms: the motion at the physics or "
-        "control-loop rate needs them at least every 4 ms"
-    )
-    velocities = np.array([m.velocity[:7] for m in states])
-    fingers = np.array([m.position[7:9] for m in states])
-    return times, velocities, fingers
-
-
-def test_motion_stays_within_the_panda_limits_at_the_physics_rate(fast_robot):
-    robot = fast_robot
-    robot.reset(seed=8)
-    robot.stream([0.0, 0.0, 1.0, 1.0], seconds=0.4)  # up, clear of the table, opening
-    robot.spin_for(0.2)
-    robot.joint_states.clear()
-    for _ in range(2):  # full-speed reversals, as a policy's noise gives them, and the gripper
-        robot.stream([1.0, 1.0, -0.2, -1.0], seconds=0.2)
-        robot.stream([-1.0, -1.0, 0.2, 1.0], seconds=0.2)
-    robot.stream([0.0, 0.0, 0.0, 0.0], seconds=0.3)
-    robot.spin_for(0.3)
-    times, velocities, fingers = _fast_joint_states(robot)
-    report = robot_limits.motion_report(velocities, times)
-    assert report.violations() == []
-    assert report.velocity_max.max() > 0.2  # it moved
-    # The fingers move together: one mechanism drives both.
-    assert np.abs(fingers[:, 0] - fingers[:, 1]).max() < 0.001
-    width = fingers.sum(axis=1)
-    assert width.max() <= robot_limits.HAND_MAX_WIDTH + 0.001
-    speed = np.abs(np.diff(width)) / np.diff(times)
-    # At the hand's speed when it moves; read back from the joints to a few parts in 10^4.
-    assert np.percentile(speed, 99) <= 1.01 * robot_limits.HAND_MAX_SPEED
-    assert speed.max() <= robot_limits.LIMIT_TOLERANCE * robot_limits.HAND_MAX_SPEED
-
-
 def test_gripper_requests_beyond_the_hand_are_refused(robot):
     robot.reset(seed=9)
     too_fast = robot.gripper(robot.move, Move.Goal(width=0.04, speed=0.5))
@@ -595,6 +602,61 @@ def test_a_command_of_an_earlier_episode_is_dropped(robot):
     assert robot.ee()[0] > start[0] + 0.01
 
 
+# --- motion at the physics rate: a backend that publishes its joint states that often ----------
+
+
+@pytest.fixture
+def fast_robot(backends):
+    """The backend publishing joint states at its physics (or control-loop) rate: the sim node
+    is asked to; a real driver's must already come so (franka_ros2 gives 1 kHz)."""
+    command = _node_command()
+    if not os.environ.get("GRASP_CONFORMANCE_NODE"):
+        command += ["-p", "joint_states_every_substep:=true"]
+    with backends.serving(command) as robot:
+        yield robot
+
+
+def _fast_joint_states(robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Stamps (s), arm velocities (rad/s) and finger positions (m) of the joint states since
+    the last reset, in time order; they must come every few milliseconds."""
+    states = sorted(robot.joint_states, key=lambda m: _stamp(m))
+    times = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec for m in states])
+    assert len(times) > 100, "too few joint states"
+    period = float(np.median(np.diff(times)))
+    assert 0.0 < period <= MOTION_SAMPLE_PERIOD, (
+        f"joint_states come every {period * 1000:.1f} ms: the motion at the physics or "
+        "control-loop rate needs them at least every 4 ms"
+    )
+    velocities = np.array([m.velocity[:7] for m in states])
+    fingers = np.array([m.position[7:9] for m in states])
+    return times, velocities, fingers
+
+
+def test_motion_stays_within_the_panda_limits_at_the_physics_rate(fast_robot):
+    robot = fast_robot
+    robot.reset(seed=8)
+    robot.stream([0.0, 0.0, 1.0, 1.0], seconds=0.4)  # up, clear of the table, opening
+    robot.spin_for(0.2)
+    robot.joint_states.clear()
+    for _ in range(2):  # full-speed reversals, as a policy's noise gives them, and the gripper
+        robot.stream([1.0, 1.0, -0.2, -1.0], seconds=0.2)
+        robot.stream([-1.0, -1.0, 0.2, 1.0], seconds=0.2)
+    robot.stream([0.0, 0.0, 0.0, 0.0], seconds=0.3)
+    robot.spin_for(0.3)
+    times, velocities, fingers = _fast_joint_states(robot)
+    report = robot_limits.motion_report(velocities, times)
+    assert report.violations() == []
+    assert report.velocity_max.max() > 0.2  # it moved
+    # The fingers move together: one mechanism drives both.
+    assert np.abs(fingers[:, 0] - fingers[:, 1]).max() < 0.001
+    width = fingers.sum(axis=1)
+    assert width.max() <= robot_limits.HAND_MAX_WIDTH + 0.001
+    speed = np.abs(np.diff(width)) / np.diff(times)
+    # At the hand's speed when it moves; read back from the joints to a few parts in 10^4.
+    assert np.percentile(speed, 99) <= 1.01 * robot_limits.HAND_MAX_SPEED
+    assert speed.max() <= robot_limits.LIMIT_TOLERANCE * robot_limits.HAND_MAX_SPEED
+
+
 # --- soft objects: the damage topic and a grasp that honours its force ---------------------------
 
 
@@ -616,11 +678,11 @@ def _soft_node_command() -> list[str] | None:
 
 
 @pytest.fixture
-def soft_robot(ros_domain, rclpy_node, tmp_path):
+def soft_robot(backends):
     command = _soft_node_command()
     if command is None:
         pytest.skip("the backend under test serves no soft task (GRASP_CONFORMANCE_SOFT_ARGS)")
-    with _serving(command, rclpy_node, tmp_path / "soft_backend.log") as robot:
+    with backends.serving(command) as robot:
         yield robot
 
 
