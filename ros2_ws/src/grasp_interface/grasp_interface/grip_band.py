@@ -18,7 +18,9 @@ object's band:
 
 Both sides use this module: the simulator applies it, the scripted expert commands through it,
 and a real driver implements the same rule with the hand's grasp action. The band itself
-belongs to the object (``grasp_sim/config/soft_objects.yaml`` names one per preset).
+belongs to the object (``grasp_sim/config/soft_objects.yaml`` names one per preset); a hand that
+may hold any of several fruits, and cannot tell which, squeezes within the band they share (the
+file's mixes).
 """
 
 from __future__ import annotations
