@@ -938,7 +938,6 @@ class SoftPickAndPlace(PickAndPlace):
         # One sphere and goal marker per preset in play: the episode's preset is the "object"
         # (and "goal"), the others wait, at rest on the floor, under names of their own.
         start = self.object_range.low
-        self._parked: dict[str, str] = {}
         for index, preset in enumerate(self.objects.presets):
             name, goal = ("object", "goal") if index == 0 else self._parking_names(preset.name)
             position = start if index == 0 else self._parking_spot(index)
@@ -965,8 +964,8 @@ class SoftPickAndPlace(PickAndPlace):
         return (x, y + index * self.PARKING_SPACING, -self.table_height + radius)
 
     def _put_in_play(self, index: int) -> None:
-        """Makes preset ``index``'s sphere the "object" (and its marker the "goal") and parks
-        the others.
+        """Makes preset ``index``'s sphere the "object" (and its marker the "goal"); the one it
+        replaces takes the parked name (:meth:`_park_others` puts it on the floor).
         """
         if index != self._in_play:
             presets = self.objects.presets
