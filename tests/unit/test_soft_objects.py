@@ -25,6 +25,7 @@ from grasp_sim.soft_objects import (
     hertz_contact_radius,
     hertz_indentation,
     hertz_peak_pressure,
+    load_catalogue,
     load_mixes,
     load_presets,
     presets_path,
@@ -205,6 +206,13 @@ def test_a_bad_mix_is_refused_naming_it(tmp_path: Path, mixes, message: str) -> 
     path = _write_with(tmp_path, lambda document: document.update(mixes=mixes))
     with pytest.raises(ValueError, match=message):
         load_mixes(path)
+    with pytest.raises(ValueError, match=message):
+        load_catalogue(path)
+
+
+def test_the_catalogue_is_the_presets_and_the_mixes_of_one_reading() -> None:
+    presets, mixes = load_catalogue()
+    assert presets == load_presets() and mixes == load_mixes()
 
 
 def test_randomisation_stays_in_range_and_is_seeded() -> None:

@@ -143,7 +143,7 @@ def final_damage(episodes: EpisodeBatch, grip_limit: bool) -> np.ndarray:
     return flags
 
 
-def test_rates(
+def score_episodes(
     rollout: Callable[[], Rollout | None], n_test: int, grip_limit: bool
 ) -> tuple[float, float] | None:
     """Success and damage rates (:func:`final_damage`) of the first ``n_test`` episodes of

@@ -20,7 +20,7 @@ from grasp_learner.config import DDPGHERConfig
 from grasp_learner.ddpg import Actor, DDPGAgent
 from grasp_learner.distributed import DataParallel
 from grasp_learner.her import EpisodeBatch, HerReplayBuffer, RewardFn
-from grasp_learner.rollouts import Rollout, collect_rollout, test_rates
+from grasp_learner.rollouts import Rollout, collect_rollout, score_episodes
 from grasp_learner.trainer_checkpoint import BUFFER_POLICIES
 from grasp_learner.vec_env import EpisodeListener, VecGoalEnv
 
@@ -481,9 +481,9 @@ class Trainer:
 
     def _test(self) -> tuple[float, float] | None:
         """Success and damage rates of ``n_test_rollouts`` deterministic episodes
-        (:func:`grasp_learner.rollouts.test_rates`), or None if a stop was requested.
+        (:func:`grasp_learner.rollouts.score_episodes`), or None if a stop was requested.
         """
-        return test_rates(
+        return score_episodes(
             lambda: self._rollout(deterministic=True), self.config.n_test_rollouts, self._grip_limit
         )
 

@@ -445,7 +445,10 @@ def load_presets(path: str | Path | None = None) -> dict[str, SoftObjectPreset]:
             preset and the field.
     """
     path = presets_path() if path is None else Path(path)
-    document = _document(path)
+    return _presets_of(_document(path), path)
+
+
+def _presets_of(document: Mapping[str, Any], path: Path) -> dict[str, SoftObjectPreset]:
     pad_entry = document["finger_pad"]
     if not isinstance(pad_entry, Mapping) or set(pad_entry) != {"youngs_modulus", "poisson_ratio"}:
         raise ValueError(f"{path}: finger_pad must map exactly youngs_modulus and poisson_ratio")
@@ -510,8 +513,26 @@ def load_mixes(
             its name with a preset, or its presets' grip bands do not overlap.
     """
     path = presets_path() if path is None else Path(path)
-    presets = load_presets(path) if presets is None else presets
-    entries = _document(path).get("mixes") or {}
+    document = _document(path)
+    return _mixes_of(document, path, _presets_of(document, path) if presets is None else presets)
+
+
+def load_catalogue(
+    path: str | Path | None = None,
+) -> tuple[dict[str, SoftObjectPreset], dict[str, SoftObjectMix]]:
+    """The presets and the mixes of a presets file, read once (see :func:`load_presets` and
+    :func:`load_mixes`).
+    """
+    path = presets_path() if path is None else Path(path)
+    document = _document(path)
+    presets = _presets_of(document, path)
+    return presets, _mixes_of(document, path, presets)
+
+
+def _mixes_of(
+    document: Mapping[str, Any], path: Path, presets: Mapping[str, SoftObjectPreset]
+) -> dict[str, SoftObjectMix]:
+    entries = document.get("mixes") or {}
     if not isinstance(entries, Mapping):
         raise ValueError(f"{path}: mixes must map names to lists of presets")
     mixes = {}
@@ -557,8 +578,8 @@ def resolve_soft_object(
         ValueError: If the name is none of these; the message lists what there is.
     """
     if presets is None:
-        presets = load_presets()
-        mixes = load_mixes(presets=presets) if mixes is None else mixes
+        presets, installed_mixes = load_catalogue()
+        mixes = installed_mixes if mixes is None else mixes
     mixes = {} if mixes is None else mixes
     mix_name, _, member = name.partition("/")
     if not member and name in presets:

@@ -730,7 +730,7 @@ class PickAndPlace(Push):
         if start != GRASP_START:
             return
         # The tolerance forgives the rounding of a frame change, not a position.
-        if not self.grasp_range.contains(object_position, 1e-9):
+        if not all(box.contains(object_position, 1e-9) for box in self._grasp_start_boxes()):
             # No numbers: the caller may have given them in another frame.
             raise ValueError(
                 "object_position with a grasp start lies where the object cannot be held: it "
@@ -738,6 +738,10 @@ class PickAndPlace(Push):
                 f"{self.GRASP_MIN_LIFT * 100:.0f} cm above resting on the table up to the "
                 "highest goal"
             )
+
+    def _grasp_start_boxes(self) -> tuple[SamplingBox, ...]:
+        """Where a grasp start's ``object_position`` must lie: inside every box."""
+        return (self.grasp_range,)
 
     def place_in_gripper(
         self, rng: np.random.Generator, object_position: np.ndarray | None = None
@@ -912,17 +916,21 @@ class SoftPickAndPlace(PickAndPlace):
         return self.objects.name
 
     def _use_ranges(self, preset: SoftObjectPreset) -> None:
+        self.object_range, self.goal_range, self.grasp_range = self._ranges(preset)
+
+    @classmethod
+    def _ranges(cls, preset: SoftObjectPreset) -> tuple[SamplingBox, SamplingBox, SamplingBox]:
         """Start, goal and grasp-start ranges of PickAndPlace, with the sphere's radius for the
         cube's half edge.
         """
         radius = preset.radius
-        self.object_range = SamplingBox.rectangle((0.0, 0.0, radius), 0.3, 0.3)
-        self.goal_range = SamplingBox(
-            (-0.15, -0.15, radius), (0.15, 0.15, radius + self.MAX_GOAL_HEIGHT)
-        )
-        self.grasp_range = SamplingBox(
-            (-0.15, -0.15, radius + self.GRASP_MIN_LIFT),
-            (0.15, 0.15, radius + self.MAX_GOAL_HEIGHT),
+        return (
+            SamplingBox.rectangle((0.0, 0.0, radius), 0.3, 0.3),
+            SamplingBox((-0.15, -0.15, radius), (0.15, 0.15, radius + cls.MAX_GOAL_HEIGHT)),
+            SamplingBox(
+                (-0.15, -0.15, radius + cls.GRASP_MIN_LIFT),
+                (0.15, 0.15, radius + cls.MAX_GOAL_HEIGHT),
+            ),
         )
 
     @classmethod
@@ -995,16 +1003,10 @@ class SoftPickAndPlace(PickAndPlace):
             goal[2] = self.preset.radius
         return goal
 
-    def _validate_start_position(self, start: str, object_position: np.ndarray) -> None:
+    def _grasp_start_boxes(self) -> tuple[SamplingBox, ...]:
         # The episode's fruit is drawn after the start is accepted: the position must suit every
         # fruit in play.
-        in_play = self.preset
-        try:
-            for preset in self.objects.presets:
-                self._use_ranges(preset)
-                super()._validate_start_position(start, object_position)
-        finally:
-            self._use_ranges(in_play)
+        return tuple(self._ranges(preset)[2] for preset in self.objects.presets)
 
     def reset(
         self,
