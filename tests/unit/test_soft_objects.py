@@ -333,6 +333,24 @@ def test_pressure_alone_damages_the_uncapped_tomato() -> None:
     assert damage.peak_pressure == pytest.approx(tomato.peak_pressure(40.0))
 
 
+def test_a_bruise_says_whether_a_pad_pressed_the_fruit_onto_the_table() -> None:
+    # The grip's squeeze comes with the fruit in the air; the arm pushing a pad down pins it
+    # against the table, which pushes back: the peak and the reason tell the two apart.
+    tomato = fruit("tomato")
+    lifted = DamageModel(tomato)
+    lifted.update(np.array([5.0, 5.0]), table_force=2.0)  # resting, held gently
+    lifted.update(np.array([8.0, 8.0]), table_force=0.0)  # the squeeze, lifted
+    assert lifted.peak_force == 8.0 and lifted.table_force_at_peak == 0.0
+    lifted.update(np.array([45.0, 1.0]), table_force=0.0)
+    assert lifted.reason.startswith("pressure:") and "table" not in lifted.reason
+    pinned = DamageModel(tomato)
+    pinned.update(np.array([[6.0, 6.0], [45.0, 1.0], [3.0, 3.0]]), table_force=[1.0, 44.0, 2.0])
+    assert pinned.peak_force == 45.0 and pinned.table_force_at_peak == 44.0
+    assert pinned.reason.endswith("pressed onto the table (44.0 N))"), pinned.reason
+    pinned.reset()
+    assert pinned.table_force_at_peak == 0.0
+
+
 def test_the_firm_control_is_never_damaged() -> None:
     damage = squeeze_damage(PRESETS["firm"], 100.0)
     assert not damage.damaged and damage.peak_force == pytest.approx(100.0, rel=0.05)
@@ -523,11 +541,18 @@ def test_batched_updates_equal_substep_updates() -> None:
     for row, table, speed in zip(forces, touching, velocity, strict=True):
         one.update(row, table, speed)
     many.update(forces, touching, velocity)
-    assert (one.reason, one.peak_force, one.peak_pressure, one.peak_impact_energy) == (
+    assert (
+        one.reason,
+        one.peak_force,
+        one.peak_pressure,
+        one.peak_impact_energy,
+        one.table_force_at_peak,
+    ) == (
         many.reason,
         many.peak_force,
         many.peak_pressure,
         many.peak_impact_energy,
+        many.table_force_at_peak,
     )
     assert one.peak_impact_energy == pytest.approx(0.5 * preset.mass * 2.0**2)
     assert one.reason is not None and one.reason.startswith("force:")

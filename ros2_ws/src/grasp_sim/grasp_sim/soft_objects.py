@@ -639,6 +639,7 @@ class DamageModel:
         self._peak_pressure = 0.0
         self._peak_force = 0.0
         self._peak_impact = 0.0
+        self._table_at_peak = 0.0
         self._reason: str | None = None
         self._touching = bool(on_table)
         self._velocity = 0.0
@@ -652,6 +653,14 @@ class DamageModel:
     def peak_force(self) -> float:
         """Highest elastic normal force in N of any pad since :meth:`reset`."""
         return self._peak_force
+
+    @property
+    def table_force_at_peak(self) -> float:
+        """The table's normal force in N on the object at the substep of :attr:`peak_force`: 0
+        where the peak came with the object off the table (the grip's squeeze), more where a pad
+        pressed it onto the table (the arm's push).
+        """
+        return self._table_at_peak
 
     @property
     def peak_impact_energy(self) -> float:
@@ -709,7 +718,8 @@ class DamageModel:
         forces = np.asarray(pad_forces, dtype=np.float64)
         forces = forces.reshape(1, -1) if forces.ndim <= 1 else forces
         steps = len(forces)
-        touching = np.broadcast_to(np.asarray(table_force) > 0.0, (steps,))
+        table = np.broadcast_to(np.asarray(table_force, dtype=np.float64), (steps,))
+        touching = table > 0.0
         velocity = np.broadcast_to(np.asarray(vertical_velocity, dtype=np.float64), (steps,))
 
         pad_force = forces.max(axis=1, initial=0.0)
@@ -718,17 +728,19 @@ class DamageModel:
         landed = touching & ~np.concatenate(([self._touching], touching[:-1]))
         impact = np.where(landed, 0.5 * self.preset.mass * before**2, 0.0)
 
+        if steps and pad_force.max() > self._peak_force:
+            self._table_at_peak = float(max(table[int(np.argmax(pad_force))], 0.0))
         self._peak_force = max(self._peak_force, float(pad_force.max(initial=0.0)))
         self._peak_pressure = max(self._peak_pressure, float(pressure.max(initial=0.0)))
         self._peak_impact = max(self._peak_impact, float(impact.max(initial=0.0)))
         self._touching = bool(touching[-1]) if steps else self._touching
         self._velocity = float(velocity[-1]) if steps else self._velocity
         if self._reason is None:
-            self._reason = self._first_violation(pad_force, pressure, impact)
+            self._reason = self._first_violation(pad_force, pressure, impact, table)
         return self.damaged
 
     def _first_violation(
-        self, pad_force: np.ndarray, pressure: np.ndarray, impact: np.ndarray
+        self, pad_force: np.ndarray, pressure: np.ndarray, impact: np.ndarray, table: np.ndarray
     ) -> str | None:
         preset = self.preset
         broken = np.stack(
@@ -743,13 +755,19 @@ class DamageModel:
             return None
         step = hits[0]
         rule = int(np.argmax(broken[:, step]))
+        # A pad pressing the fruit onto the table (the arm's force, not the grip's) says so.
+        pinned = f", pressed onto the table ({table[step]:.1f} N)" if table[step] > 0.0 else ""
         if rule == 0:
             return (
                 f"pressure: Hertz peak pressure {pressure[step] / 1e3:.1f} kPa above the critical "
-                f"{preset.critical_pressure / 1e3:.1f} kPa (pad force {pad_force[step]:.2f} N)"
+                f"{preset.critical_pressure / 1e3:.1f} kPa (pad force {pad_force[step]:.2f} N"
+                f"{pinned})"
             )
         if rule == 1:
-            return f"force: pad force {pad_force[step]:.2f} N above the cap {preset.force_cap} N"
+            return (
+                f"force: pad force {pad_force[step]:.2f} N above the cap {preset.force_cap} N"
+                f"{pinned}"
+            )
         return (
             f"impact: hit the table with {impact[step]:.3f} J, at or above "
             f"{preset.impact_energy:.3f} J (a drop of "
