@@ -18,8 +18,8 @@ from grasp_learner import pretrained
 from grasp_learner.agent_file import load_agent, save_agent
 from grasp_learner.config import make_config, make_saved_config
 from grasp_learner.ddpg import DDPGAgent, is_policy_state, policy_state
+from grasp_learner.run_agent import agent_for
 from grasp_learner.run_dir import AGENT_FILE, CONFIG_FILE, MANIFEST_FILE
-from grasp_learner.trainer import observation_index
 
 SHIPPED = pretrained.names(pretrained.SOURCE_ROOT)
 MAX_TOTAL_BYTES = 2_000_000
@@ -32,20 +32,8 @@ before the test says the simulator changed under it."""
 
 
 def _agent_for(run_dir: Path, env) -> DDPGAgent:
-    run = json.loads((run_dir / CONFIG_FILE).read_text())
-    config = make_saved_config(run["preset"], run["hyperparameters"], {"device": "cpu"})
-    spec = env.task_spec
-    agent = DDPGAgent(
-        spec.observation_dim,
-        spec.goal_dim,
-        spec.action_dim,
-        config,
-        observation_index=observation_index(config, env.backend.observation_layout()),
-    )
-    state = load_agent(run_dir / AGENT_FILE)
-    assert is_policy_state(state), "a shipped agent holds the policy alone"
-    agent.load_policy_state_dict(state)
-    return agent
+    assert is_policy_state(load_agent(run_dir / AGENT_FILE)), "a shipped agent holds the policy"
+    return agent_for(run_dir, env.task_spec, env.backend.observation_layout())
 
 
 def test_the_shipped_policies_are_small_and_name_what_trained_them():

@@ -41,16 +41,14 @@ from grasp_bag.images import hstack_frames, write_png
 from grasp_interface import contract, messages
 from grasp_interface.rewards import DAMAGED, has_grip_limit
 from grasp_learner import pretrained
-from grasp_learner.agent_file import load_agent
 from grasp_learner.checkpoint import CheckpointError
-from grasp_learner.config import make_saved_config
-from grasp_learner.ddpg import DDPGAgent, is_policy_state
+from grasp_learner.ddpg import DDPGAgent
 from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.exits import exit_status
 from grasp_learner.rollouts import SEED_BOUND
 from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecEnv
-from grasp_learner.run_dir import AGENT_FILE, CONFIG_FILE, MANIFEST_FILE, read_json
-from grasp_learner.trainer import observation_index
+from grasp_learner.run_agent import build_agent, load_run, run_config
+from grasp_learner.run_dir import MANIFEST_FILE, read_json
 from grasp_msgs.msg import EpisodeSummary
 from grasp_runtime.handshake import SpecHandshake
 from grasp_runtime.params import ParameterInfo, load_parameters
@@ -112,25 +110,6 @@ class EvaluateNode(Node):
             low, high = ("" if bound is None else f"{bound:g}" for bound in (info.low, info.high))
             raise ValueError(f"parameter '{name}' must be in {low}..{high}, got {value!r}")
         return kind(value)
-
-
-def _load_run(run_dir: Path) -> tuple[dict, dict]:
-    """The run's config and its agent weights.
-
-    Raises:
-        ValueError: If either is missing or unreadable, or the agent was trained with
-            observations in another frame.
-    """
-    try:
-        run = read_json(run_dir, CONFIG_FILE)
-        preset, hyperparameters = run["preset"], run["hyperparameters"]
-    except (OSError, ValueError, KeyError, TypeError) as error:
-        raise ValueError(f"cannot evaluate {run_dir}: {CONFIG_FILE}: {error}") from None
-    try:
-        state = load_agent(run_dir / AGENT_FILE)
-    except CheckpointError as error:
-        raise ValueError(f"cannot evaluate {run_dir}: {error}") from None
-    return {**run, "preset": preset, "hyperparameters": hyperparameters}, state
 
 
 def _rgb(msg: Image) -> np.ndarray:
@@ -356,38 +335,17 @@ def main(args: list[str] | None = None) -> int:
             run_dir = Path(options.run_dir)
         node = EvaluateNode()
         logger = node.get_logger()
-        run, state = _load_run(run_dir)
-        # One batched forward pass per step: a GPU would only add transfers, whatever trained it.
-        overrides: dict = {"device": "cpu"}
-        if node.policy != "run":
-            overrides["averaged_policy"] = POLICIES[node.policy]
-        config = make_saved_config(run["preset"], run["hyperparameters"], overrides)
+        run, state = load_run(run_dir)
+        config = run_config(
+            run, {} if node.policy == "run" else {"averaged_policy": POLICIES[node.policy]}
+        )
         torch.set_num_threads(config.torch_threads)
         logger.info(f"evaluating {run_dir}, waiting for environment(s) {node.namespaces}")
         env = RosVecEnv(
             node, node.namespaces, node.connect_timeout, node.step_timeout, node.lockstep_poll
         )
         spec = env.spec
-        trained = run.get("task", {}).get("task")
-        if trained is not None and trained != spec.task:
-            raise ValueError(
-                f"{run_dir} was trained on task '{trained}', the env serves '{spec.task}'"
-            )
-        agent = DDPGAgent(
-            spec.observation_dim,
-            spec.goal_dim,
-            spec.action_dim,
-            config,
-            observation_index=observation_index(config, env.layout),
-        )
-        try:
-            if is_policy_state(state):
-                agent.load_policy_state_dict(state)
-            else:
-                agent.load_state_dict(state)
-        except (KeyError, RuntimeError) as error:
-            first = str(error).strip().splitlines()[0]
-            raise ValueError(f"{run_dir}/{AGENT_FILE} does not fit this task: {first}") from None
+        agent = build_agent(run_dir, run, state, config, spec, env.layout)
         if node.frames_png is not None:
             recorder = _FrameRecorder(
                 node, node.namespaces[0], spec.max_episode_steps + 16, node.camera_timeout
