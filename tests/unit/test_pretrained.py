@@ -37,7 +37,7 @@ def _agent_for(run_dir: Path, env) -> DDPGAgent:
 
 
 def test_the_shipped_policies_are_small_and_name_what_trained_them():
-    assert {"reach", "push", "pick_and_place"} <= set(SHIPPED)
+    assert {"reach", "push", "pick_and_place", "tomato"} <= set(SHIPPED)
     total = sum(
         f.stat().st_size for name in SHIPPED for f in (pretrained.SOURCE_ROOT / name).iterdir()
     )
