@@ -7,33 +7,37 @@ demonstrations of the scripted expert, recorded with the arm's own object), 300k
 (``--env-steps``: 30 epochs of the cube's 50-step episodes, 15 of the soft task's 100-step ones)
 with 2 sim nodes, ``--seeds`` seeds each:
 
-===================  ========================================================================
-``rigid``            PickAndPlace, the rigid 4 cm cube
-``firm``             soft PickAndPlace, the ``firm`` preset (a stiff, heavy control object)
-``ripe``             soft PickAndPlace, the ``tomato`` preset (bruises above 110 kPa)
-``ripe_no_tactile``  as ``ripe``, with the pad forces hidden from the networks
-                     (``ignore_observations:=pad_normal_forces``)
-``ripe_dart``        as ``ripe``, from disturbed demonstrations (DART: ``noise:=0.2
-                     random_eps:=0.3``, the learner's own exploration; the expert's labels
-                     are imitated)
-``ripe_low_noise``   as ``ripe``, exploring as Nair et al. (2018) did with demonstrations:
-                     ``random_eps:=0.1 noise_eps:=0.1`` instead of the paper's 0.3 and 0.2
-                     (a random gripper action opens the hand and drops the fruit)
-``ripe_grip_goal``   as ``ripe``, with the allowed grip in the goal (sim ``grip_goal:=true``)
-                     and half the sampled limits redrawn (``limit_relabel_p:=0.5``): HER
-                     adapted to soft objects
-``randomised``       soft PickAndPlace, the ``produce`` mix: each episode one of tomato, peach
-                     and strawberry, drawn from its ranges, held within the band they share;
-                     one policy, scored on the mix and on each fruit (``produce/tomato``...)
-===================  ========================================================================
+====================  ========================================================================
+``rigid``             PickAndPlace, the rigid 4 cm cube
+``firm``              soft PickAndPlace, the ``firm`` preset (a stiff, heavy control object)
+``ripe``              soft PickAndPlace, the ``tomato`` preset (bruises above 110 kPa)
+``ripe_no_tactile``   as ``ripe``, with the pad forces hidden from the networks
+                      (``ignore_observations:=pad_normal_forces``)
+``ripe_dart``         as ``ripe``, from disturbed demonstrations (DART: ``noise:=0.2
+                      random_eps:=0.3``, the learner's own exploration; the expert's labels
+                      are imitated)
+``ripe_low_noise``    as ``ripe``, exploring as Nair et al. (2018) did with demonstrations:
+                      ``random_eps:=0.1 noise_eps:=0.1`` instead of the paper's 0.3 and 0.2
+                      (a random gripper action opens the hand and drops the fruit)
+``ripe_grasp_start``  as ``ripe``, with half the training episodes starting with the fruit
+                      held at the middle of its band (``grasp_start_fraction:=0.5``, as
+                      Andrychowicz et al. 2017 did for the cube); test episodes never
+``ripe_grip_goal``    as ``ripe``, with the allowed grip in the goal (sim ``grip_goal:=true``)
+                      and half the sampled limits redrawn (``limit_relabel_p:=0.5``): HER
+                      adapted to soft objects
+``randomised``        soft PickAndPlace, the ``produce`` mix: each episode one of tomato, peach
+                      and strawberry, drawn from its ranges, held within the band they share;
+                      one policy, scored on the mix and on each fruit (``produce/tomato``...)
+====================  ========================================================================
 
 Success is at the goal and undamaged. Every run is scored on 100 held-out episodes (reset seeds
 from 12345, never a training seed): success, damage rate and the mean over episodes of each
 episode's peak pad force. It prints a table (median and interquartile range over the seeds) with
-this machine's reference speed and draws the per-epoch test success and damage rate (median +
-IQR) of every arm in one figure (``--plot``). Each arm's demonstrations and each run live in
-``--work``; a run whose directory holds its result is not run again, so the benchmark continues
-where it stopped::
+this machine's reference speed and each arm's training rate in env steps/s (with ``rigid`` among
+the arms, every other arm's rate as a ratio to it: the same machine, the same run) and draws the
+per-epoch test success and damage rate (median + IQR) of every arm in one figure (``--plot``).
+Each arm's demonstrations and each run live in ``--work``; a run whose directory holds its
+result is not run again, so the benchmark continues where it stopped::
 
     ./grasp bench soft_her --work runs/soft_her --plot docs/figures/soft_her.png
     ./grasp bench soft_her --work runs/soft_her --arms ripe ripe_no_tactile --seeds 0
@@ -113,6 +117,7 @@ ARMS = {
         variant="dart",
     ),
     "ripe_low_noise": Arm("soft_pick_and_place", "tomato", ["random_eps:=0.1", "noise_eps:=0.1"]),
+    "ripe_grasp_start": Arm("soft_pick_and_place", "tomato", ["grasp_start_fraction:=0.5"]),
     "randomised": Arm(
         "soft_pick_and_place",
         "produce",
@@ -223,6 +228,11 @@ def run_arm(name: str, seed: int, env_steps: int, work: Path) -> dict:
     return result
 
 
+def training_rate(runs: list[dict]) -> float:
+    """Median over runs of env steps per second of training (rollouts and updates together)."""
+    return statistics.median(run["env_steps"] / run["train_wall_s"] for run in runs)
+
+
 def _summary(values: list[float | None]) -> str:
     present = [value for value in values if value is not None]
     if not present:
@@ -263,8 +273,10 @@ def main(argv: list[str] | None = None) -> int:
             )
     print(
         "\n| arm | seeds | held-out success, median [IQR] | damage rate | mean peak force (N) | "
-        "demonstrations | wall-clock (min, median) |\n|---|---|---|---|---|---|---|"
+        "demonstrations | wall-clock (min, median) | env steps/s (median) |"
+        "\n|---|---|---|---|---|---|---|---|"
     )
+    rates = {name: training_rate(runs) for name, runs in results.items()}
     for name, runs in results.items():
         minutes = statistics.median(run["train_wall_s"] / 60 for run in runs)
         demos = ", ".join(str(run["demonstrations"]) for run in runs)
@@ -276,7 +288,15 @@ def main(argv: list[str] | None = None) -> int:
                 _summary([run.get(prefix + key) for run in runs])
                 for key in ("success", "damage_rate", "mean_peak_force")
             ]
-            print(f"| {label} | {len(runs)} | {' | '.join(cells)} | {demos} | {minutes:.1f} |")
+            print(
+                f"| {label} | {len(runs)} | {' | '.join(cells)} | {demos} | {minutes:.1f} "
+                f"| {rates[name]:.0f} |"
+            )
+    if "rigid" in rates:
+        # The issue's speed rule: soft training at >= 0.8x the rigid task's rate, same run.
+        for name, rate in rates.items():
+            if name != "rigid":
+                print(f"{name}: {rate / rates['rigid']:.2f}x the rigid arm's env steps/s")
     if options.plot is not None:
         plot_groups(
             result_groups(options.work, results),
