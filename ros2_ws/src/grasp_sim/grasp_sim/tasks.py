@@ -44,9 +44,10 @@ from grasp_sim.soft_objects import (
 )
 
 _IDENTITY_QUATERNION = np.array([0.0, 0.0, 0.0, 1.0])
-_GOAL_COLOUR = (0.1, 0.9, 0.1, 0.3)
-_OBJECT_COLOUR = (0.1, 0.1, 0.9, 1.0)
-_FRUIT_COLOUR = (0.85, 0.15, 0.1, 1.0)
+# RGBA of the scene's things, as a camera (and a perception node told of them) sees them.
+GOAL_COLOUR = (0.1, 0.9, 0.1, 0.3)
+OBJECT_COLOUR = (0.1, 0.1, 0.9, 1.0)
+FRUIT_COLOUR = (0.85, 0.15, 0.1, 1.0)
 
 
 @dataclass(frozen=True)
@@ -350,7 +351,7 @@ class Reach(Task):
             radius=self.GOAL_RADIUS,
             mass=0.0,
             position=self._goal,
-            rgba_color=_GOAL_COLOUR,
+            rgba_color=GOAL_COLOUR,
             ghost=True,
         )
 
@@ -607,8 +608,8 @@ class Push(ObjectTask):
     def _create_object(self) -> None:
         half = (self.OBJECT_SIZE / 2,) * 3
         start = self.object_range.low
-        self._sim.create_box("object", half, self.object_mass, start, _OBJECT_COLOUR)
-        self._sim.create_box("goal", half, 0.0, start, _GOAL_COLOUR, ghost=True)
+        self._sim.create_box("object", half, self.object_mass, start, OBJECT_COLOUR)
+        self._sim.create_box("goal", half, 0.0, start, GOAL_COLOUR, ghost=True)
 
 
 class Slide(ObjectTask):
@@ -657,11 +658,11 @@ class Slide(ObjectTask):
             self.PUCK_HEIGHT,
             self.object_mass,
             start,
-            _OBJECT_COLOUR,
+            OBJECT_COLOUR,
             lateral_friction=self.PUCK_FRICTION,
         )
         self._sim.create_cylinder(
-            "goal", self.PUCK_RADIUS, self.PUCK_HEIGHT, 0.0, start, _GOAL_COLOUR, ghost=True
+            "goal", self.PUCK_RADIUS, self.PUCK_HEIGHT, 0.0, start, GOAL_COLOUR, ghost=True
         )
 
 
@@ -954,10 +955,10 @@ class SoftPickAndPlace(PickAndPlace):
                 preset.radius,
                 preset.mass,
                 position,
-                _FRUIT_COLOUR,
+                FRUIT_COLOUR,
                 lateral_friction=preset.lateral_friction,
             )
-            self._sim.create_sphere(goal, preset.radius, 0.0, position, _GOAL_COLOUR, ghost=True)
+            self._sim.create_sphere(goal, preset.radius, 0.0, position, GOAL_COLOUR, ghost=True)
             self._sim.set_base_dynamics(name, rolling_friction=self.ROLLING_FRICTION)
         self._in_play = 0
         """Index of the preset whose sphere is the "object" now."""
