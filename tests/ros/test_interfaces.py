@@ -19,7 +19,7 @@ pytestmark = pytest.mark.ros
 
 def test_packages_are_format_3_and_registered():
     packages = ("grasp_msgs", "grasp_interface", "grasp_runtime", "grasp_env_server", "grasp_sim")
-    for package in (*packages, "grasp_learner", "grasp_bag"):
+    for package in (*packages, "grasp_learner", "grasp_bag", "grasp_perception"):
         manifest = Path(get_package_share_directory(package)) / "package.xml"
         assert ET.parse(manifest).getroot().get("format") == "3"
     assert (

@@ -26,6 +26,7 @@ PACKAGES = (
     "grasp_sim",
     "grasp_learner",
     "grasp_bag",
+    "grasp_perception",
 )
 SIMULATOR = ("pybullet", "grasp_sim")
 
@@ -136,6 +137,12 @@ def test_a_driver_is_served_without_the_simulator_and_without_torch():
     result = _run((*SIMULATOR, "torch"), script)
     _assert_imported(result, packages)
     assert "driver: " in result.stdout and "server: ok" in result.stdout
+
+
+def test_perception_runs_beside_a_real_camera_without_the_simulator_and_without_torch():
+    packages = ("grasp_perception",)
+    result = _run((*SIMULATOR, "torch"), f"PACKAGES = {packages!r}\n" + IMPORT_ALL)
+    _assert_imported(result, packages)
 
 
 def test_bag_tools_run_without_the_simulator_and_without_torch(tmp_path):

@@ -1,0 +1,225 @@
+"""The perception core: the object's position from RGB-D frames, on synthetic frames with known
+poses (ray-cast here, exact) and on the simulator's own renders; "not seen", occlusion and the
+covariance's honesty.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from grasp_perception.estimator import (
+    CameraView,
+    ObjectEstimator,
+    ObjectModel,
+    back_project,
+)
+from scipy.spatial.transform import Rotation
+
+TABLE = (0.95, 0.95, 0.95)
+RED = (0.85, 0.15, 0.1)
+BLUE = (0.1, 0.1, 0.9)
+GREY = (0.5, 0.5, 0.5)
+EYE = (1.5, 0.0, 0.6)
+TARGET = (0.6, 0.0, 0.1)
+
+
+def look_at(eye, target, size: int = 128, fov_deg: float = 60.0) -> CameraView:
+    """The optical frame (z forward, x right, y down) at ``eye`` looking at ``target``."""
+    eye, target = np.asarray(eye, float), np.asarray(target, float)
+    z = (target - eye) / np.linalg.norm(target - eye)
+    x = np.cross(z, (0.0, 0.0, 1.0))
+    x /= np.linalg.norm(x)
+    y = np.cross(z, x)
+    f = (size / 2) / np.tan(np.radians(fov_deg) / 2)
+    c = (size - 1) / 2
+    k = (f, 0.0, c, 0.0, f, c, 0.0, 0.0, 1.0)
+    quaternion = Rotation.from_matrix(np.column_stack((x, y, z))).as_quat()
+    return CameraView(k, tuple(eye), tuple(quaternion), far=3.0)
+
+
+def ray_cast(view: CameraView, shapes, size: int = 128) -> tuple[np.ndarray, np.ndarray]:
+    """An exact RGB-D frame of the table (z = 0) and ``shapes``: ("sphere", centre, radius,
+    colour) or ("box", centre, half extents, colour[, yaw]), a box level and turned by ``yaw``
+    about the vertical.
+    """
+    k = np.reshape(view.k, (3, 3))
+    rows, cols = np.indices((size, size), dtype=float)
+    rays = np.stack(
+        ((cols - k[0, 2]) / k[0, 0], (rows - k[1, 2]) / k[1, 1], np.ones_like(rows)), axis=-1
+    )
+    rotation = Rotation.from_quat(view.orientation).as_matrix()
+    directions = rays @ rotation.T  # scaled so that t is the optical depth
+    origin = np.asarray(view.position)
+    depth = np.full((size, size), view.far)
+    rgb = np.zeros((size, size, 3))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = -origin[2] / directions[..., 2]
+        hit = (t > 0) & (t < depth)
+        depth[hit], rgb[hit] = t[hit], TABLE
+        for kind, centre, extent, colour, *turn in shapes:
+            offset = origin - np.asarray(centre)
+            if kind == "sphere":
+                a = (directions**2).sum(-1)
+                b = 2 * (directions @ offset)
+                disc = b**2 - 4 * a * ((offset**2).sum() - extent**2)
+                t = (-b - np.sqrt(np.maximum(disc, 0))) / (2 * a)
+                hit = (disc >= 0) & (t > 0) & (t < depth)
+            else:
+                # In the box's own frame it is axis-aligned.
+                into = Rotation.from_euler("z", turn[0] if turn else 0.0).as_matrix()
+                local_offset, local = offset @ into, directions @ into
+                low = (-np.asarray(extent) - local_offset) / local
+                high = (np.asarray(extent) - local_offset) / local
+                near = np.minimum(low, high).max(-1)
+                far = np.maximum(low, high).min(-1)
+                t = near
+                hit = (near <= far) & (near > 0) & (t < depth)
+            depth[hit], rgb[hit] = t[hit], colour
+    return (rgb * 255).round().astype(np.uint8), depth.astype(np.float32)
+
+
+SPHERE = ObjectModel("sphere", 0.03, RED)
+CUBE = ObjectModel("box", 0.04, BLUE)
+
+
+@pytest.mark.parametrize("centre", [(0.6, 0.0, 0.03), (0.5, 0.12, 0.03), (0.7, -0.1, 0.15)])
+def test_a_sphere_is_found_where_it_is(centre):
+    view = look_at(EYE, TARGET)
+    rgb, depth = ray_cast(view, [("sphere", centre, 0.03, RED)])
+    estimate = ObjectEstimator(SPHERE).estimate(rgb, depth, view)
+    assert estimate.seen and estimate.pixels >= 20
+    error = np.linalg.norm(estimate.position - centre)
+    assert error < 0.0015, (estimate.position, centre)
+    # The covariance speaks of millimetres, not of metres or of nothing.
+    sigma = np.sqrt(np.diag(estimate.covariance))
+    assert np.all(sigma > 1e-5) and np.all(sigma < 0.01)
+
+
+def test_a_cube_on_the_table_is_found_where_it_is_whatever_its_yaw():
+    view = look_at(EYE, TARGET)
+    rng = np.random.default_rng(0)
+    errors = []
+    for _ in range(30):  # where episodes start it (x 0.45-0.75, y -0.15-0.15 m), any yaw
+        centre = np.array([rng.uniform(0.45, 0.75), rng.uniform(-0.15, 0.15), 0.02])
+        cube = ("box", centre, (0.02, 0.02, 0.02), BLUE, rng.uniform(0.0, np.pi))
+        estimate = ObjectEstimator(CUBE).estimate(*ray_cast(view, [cube]), view)
+        assert estimate.seen
+        errors.append(np.linalg.norm(estimate.position - centre))
+    assert np.median(errors) <= 0.004 and max(errors) <= 0.012, np.round(errors, 4)
+
+
+def test_back_projection_inverts_the_pinhole():
+    view = look_at(EYE, TARGET)
+    rgb, depth = ray_cast(view, [])
+    points, valid = back_project(depth, view)
+    # Every pixel that sees the table sees a point on its plane.
+    assert valid.sum() > 0.3 * valid.size
+    np.testing.assert_allclose(points[valid][:, 2], 0.0, atol=1e-5)
+
+
+def test_no_object_is_not_seen_and_says_why():
+    view = look_at(EYE, TARGET)
+    rgb, depth = ray_cast(view, [])
+    estimate = ObjectEstimator(SPHERE).estimate(rgb, depth, view)
+    assert not estimate.seen and estimate.pixels == 0
+    assert np.isnan(estimate.position).all() and np.isnan(estimate.covariance).all()
+    assert "no pixel" in estimate.reason
+
+
+def test_an_occluded_object_is_not_seen_and_a_half_hidden_one_is_less_certain():
+    view = look_at(EYE, TARGET)
+    centre = (0.6, 0.0, 0.03)
+    sphere = ("sphere", centre, 0.03, RED)
+    # A grey box between the camera and the fruit: the hand, or the arm.
+    wall = ("box", (0.9, 0.0, 0.15), (0.02, 0.1, 0.15), GREY)
+    rgb, depth = ray_cast(view, [sphere, wall])
+    hidden = ObjectEstimator(SPHERE).estimate(rgb, depth, view)
+    assert not hidden.seen
+    whole = ObjectEstimator(SPHERE).estimate(*ray_cast(view, [sphere]), view)
+    half = ("box", (0.9, 0.05, 0.15), (0.02, 0.05, 0.15), GREY)
+    partly = ObjectEstimator(SPHERE).estimate(*ray_cast(view, [sphere, half]), view)
+    assert partly.seen and partly.pixels < whole.pixels
+    assert np.linalg.norm(partly.position - centre) < 0.003
+    assert np.trace(partly.covariance) > np.trace(whole.covariance)
+
+
+def test_other_colours_and_the_table_are_not_the_object():
+    view = look_at(EYE, TARGET)
+    # A green goal marker and a grey part of the arm, no red fruit.
+    rgb, depth = ray_cast(
+        view,
+        [
+            ("sphere", (0.6, 0.1, 0.1), 0.03, (0.1, 0.9, 0.1)),
+            ("box", (0.5, -0.1, 0.1), (0.03, 0.03, 0.1), GREY),
+        ],
+    )
+    assert not ObjectEstimator(SPHERE).estimate(rgb, depth, view).seen
+
+
+def test_a_dimmer_light_changes_little():
+    view = look_at(EYE, TARGET)
+    centre = (0.6, 0.05, 0.03)
+    rgb, depth = ray_cast(view, [("sphere", centre, 0.03, RED)])
+    dim = (rgb * 0.55).astype(np.uint8)
+    estimate = ObjectEstimator(SPHERE).estimate(dim, depth, view)
+    assert estimate.seen and np.linalg.norm(estimate.position - centre) < 0.002
+
+
+def test_a_farther_camera_is_less_certain():
+    centre = (0.6, 0.0, 0.03)
+    near_view = look_at(EYE, TARGET)
+    far_view = look_at((2.4, 0.0, 0.9), TARGET)
+    shapes = [("sphere", centre, 0.03, RED)]
+    near = ObjectEstimator(SPHERE).estimate(*ray_cast(near_view, shapes), near_view)
+    far = ObjectEstimator(SPHERE).estimate(*ray_cast(far_view, shapes), far_view)
+    assert far.pixels < near.pixels
+    assert np.trace(far.covariance) > np.trace(near.covariance)
+
+
+def test_bad_input_is_refused_with_a_clear_error():
+    view = look_at(EYE, TARGET)
+    estimator = ObjectEstimator(SPHERE)
+    with pytest.raises(ValueError, match="registered to depth"):
+        estimator.estimate(np.zeros((4, 4, 3), np.uint8), np.zeros((5, 4), np.float32), view)
+    with pytest.raises(ValueError, match="shape must be"):
+        ObjectModel("cone", 0.03, RED)
+    with pytest.raises(ValueError, match="positive length"):
+        ObjectModel("sphere", float("nan"), RED)
+    with pytest.raises(ValueError, match="colour"):
+        ObjectModel("sphere", 0.03, (0.0, 0.0, 0.0))
+    # NaN depth is a pixel that saw nothing, not a point.
+    rgb, depth = ray_cast(view, [("sphere", (0.6, 0.0, 0.03), 0.03, RED)])
+    depth[:, :] = np.nan
+    assert not estimator.estimate(rgb, depth, view).seen
+
+
+@pytest.mark.parametrize(
+    ("task", "soft_object"), [("pick_and_place", None), ("soft_pick_and_place", "tomato")]
+)
+def test_the_simulator_s_renders_give_the_object_within_millimetres(task, soft_object):
+    # The simulator's own camera (the contract's default view), object at rest where episodes
+    # start it: the estimate against the simulator's ground truth.
+    from grasp_sim.pybullet_backend import PyBulletBackend
+    from grasp_sim.soft_objects import load_presets
+    from grasp_sim.tasks import FRUIT_COLOUR, OBJECT_COLOUR
+
+    if soft_object is None:
+        model = ObjectModel("box", 0.04, OBJECT_COLOUR[:3])
+    else:
+        model = ObjectModel("sphere", load_presets()[soft_object].radius, FRUIT_COLOUR[:3])
+    backend = PyBulletBackend(task, "sparse", "ee", soft_object=soft_object)
+    try:
+        camera = backend.configure_camera(128, 128, 60.0, EYE, TARGET)
+        view = CameraView(camera.k, camera.position, camera.orientation, far=3.0)
+        estimator = ObjectEstimator(model)
+        errors = []
+        for seed in range(20):
+            backend.reset(seed=seed)
+            images = backend.capture()
+            estimate = estimator.estimate(images.rgb, images.depth, view)
+            truth = backend.poses()["object"][0]
+            assert estimate.seen, (seed, estimate.reason)
+            errors.append(np.linalg.norm(estimate.position - truth))
+    finally:
+        backend.close()
+    assert np.median(errors) <= 0.005 and np.percentile(errors, 95) <= 0.015, errors
