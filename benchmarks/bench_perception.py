@@ -1,0 +1,125 @@
+"""The perception core on the simulator's frames: how far its estimate lies from the ground
+truth, how often it says "not seen", and what a frame costs against rendering it.
+
+The scripted expert runs seeded episodes of PickAndPlace (the 4 cm cube) and of the soft task
+(the tomato) in-process, the camera at the contract's default view (128x128, 60 degrees, from
+(1.5, 0, 0.6) m towards (0.6, 0, 0.1) m in the base frame); every control step's frame goes to
+:class:`grasp_perception.estimator.ObjectEstimator`. Frames with the object in the hand (both
+finger pads in contact) are counted apart: the fingers hide part of it there, which the
+estimator alone does not yet fuse with the hand (their share seen and median error are printed
+too). For the others it prints the share seen and the median and 95th percentile of the
+position error; for all, the estimate's time per frame against the render's (the baseline: the
+same frames, in the same process), beside this machine's reference speed.
+The episode seeds (from 20000) are used by no test and no training.
+
+Usage::
+
+    ./grasp bench perception [--episodes 10]
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+
+import gymnasium
+import numpy as np
+from grasp_perception.estimator import CameraView, ObjectEstimator, ObjectModel
+from machine import reference_line
+
+from grasp_learner.expert import ScriptedExpert
+from grasp_sim.gym_env import register_envs
+from grasp_sim.soft_objects import load_presets
+from grasp_sim.tasks import FRUIT_COLOUR, OBJECT_COLOUR
+
+EYE, TARGET = (1.5, 0.0, 0.6), (0.6, 0.0, 0.1)
+SIZE, FOV = 128, 60.0
+FIRST_SEED = 20000
+IN_HAND_FORCE = 0.05
+"""Normal force (N) on each pad above which the object counts as held."""
+
+CASES = {
+    "pick_and_place (cube)": ("GraspPickAndPlace-v0", {}, ("box", 0.04, OBJECT_COLOUR[:3])),
+    "soft_pick_and_place (tomato)": (
+        "GraspSoftPickAndPlace-v0",
+        {"soft_object": "tomato"},
+        ("sphere", None, FRUIT_COLOUR[:3]),
+    ),
+}
+
+
+def run_case(env_id: str, options: dict, model: ObjectModel, episodes: int) -> dict:
+    env = gymnasium.make(env_id, **options)
+    backend = env.unwrapped.backend
+    expert = ScriptedExpert(env.unwrapped.task_spec, backend.observation_layout())
+    camera = backend.configure_camera(SIZE, SIZE, FOV, EYE, TARGET)
+    view = CameraView(camera.k, camera.position, camera.orientation, far=3.0)
+    estimator = ObjectEstimator(model)
+    errors, held_errors, render_s, estimate_s = [], [], [], []
+    free = seen = held = held_seen = 0
+    try:
+        for episode in range(episodes):
+            obs, _ = env.reset(seed=FIRST_SEED + episode)
+            for _ in range(env.unwrapped.task_spec.max_episode_steps):
+                start = time.perf_counter()
+                images = backend.capture()
+                middle = time.perf_counter()
+                estimate = estimator.estimate(images.rgb, images.depth, view)
+                render_s.append(middle - start)
+                estimate_s.append(time.perf_counter() - middle)
+                in_hand = all(pad.normal_force > IN_HAND_FORCE for pad in backend.tactile())
+                if estimate.seen:
+                    error = float(np.linalg.norm(estimate.position - backend.poses()["object"][0]))
+                    (held_errors if in_hand else errors).append(error)
+                if in_hand:
+                    held += 1
+                    held_seen += estimate.seen
+                else:
+                    free += 1
+                    seen += estimate.seen
+                obs, *_ = env.step(expert.act(obs))
+    finally:
+        env.close()
+    return {
+        "free": free,
+        "seen": seen / max(free, 1),
+        "median_mm": 1e3 * statistics.median(errors) if errors else float("nan"),
+        "p95_mm": 1e3 * float(np.percentile(errors, 95)) if errors else float("nan"),
+        "held": held,
+        "held_seen": held_seen / max(held, 1),
+        "held_median_mm": 1e3 * statistics.median(held_errors) if held_errors else float("nan"),
+        "estimate_ms": 1e3 * statistics.median(estimate_s),
+        "render_ms": 1e3 * statistics.median(render_s),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--episodes", type=int, default=10, help="expert episodes per task")
+    options = parser.parse_args(argv)
+    register_envs()
+    print(reference_line())
+    print(
+        "| task | frames, object free | seen | error median | error p95 | frames in hand | "
+        "seen in hand | error in hand, median | estimate per frame | render per frame (baseline) "
+        "| ratio |\n|---|---|---|---|---|---|---|---|---|---|---|"
+    )
+    for name, (env_id, env_options, (shape, size, colour)) in CASES.items():
+        if size is None:
+            size = load_presets()[env_options["soft_object"]].radius
+        r = run_case(env_id, env_options, ObjectModel(shape, size, colour), options.episodes)
+        print(
+            f"| {name} | {r['free']} | {r['seen']:.3f} | {r['median_mm']:.1f} mm | "
+            f"{r['p95_mm']:.1f} mm | {r['held']} | {r['held_seen']:.2f} | "
+            f"{r['held_median_mm']:.1f} mm | "
+            f"{r['estimate_ms']:.2f} ms | {r['render_ms']:.2f} ms | "
+            f"{r['estimate_ms'] / r['render_ms']:.2f}x |",
+            flush=True,
+        )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
