@@ -41,6 +41,7 @@ result is not run again, so the benchmark continues where it stopped::
 
     ./grasp bench soft_her --work runs/soft_her --plot docs/figures/soft_her.png
     ./grasp bench soft_her --work runs/soft_her --arms ripe ripe_no_tactile --seeds 0
+    ./grasp bench soft_her --work runs/soft_her --seeds 0 1 2 --measured --plot soft_her.png
 """
 
 from __future__ import annotations
@@ -253,6 +254,11 @@ def main(argv: list[str] | None = None) -> int:
         help=f"training budget of every run (default {ENV_STEPS}), rounded to whole epochs",
     )
     parser.add_argument("--plot", type=Path, help="PNG of the curves (median + IQR per arm)")
+    parser.add_argument(
+        "--measured",
+        action="store_true",
+        help="train nothing: the table and the plot of the arms and seeds already measured",
+    )
     options = parser.parse_args(argv)
     domain, _lease = isolate()  # a ROS domain of its own, held until the benchmark ends
     print(f"ROS domain {domain}")
@@ -261,6 +267,11 @@ def main(argv: list[str] | None = None) -> int:
     results: dict[str, list[dict]] = {}
     for name in options.arms:
         for seed in options.seeds:
+            if (
+                options.measured
+                and not (options.work / f"{name}-seed{seed}" / RESULT_FILE).is_file()
+            ):
+                continue
             result = run_arm(name, seed, options.env_steps, options.work)
             results.setdefault(name, []).append(result)
             force = result.get("held_out_mean_peak_force")
@@ -292,8 +303,9 @@ def main(argv: list[str] | None = None) -> int:
                 f"| {label} | {len(runs)} | {' | '.join(cells)} | {demos} | {minutes:.1f} "
                 f"| {rates[name]:.0f} |"
             )
-    if "rigid" in rates:
-        # The issue's speed rule: soft training at >= 0.8x the rigid task's rate, same run.
+    if "rigid" in rates and not options.measured:
+        # Soft training at >= 0.8x the rigid task's rate, in the same run (--measured gathers
+        # runs of other times, on a machine whose speed drifts).
         for name, rate in rates.items():
             if name != "rigid":
                 print(f"{name}: {rate / rates['rigid']:.2f}x the rigid arm's env steps/s")
