@@ -13,6 +13,7 @@ from grasp_perception.estimator import (
     ObjectModel,
     back_project,
 )
+from grasp_perception.hand import fuse, hand_estimate
 from scipy.spatial.transform import Rotation
 
 TABLE = (0.95, 0.95, 0.95)
@@ -223,3 +224,81 @@ def test_the_simulator_s_renders_give_the_object_within_millimetres(task, soft_o
     finally:
         backend.close()
     assert np.median(errors) <= 0.005 and np.percentile(errors, 95) <= 0.015, errors
+
+
+# -- the object in the closed hand ------------------------------------------------------------
+
+
+def test_the_hand_places_what_it_holds_and_says_when_it_holds_nothing():
+    tcp, axis = np.array([0.6, 0.0, 0.1]), np.array([0.0, 1.0, 0.0])
+    held = hand_estimate(tcp, axis, 0.039, True, 0.04)
+    assert held.seen and np.allclose(held.position, tcp)
+    sigma = np.sqrt(np.diag(held.covariance))
+    assert sigma[1] < sigma[0] and sigma[1] < sigma[2]  # best known along the closing axis
+    empty = hand_estimate(tcp, axis, 0.039, False, 0.04)
+    assert not empty.seen and "pads do not both touch" in empty.reason
+    closed = hand_estimate(tcp, axis, 0.002, True, 0.04)  # touching each other, not an object
+    assert not closed.seen and "2.0 mm apart" in closed.reason
+    with pytest.raises(ValueError, match="closing axis"):
+        hand_estimate(tcp, np.zeros(3), 0.039, True, 0.04)
+
+
+def test_fusion_takes_what_is_seen_and_is_surer_than_either():
+    view = look_at(EYE, TARGET)
+    centre = np.array([0.6, 0.0, 0.03])
+    camera = ObjectEstimator(SPHERE).estimate(
+        *ray_cast(view, [("sphere", centre, 0.03, RED)]), view
+    )
+    hand = hand_estimate(centre + [0.0, 0.0, 0.004], [0.0, 1.0, 0.0], 0.06, True, 0.06)
+    nothing = ObjectEstimator(SPHERE).estimate(*ray_cast(view, []), view)
+    assert fuse(camera, hand_estimate(centre, [0, 1, 0], 0.06, False, 0.06)) is camera
+    alone = fuse(nothing, hand)
+    assert alone.seen and np.allclose(alone.position, hand.position)
+    both = fuse(camera, hand)
+    assert np.trace(both.covariance) < min(np.trace(camera.covariance), np.trace(hand.covariance))
+    assert np.linalg.norm(both.position - centre) <= np.linalg.norm(hand.position - centre)
+    assert not fuse(nothing, hand_estimate(centre, [0, 1, 0], 0.06, False, 0.06)).seen
+
+
+@pytest.mark.parametrize(
+    ("task", "soft_object"), [("pick_and_place", None), ("soft_pick_and_place", "tomato")]
+)
+def test_an_object_held_in_the_simulated_hand_is_placed_by_hand_and_camera(task, soft_object):
+    from grasp_sim.pybullet_backend import PyBulletBackend
+    from grasp_sim.soft_objects import load_presets
+    from grasp_sim.tasks import FRUIT_COLOUR, OBJECT_COLOUR
+
+    if soft_object is None:
+        model, width = ObjectModel("box", 0.04, OBJECT_COLOUR[:3]), 0.04
+    else:
+        radius = load_presets()[soft_object].radius
+        model, width = ObjectModel("sphere", radius, FRUIT_COLOUR[:3]), 2 * radius
+    backend = PyBulletBackend(task, "sparse", "ee", soft_object=soft_object)
+    layout = {field.name: field for field in backend.observation_layout()}
+    try:
+        camera = backend.configure_camera(128, 128, 60.0, EYE, TARGET)
+        view = CameraView(camera.k, camera.position, camera.orientation, far=3.0)
+        estimator = ObjectEstimator(model)
+        errors = []
+        for seed in range(10):
+            obs = backend.reset(seed=seed, start="grasp")["observation"]
+            ee, fingers = layout["ee_position"], layout["finger_width"]
+            pads = backend.tactile()
+            axis = pads[1].centroid - pads[0].centroid
+            hand = hand_estimate(
+                obs[ee.start : ee.stop],
+                axis,
+                float(obs[fingers.start]),
+                all(pad.contact_count > 0 for pad in pads),
+                width,
+            )
+            assert hand.seen, (seed, hand.reason)
+            images = backend.capture()
+            both = fuse(estimator.estimate(images.rgb, images.depth, view), hand)
+            truth = backend.poses()["object"][0]
+            errors.append(np.linalg.norm(both.position - truth))
+            # Its covariance covers its error (3 sigma along the worst direction).
+            assert errors[-1] <= 3 * np.sqrt(np.linalg.eigvalsh(both.covariance).max()) + 0.002
+    finally:
+        backend.close()
+    assert np.median(errors) <= 0.005 and max(errors) <= 0.012, np.round(errors, 4)

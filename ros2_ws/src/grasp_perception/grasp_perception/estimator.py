@@ -26,7 +26,8 @@ along the optical axis, registered, pinhole ``K``) and the optical frame's pose 
    that by up to a fraction of its edge.
 4. **Covariance.** From the fit's residuals, never below what the pixels' size allows (a pixel
    spans ``z / f`` metres; a centroid of ``n`` of them is known to about that over
-   ``sqrt(12 n)``), so an estimate from few pixels says it is uncertain.
+   ``sqrt(12 n)``), so an estimate from few pixels says it is uncertain, plus the shape model's
+   own error (:attr:`PerceptionConfig.shape_error`), which no number of pixels removes.
 
 Fewer than :attr:`PerceptionConfig.min_pixels` object pixels is "not seen": the estimate says
 so, with no position, rather than repeating an old one.
@@ -91,6 +92,11 @@ class PerceptionConfig:
         min_brightness: Smallest mean of a pixel's R, G and B (in [0, 1]) whose colour is judged:
             darker pixels have no reliable hue.
         min_pixels: Fewest object pixels that make an estimate; fewer is "not seen".
+        shape_error: Standard deviation (m) of how far the object's true surface lies from its
+            model (a tessellated or squeezed sphere, a rounded cube): every estimate's
+            covariance includes it, since no number of pixels removes it. Assumed: 2 mm (the
+            simulator's tomato reads 1.7-1.8 mm off its centre however many pixels it shows,
+            which a sphere tessellated in about 9 segments explains).
     """
 
     table_height: float = 0.0
@@ -100,6 +106,7 @@ class PerceptionConfig:
     colour_tolerance: float = 0.12
     min_brightness: float = 0.08
     min_pixels: int = 5
+    shape_error: float = 0.002
 
 
 @dataclass(frozen=True)
@@ -236,7 +243,7 @@ class ObjectEstimator:
         # A pixel's footprint at the object's depth; a centroid of n of them is known to about
         # footprint / sqrt(12 n) (a uniform error over one pixel, averaged).
         footprint = float(np.median(np.asarray(depth)[selected])) / k[0, 0]
-        floor = footprint**2 / (12.0 * n)
+        floor = footprint**2 / (12.0 * n) + self.config.shape_error**2
         camera = np.asarray(view.position, dtype=np.float64)
         if self.model.shape == "sphere":
             position, covariance = _fit_sphere(object_points, self.model.size, camera, floor)
