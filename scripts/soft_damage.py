@@ -6,9 +6,10 @@ Usage (in ``./grasp shell``)::
 
     python scripts/soft_damage.py RUN_DIR [--soft-object produce/peach] [--episodes 100]
 
-The episodes are those ``evaluate`` scores (reset seeds from 12345, never a training seed) on
-the gymnasium env in the robot base frame, as the sim node serves it; the sim node's other
-parameters are the run's first environment's.
+The episodes are those ``evaluate`` scores against one sim node with ``seed:=12345`` (its reset
+seeds drawn as it draws them, never a training seed), on the gymnasium env in the robot base
+frame, as the sim node serves it; the sim node's other parameters are the run's first
+environment's.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from grasp_learner.rollouts import SEED_BOUND, evaluation_rngs
 from grasp_learner.run_agent import agent_for
 from grasp_learner.run_dir import MANIFEST_FILE
 from grasp_sim.gym_env import GraspGoalEnv
@@ -41,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("run_dir", type=Path)
     parser.add_argument("--soft-object", help="the object to score on (default: the run's)")
     parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--seed", type=int, default=HELD_OUT_SEED, help="first reset seed")
+    parser.add_argument("--seed", type=int, default=HELD_OUT_SEED, help="evaluate's seed")
     options = parser.parse_args(argv)
     manifest = json.loads((options.run_dir / MANIFEST_FILE).read_text())
     trained = manifest["environments"][0]["parameters"]
@@ -55,11 +57,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     try:
         agent = agent_for(options.run_dir, env.task_spec, env.backend.observation_layout())
-        rng = np.random.default_rng(0)
+        seed_rng, rng = evaluation_rngs(options.seed)
         kinds: Counter[str] = Counter()
         peaks, successes = [], []
-        for episode in range(options.episodes):
-            obs, _ = env.reset(seed=options.seed + episode)
+        for _ in range(options.episodes):
+            # One environment: a batch of one seed, as evaluate draws it.
+            obs, _ = env.reset(seed=int(seed_rng.integers(0, SEED_BOUND, size=1)[0]))
             while True:
                 action = agent.act(obs["observation"][None], obs["desired_goal"][None], True, rng)
                 obs, _, terminated, truncated, info = env.step(action[0])

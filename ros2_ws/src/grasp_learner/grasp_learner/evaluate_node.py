@@ -45,7 +45,7 @@ from grasp_learner.checkpoint import CheckpointError
 from grasp_learner.ddpg import DDPGAgent
 from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.exits import exit_status
-from grasp_learner.rollouts import SEED_BOUND
+from grasp_learner.rollouts import SEED_BOUND, evaluation_rngs
 from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecEnv
 from grasp_learner.run_agent import build_agent, load_run, run_config
 from grasp_learner.run_dir import MANIFEST_FILE, read_json
@@ -247,7 +247,7 @@ def _episodes(
         ran it as which of its episodes (the environment's numbering), for its summary.
     """
     spec = env.spec
-    seed_rng, action_rng = np.random.default_rng(seed).spawn(2)
+    seed_rng, action_rng = evaluation_rngs(seed)
     successes: list[np.ndarray] = []
     damaged: list[np.ndarray] = []
     ran: list[tuple[int, int]] = []

@@ -23,6 +23,16 @@ SEED_BOUND = 2**31 - 1
 """Exclusive upper bound of the seeds drawn for environment resets."""
 
 
+def evaluation_rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
+    """The generators of an evaluation from ``seed`` (``evaluate``'s ``seed`` parameter): one
+    draws each batch's reset seeds (one per environment, below :data:`SEED_BOUND`), the other
+    is the policy's (unused when it acts deterministically). Whatever scores a run on held-out
+    episodes draws them so, and meets the same episodes.
+    """
+    seed_rng, action_rng = np.random.default_rng(seed).spawn(2)
+    return seed_rng, action_rng
+
+
 class Rollout(NamedTuple):
     """The episodes of one rollout that every environment finished."""
 
