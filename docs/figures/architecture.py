@@ -34,6 +34,7 @@ CALLERS = {
 SIM_COLOUR = "#dbe9f6"
 LEARNER_COLOUR = "#fde4c8"
 RECORDER_COLOUR = "#e3f1dc"
+PERCEPTION_COLOUR = "#efe3f6"
 SHARED_COLOUR = "#eeeeee"
 FILES_COLOUR = "#ffffff"
 
@@ -57,6 +58,8 @@ def _groups() -> dict[str, list[contract.Endpoint]]:
                                 and x.subscribers == recorder],
         "env_served": [x for x in e if x.kind != "topic" and x.provider == env],
         "recorder_served": [x for x in e if x.kind != "topic" and x.provider == recorder],
+        "perception_out": [x for x in e if x.kind == "topic"
+                           and x.provider == contract.PERCEPTION],
     }  # fmt: skip
     placed = [x.name for group in groups.values() for x in group]
     missing = sorted(set(_names(e)) - set(placed))
@@ -113,10 +116,10 @@ def _with_type(endpoint: contract.Endpoint) -> str:
 
 def draw() -> None:
     g = _groups()
-    fig = plt.figure(figsize=(13.0, 8.6))
+    fig = plt.figure(figsize=(13.0, 10.8))
     ax = fig.add_axes((0, 0, 1, 1))
     ax.set_xlim(0, 130)
-    ax.set_ylim(0, 86)
+    ax.set_ylim(-24, 86)
     ax.axis("off")
 
     # Shared packages: every process imports them.
@@ -162,6 +165,19 @@ def draw() -> None:
         "serves: " + ", ".join(_names(g["recorder_served"])),
     ], dashed=True)  # fmt: skip
 
+    # The perception node, beside an environment.
+    perception = (2, -21, 42, 16)
+    _process(ax, *perception, PERCEPTION_COLOUR, "perception_node  (optional)",
+             "package grasp_perception", [
+        "the object from the camera (and the hand),",
+        "one estimate per frame; no simulator, no torch",
+    ], dashed=True)  # fmt: skip
+    _arrow(ax, (36, 38), (36, -5), colour="#7a4f8f")
+    _label(ax, 36, 3, "camera/*, joint_states, tactile", size=8.5)
+    (estimate,) = g["perception_out"]
+    _arrow(ax, (44, -13), (56, 3), colour="#4a7f3a")
+    _label(ax, 58, -9, _with_type(estimate) + "\n(recorded; a learner to come)", size=8.5)
+
     # Run directory.
     _box(ax, 92, 3, 36, 22, FILES_COLOUR, radius=0.8)
     ax.text(110, 22.5, "runs/<date>-<task>/", ha="center", va="top", fontsize=11,
@@ -206,11 +222,10 @@ def draw() -> None:
     _label(ax, 119, 31.5, "--bags,\ndemos:=", size=8.5, ha="left", box=False)
 
     # Legend.
-    ax.plot([4, 10], [1.6, 1.6], color="#222222", linewidth=1.4)
-    ax.text(11, 1.6, "topic (publisher to subscriber)", fontsize=8.5, va="center")
-    ax.plot([4, 10], [-0.3, -0.3], color="#222222", linewidth=1.4, linestyle=(0, (4, 3)))
-    ax.text(11, -0.3, "service call (caller to server)", fontsize=8.5, va="center")
-    ax.set_ylim(-2, 86)
+    ax.plot([92, 98], [-16.4, -16.4], color="#222222", linewidth=1.4)
+    ax.text(99, -16.4, "topic (publisher to subscriber)", fontsize=8.5, va="center")
+    ax.plot([92, 98], [-18.6, -18.6], color="#222222", linewidth=1.4, linestyle=(0, (4, 3)))
+    ax.text(99, -18.6, "service call (caller to server)", fontsize=8.5, va="center")
 
     fig.savefig(OUT, dpi=110)
     print(f"wrote {OUT}")

@@ -38,7 +38,7 @@ from grasp_bag.episodes import topic_of
 from grasp_bag.images import PNG_SIGNATURE
 from grasp_bag.transport import play as bag_play
 from grasp_interface import contract
-from grasp_interface.messages import rgb_from_image
+from grasp_interface.messages import depth_from_image, rgb_from_image
 from grasp_msgs.msg import EpisodeEvent, GoalObservation
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -502,6 +502,21 @@ def test_image_decoding():
         rgb_from_image(Image(height=1, width=1, encoding="32FC1", step=4, data=b"...."))
     with pytest.raises(ValueError, match="malformed"):
         rgb_from_image(Image(height=2, width=2, encoding="rgb8", step=6, data=b"\x00"))
+
+
+def test_depth_decoding_in_either_byte_order():
+    depth = np.array([[0.5, 1.25, 3.0], [np.inf, 0.75, 2.0]], dtype=np.float32)
+    for order, big in (("<f4", False), (">f4", True)):
+        msg = Image(height=2, width=3, encoding="32FC1", is_bigendian=big, step=12)
+        msg.data = depth.astype(order).tobytes()
+        np.testing.assert_array_equal(depth_from_image(msg), depth)
+    padded = Image(height=2, width=3, encoding="32FC1", step=16)  # rows padded to 16 bytes
+    padded.data = np.pad(depth, ((0, 0), (0, 1))).astype("<f4").tobytes()
+    np.testing.assert_array_equal(depth_from_image(padded), depth)
+    with pytest.raises(ValueError, match="'rgb8' depth image"):
+        depth_from_image(Image(height=1, width=1, encoding="rgb8", step=3, data=b"..."))
+    with pytest.raises(ValueError, match="malformed"):
+        depth_from_image(Image(height=2, width=2, encoding="32FC1", step=8, data=b"\x00"))
 
 
 def test_camera_topics_are_absolute_under_the_environment_namespace():

@@ -20,7 +20,8 @@ def test_names_are_unique_and_relative():
 @pytest.mark.parametrize("endpoint", contract.ENDPOINTS, ids=lambda e: e.name)
 def test_every_endpoint_is_complete(endpoint):
     assert endpoint.kind in ("topic", "service", "action")
-    assert endpoint.provider in (contract.ENVIRONMENT, contract.LEARNER, contract.RECORDER)
+    providers = (contract.ENVIRONMENT, contract.LEARNER, contract.RECORDER, contract.PERCEPTION)
+    assert endpoint.provider in providers
     assert endpoint.description
     assert re.fullmatch(r"\w+/(msg|srv|action)/\w+", endpoint.type_name)
     # Topics need a QoS chosen on purpose; services and actions use rclpy's.

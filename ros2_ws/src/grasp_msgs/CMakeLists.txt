@@ -18,6 +18,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/TactileState.msg"
   "msg/GraspEpsilon.msg"
   "msg/Damage.msg"
+  "msg/ObjectEstimate.msg"
   "srv/Reset.srv"
   "srv/GetTaskSpec.srv"
   "srv/GetRecorderState.srv"

@@ -217,6 +217,13 @@ class EnvironmentServer(Node):
             fidelity=str(param("camera_fidelity")),
         )
         frame = param("camera_frame_id")
+        # Latched, once: the camera does not move. Nodes without /tf_static (tf2_msgs is not on
+        # PyPI) read its pose here; the header names the base frame, the pose is the optical
+        # frame's.
+        self._camera_pose_pub = contract.create_publisher(self, contract.CAMERA_POSE)
+        self._camera_pose_pub.publish(
+            self._pose_msg(self.get_clock().now().to_msg(), model.position, model.orientation)
+        )
         self._camera = (
             model,
             _camera_info(model, frame),

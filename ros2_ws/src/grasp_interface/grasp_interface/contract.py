@@ -40,6 +40,7 @@ from grasp_msgs.msg import (
     EpisodeEvent,
     EpisodeSummary,
     GoalObservation,
+    ObjectEstimate,
     TactileState,
 )
 from grasp_msgs.srv import GetRecorderState, GetTaskSpec, Reset
@@ -88,6 +89,9 @@ LEARNER = "learner"
 """Who drives environments: ``train`` or ``evaluate``."""
 RECORDER = "recorder"
 """Who records episodes into bags: ``grasp_bag``'s ``record``."""
+PERCEPTION = "perception"
+"""Who estimates the object from the camera, in an environment's namespace:
+``grasp_perception``'s ``perception_node``."""
 
 
 @dataclass(frozen=True)
@@ -98,8 +102,8 @@ class Endpoint:
         name: Relative name (resolved in the node's namespace).
         kind: ``"topic"``, ``"service"`` or ``"action"``.
         type: The message, service or action class.
-        provider: Who publishes the topic or serves the service or action: :data:`ENVIRONMENT`
-            or :data:`LEARNER`.
+        provider: Who publishes the topic or serves the service or action: :data:`ENVIRONMENT`,
+            :data:`LEARNER`, :data:`RECORDER` or :data:`PERCEPTION`.
         qos: The QoS a topic is published and subscribed with; ``None`` for services and
             actions (rclpy's defaults).
         description: What it carries, with units and frame.
@@ -200,6 +204,12 @@ DEPTH_INFO = Endpoint(
     "pinhole model of the depth images",
     recorded=True,
 )  # fmt: skip
+CAMERA_POSE = Endpoint(
+    "camera/pose", "topic", PoseStamped, ENVIRONMENT, LATCHED_QOS,
+    "the camera's optical frame in the base frame, latched (when camera_rate > 0): /tf_static "
+    "carries it too where tf2_msgs is installed",
+    recorded=True, subscribers="perception, recorder, viewers",
+)  # fmt: skip
 RESET = Endpoint(
     "reset", "service", Reset, ENVIRONMENT, None,
     "start an episode (seed; goal and object overrides in the base frame), opening or "
@@ -228,6 +238,13 @@ RUN_MANIFEST = Endpoint(
     subscribers="recorder",
 )  # fmt: skip
 
+OBJECT_ESTIMATE = Endpoint(
+    "object_estimate", "topic", ObjectEstimate, PERCEPTION, STATE_QOS,
+    "the object's centre in the base frame with its covariance, from each camera frame (and the "
+    "hand), or 'not seen' with the reason; the frame's stamp and the estimate's age",
+    recorded=True,
+)  # fmt: skip
+
 RECORDER_STATE = Endpoint(
     "~/get_state", "service", GetRecorderState, RECORDER, None,
     "whether the recorder records the next episode from its first step (it has matched every "
@@ -249,12 +266,14 @@ ENDPOINTS: tuple[Endpoint, ...] = (
     RGB_INFO,
     DEPTH_IMAGE,
     DEPTH_INFO,
+    CAMERA_POSE,
     RESET,
     TASK_SPEC,
     GRIPPER_MOVE,
     GRIPPER_GRASP,
     EPISODE_EVENTS,
     RUN_MANIFEST,
+    OBJECT_ESTIMATE,
     RECORDER_STATE,
 )
 """Every endpoint of the contract, environment side first."""

@@ -172,3 +172,23 @@ def rgb_from_image(msg: Image) -> np.ndarray:
     rows = np.frombuffer(data, dtype=np.uint8, count=height * step).reshape(height, step)
     pixels = rows[:, : 3 * width].reshape(height, width, 3)
     return pixels[..., ::-1].copy() if msg.encoding == "bgr8" else pixels.copy()
+
+
+def depth_from_image(msg: Image) -> np.ndarray:
+    """A ``32FC1`` ``sensor_msgs/Image`` (metres along the optical axis) as an (H, W) float32
+    array, in this machine's byte order.
+
+    Raises:
+        ValueError: Another encoding, or data that does not fill the image.
+    """
+    if msg.encoding != "32FC1":
+        raise ValueError(f"'{msg.encoding}' depth image; expected 32FC1")
+    height, width, step = int(msg.height), int(msg.width), int(msg.step)
+    data = bytes(msg.data)
+    if height < 1 or width < 1 or step < 4 * width or len(data) < height * step:
+        raise ValueError(
+            f"{width}x{height} depth image with step {step} and {len(data)} bytes: malformed"
+        )
+    dtype = np.dtype(">f4" if msg.is_bigendian else "<f4")
+    rows = np.frombuffer(data, dtype=np.uint8, count=height * step).reshape(height, step)
+    return rows[:, : 4 * width].copy().view(dtype).reshape(height, width).astype(np.float32)
