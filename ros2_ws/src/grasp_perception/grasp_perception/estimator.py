@@ -243,16 +243,18 @@ class ObjectEstimator:
         # A pixel's footprint at the object's depth; a centroid of n of them is known to about
         # footprint / sqrt(12 n) (a uniform error over one pixel, averaged).
         footprint = float(np.median(np.asarray(depth)[selected])) / k[0, 0]
-        floor = footprint**2 / (12.0 * n) + self.config.shape_error**2
+        pixel = footprint**2 / 12.0
+        model_error = self.config.shape_error**2
+        floor = pixel / n + model_error
         camera = np.asarray(view.position, dtype=np.float64)
         if self.model.shape == "sphere":
             position, covariance = _fit_sphere(object_points, self.model.size, camera, floor)
         else:
-            position, covariance = self._locate_box(object_points, camera, floor)
+            position, covariance = self._locate_box(object_points, camera, pixel, model_error)
         return Estimate(True, position, covariance, n, points=object_points)
 
     def _locate_box(
-        self, points: np.ndarray, camera: np.ndarray, floor: float
+        self, points: np.ndarray, camera: np.ndarray, pixel: float, model_error: float
     ) -> tuple[np.ndarray, np.ndarray]:
         half = self.model.size / 2
         yaw = _box_yaw(points[:, :2])
@@ -267,10 +269,11 @@ class ObjectEstimator:
         top = points[:, 2].max()
         on_top = points[points[:, 2] >= top - self.TOP_FACE_TOLERANCE]
         centre = np.r_[centre_along @ axes, np.median(on_top[:, 2]) - half]
-        # The extremes are single pixels: each known to about a pixel's footprint, as the
-        # centroid's floor says of one pixel.
-        spread = floor * len(points)
-        return centre, np.diag([spread, spread, max(float(np.var(on_top[:, 2])), floor)])
+        # The extremes are single pixels, each known to about a pixel's footprint; the top's
+        # height is a median of the top face's points.
+        across = pixel + model_error
+        height = float(np.var(on_top[:, 2])) / len(on_top) + pixel / len(on_top) + model_error
+        return centre, np.diag([across, across, height])
 
     TOP_FACE_TOLERANCE = 0.002
     """A box's points this close (m) below its highest make its top face."""
