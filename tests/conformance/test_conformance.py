@@ -6,11 +6,13 @@ check another backend, e.g. a real Panda driver, set::
 
     GRASP_CONFORMANCE_NODE="ros2 run my_driver panda_node"   # command starting the node
     GRASP_CONFORMANCE_ARGS="--ros-args -p ..."               # its arguments (optional)
+    GRASP_CONFORMANCE_CAMERA_ARGS="-p ..."                   # more, for its camera (optional)
 
 The backend must serve a task with an object and a free gripper, at 25 Hz, with every position
 in the robot base frame ``panda_link0``: the end-effector position it observes must be the
 forward kinematics of the joint states it publishes (see
-``test_end_effector_is_the_forward_kinematics_of_the_joint_states``).
+``test_end_effector_is_the_forward_kinematics_of_the_joint_states``). With a camera, the
+perception node (``grasp_perception``) must find its object where it says the object is.
 """
 
 from __future__ import annotations
@@ -34,7 +36,7 @@ from sensor_msgs.msg import JointState
 from grasp_interface import contract, robot_limits
 from grasp_interface.messages import layout_from_msg
 from grasp_msgs.action import Grasp, Move
-from grasp_msgs.msg import ArmCommand, Damage, GoalObservation, TactileState
+from grasp_msgs.msg import ArmCommand, Damage, GoalObservation, ObjectEstimate, TactileState
 from grasp_msgs.srv import GetTaskSpec, Reset
 from tests.conftest import executable
 
@@ -736,3 +738,55 @@ def test_a_soft_grasp_honours_its_force_and_a_crushing_one_damages(soft_robot):
     robot.stream([0.0, 0.0, 0.0, 0.0], seconds=0.2)
     assert robot.damage[-1].damaged and robot.damage[-1].reason.startswith("pressure")
     assert robot.damage[-1].peak_pressure > 110e3 and robot.damage[-1].peak_force > 18.6
+
+
+# -- the camera, seen through the perception node (last: its backend has the camera on) --------
+
+
+def _camera_node_command() -> list[str] | None:
+    """The backend with its camera on: the simulator's, or the backend under test if it says how
+    (``GRASP_CONFORMANCE_CAMERA_ARGS``, its arguments for a camera)."""
+    camera_args = os.environ.get("GRASP_CONFORMANCE_CAMERA_ARGS")
+    if os.environ.get("GRASP_CONFORMANCE_NODE"):
+        return None if camera_args is None else _node_command() + shlex.split(camera_args)
+    return _node_command() + ["-p", "camera_rate:=25.0"]
+
+
+@pytest.fixture
+def camera_robot(backends):
+    command = _camera_node_command()
+    if command is None:
+        pytest.skip("the backend under test has no camera (GRASP_CONFORMANCE_CAMERA_ARGS)")
+    with backends.serving(command) as robot:
+        yield robot
+
+
+def test_its_camera_lets_the_perception_node_see_its_object(camera_robot, tmp_path):
+    # A backend's camera must show its object as the contract says (registered rgb8 and 32FC1
+    # frames, camera_info, the camera's pose in panda_link0): then grasp_perception, which
+    # knows nothing of the backend, places the object where the backend says it is.
+    robot = camera_robot
+    estimates: list[ObjectEstimate] = []
+    contract.create_subscription(robot.node, contract.OBJECT_ESTIMATE, estimates.append)
+    robot.reset(seed=5)
+    log = (tmp_path / "perception.log").open("wb")
+    perception = subprocess.Popen(
+        [str(executable("grasp_perception", "perception_node"))],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
+    try:
+        deadline = time.monotonic() + 60.0
+        while len(estimates) < 5 and time.monotonic() < deadline:
+            robot.spin_for(0.1)
+        assert len(estimates) >= 5, (tmp_path / "perception.log").read_text()
+        truth = _position(robot.object_poses[-1])
+        for estimate in estimates[-3:]:
+            assert estimate.seen, estimate.reason
+            p = estimate.position
+            assert np.linalg.norm(np.array([p.x, p.y, p.z]) - truth) < TOLERANCE
+    finally:
+        perception.send_signal(2)
+        perception.wait(timeout=15)
+        log.close()

@@ -26,6 +26,7 @@ pytestmark = pytest.mark.ros
         ("grasp_learner", "demonstrate"),
         ("grasp_bag", "record"),
         ("grasp_bag", "bag"),
+        ("grasp_perception", "perception_node"),
     ],
 )
 def test_resolves_like_ros2_run(package, name):
@@ -112,6 +113,8 @@ def test_sim_node_parameters_are_described_with_ranges(start_node, rclpy_node):
         ("grasp_learner", "train", "gamma:=1.5", "gamma"),
         ("grasp_bag", "record", "episodes:=sometimes", "sometimes"),
         ("grasp_bag", "record", "topics:=[odometry]", "odometry"),
+        ("grasp_perception", "perception_node", "object_shape:=cone", "shape must be one of"),
+        ("grasp_perception", "perception_node", "object_size:=-0.1", "object_size"),
     ],
 )
 def test_bad_parameters_give_one_clear_line(start_node, package, name, param, message):

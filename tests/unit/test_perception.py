@@ -13,7 +13,8 @@ from grasp_perception.estimator import (
     ObjectModel,
     back_project,
 )
-from grasp_perception.hand import fuse, hand_estimate
+from grasp_perception.hand import HandModel, fuse, hand_estimate
+from grasp_perception.pipeline import HandState, Pipeline
 from scipy.spatial.transform import Rotation
 
 TABLE = (0.95, 0.95, 0.95)
@@ -302,3 +303,29 @@ def test_an_object_held_in_the_simulated_hand_is_placed_by_hand_and_camera(task,
     finally:
         backend.close()
     assert np.median(errors) <= 0.005 and max(errors) <= 0.012, np.round(errors, 4)
+
+
+# -- the pipeline a node runs -------------------------------------------------------------------
+
+
+def test_the_pipeline_says_what_placed_the_object():
+    view = look_at(EYE, TARGET)
+    centre = np.array([0.6, 0.0, 0.03])
+    pipeline = Pipeline(ObjectEstimator(SPHERE), HandModel())
+    visible = ray_cast(view, [("sphere", centre, 0.03, RED)])
+    hidden = ray_cast(view, [])
+    pads = np.array([centre - [0, 0.03, 0], centre + [0, 0.03, 0]])
+    holding = HandState(pads, (True, True), 0.059)
+    free = HandState(np.zeros((2, 3)), (False, False), 0.08)
+    assert pipeline.place(*visible, view, None).source == "camera"
+    assert pipeline.place(*visible, view, free).source == "camera"
+    both = pipeline.place(*visible, view, holding)
+    assert both.source == "camera+hand" and np.linalg.norm(both.estimate.position - centre) < 2e-3
+    alone = pipeline.place(*hidden, view, holding)
+    assert alone.source == "hand" and np.allclose(alone.estimate.position, centre)
+    nothing = pipeline.place(*hidden, view, free)
+    assert nothing.source == "" and not nothing.estimate.seen
+    # A hand state that cannot place anything (NaN width) leaves the camera alone.
+    broken = HandState(pads, (True, True), float("nan"))
+    assert pipeline.place(*visible, view, broken).source == "camera"
+    assert Pipeline(ObjectEstimator(SPHERE), None).place(*hidden, view, holding).source == ""

@@ -7,6 +7,12 @@
   <maintainer email="maintainers@grasp.invalid">grasp maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>sensor_msgs</exec_depend>
+  <exec_depend>geometry_msgs</exec_depend>
+  <exec_depend>grasp_interface</exec_depend>
+  <exec_depend>grasp_msgs</exec_depend>
+  <exec_depend>grasp_runtime</exec_depend>
   <!-- From pip in this repository's setup; rosdep keys on a native install. -->
   <exec_depend>python3-numpy</exec_depend>
 
