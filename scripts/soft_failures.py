@@ -1,10 +1,12 @@
-"""Where a soft policy bruises its fruit: a trained run's policy, in-process, on held-out episodes,
-every damaged one sorted by the rule that broke first and, for a squeeze, by whether the fruit
-was in the air (the grip's doing) or pressed onto the table by a pad (the arm's doing).
+"""Where a soft policy fails: a trained run's policy, in-process, on held-out episodes. Every
+damaged episode is sorted by the rule that broke first and, for a squeeze, by whether the fruit
+was in the air (the grip's doing) or pressed onto the table by a pad (the arm's doing); every
+other failure by what the hand did: it never held the fruit (both pads touching at once), held
+it and lost it, or held it to the end short of the goal.
 
 Usage (in ``./grasp shell``)::
 
-    python scripts/soft_damage.py RUN_DIR [--soft-object produce/peach] [--episodes 100]
+    python scripts/soft_failures.py RUN_DIR [--soft-object produce/peach] [--episodes 100]
 
 The episodes are those ``evaluate`` scores against one sim node with ``seed:=12345`` (its reset
 seeds drawn as it draws them, never a training seed), on the gymnasium env in the robot base
@@ -38,6 +40,13 @@ def kind(reason: str) -> str:
     return rule
 
 
+def miss(held_ever: bool, held_at_end: bool) -> str:
+    """What the hand did in an undamaged episode that missed its goal."""
+    if not held_ever:
+        return "never held"
+    return "held to the end, short of the goal" if held_at_end else "held, then lost"
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("run_dir", type=Path)
@@ -59,13 +68,17 @@ def main(argv: list[str] | None = None) -> int:
         agent = agent_for(options.run_dir, env.task_spec, env.backend.observation_layout())
         seed_rng, rng = evaluation_rngs(options.seed)
         kinds: Counter[str] = Counter()
+        misses: Counter[str] = Counter()
         peaks, successes = [], []
         for _ in range(options.episodes):
             # One environment: a batch of one seed, as evaluate draws it.
             obs, _ = env.reset(seed=int(seed_rng.integers(0, SEED_BOUND, size=1)[0]))
+            held_ever = held = False
             while True:
                 action = agent.act(obs["observation"][None], obs["desired_goal"][None], True, rng)
                 obs, _, terminated, truncated, info = env.step(action[0])
+                held = all(pad.contact_count > 0 for pad in env.backend.tactile())
+                held_ever |= held
                 if terminated or truncated:
                     break
             damage = env.backend.damage()
@@ -73,6 +86,8 @@ def main(argv: list[str] | None = None) -> int:
             peaks.append(damage.peak_force)
             if damage.damaged:
                 kinds[kind(damage.reason)] += 1
+            elif not successes[-1]:
+                misses[miss(held_ever, held)] += 1
     finally:
         env.close()
     n = options.episodes
@@ -82,7 +97,9 @@ def main(argv: list[str] | None = None) -> int:
         f"mean peak pad force {np.mean(peaks):.1f} N (median {np.median(peaks):.1f})"
     )
     for name, count in kinds.most_common():
-        print(f"  {name}: {count / n:.2f}")
+        print(f"  damaged, {name}: {count / n:.2f}")
+    for name, count in misses.most_common():
+        print(f"  undamaged, {name}: {count / n:.2f}")
     return 0
 
 
