@@ -195,6 +195,18 @@ def test_bad_input_is_refused_with_a_clear_error():
     assert not estimator.estimate(rgb, depth, view).seen
 
 
+def _sim_object(soft_object: str | None) -> tuple[ObjectModel, float]:
+    """The simulator's object as the estimator is told of it, and its width between the
+    fingers: the 4 cm cube, or the preset's sphere."""
+    from grasp_sim.soft_objects import load_presets
+    from grasp_sim.tasks import FRUIT_COLOUR, OBJECT_COLOUR
+
+    if soft_object is None:
+        return ObjectModel("box", 0.04, OBJECT_COLOUR[:3]), 0.04
+    radius = load_presets()[soft_object].radius
+    return ObjectModel("sphere", radius, FRUIT_COLOUR[:3]), 2 * radius
+
+
 @pytest.mark.parametrize(
     ("task", "soft_object"), [("pick_and_place", None), ("soft_pick_and_place", "tomato")]
 )
@@ -202,13 +214,8 @@ def test_the_simulator_s_renders_give_the_object_within_millimetres(task, soft_o
     # The simulator's own camera (the contract's default view), object at rest where episodes
     # start it: the estimate against the simulator's ground truth.
     from grasp_sim.pybullet_backend import PyBulletBackend
-    from grasp_sim.soft_objects import load_presets
-    from grasp_sim.tasks import FRUIT_COLOUR, OBJECT_COLOUR
 
-    if soft_object is None:
-        model = ObjectModel("box", 0.04, OBJECT_COLOUR[:3])
-    else:
-        model = ObjectModel("sphere", load_presets()[soft_object].radius, FRUIT_COLOUR[:3])
+    model, _ = _sim_object(soft_object)
     backend = PyBulletBackend(task, "sparse", "ee", soft_object=soft_object)
     try:
         camera = backend.configure_camera(128, 128, 60.0, EYE, TARGET)
@@ -266,14 +273,8 @@ def test_fusion_takes_what_is_seen_and_is_surer_than_either():
 )
 def test_an_object_held_in_the_simulated_hand_is_placed_by_hand_and_camera(task, soft_object):
     from grasp_sim.pybullet_backend import PyBulletBackend
-    from grasp_sim.soft_objects import load_presets
-    from grasp_sim.tasks import FRUIT_COLOUR, OBJECT_COLOUR
 
-    if soft_object is None:
-        model, width = ObjectModel("box", 0.04, OBJECT_COLOUR[:3]), 0.04
-    else:
-        radius = load_presets()[soft_object].radius
-        model, width = ObjectModel("sphere", radius, FRUIT_COLOUR[:3]), 2 * radius
+    model, width = _sim_object(soft_object)
     backend = PyBulletBackend(task, "sparse", "ee", soft_object=soft_object)
     layout = {field.name: field for field in backend.observation_layout()}
     try:

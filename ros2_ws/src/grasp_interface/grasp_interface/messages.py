@@ -155,6 +155,22 @@ def static_transforms(
     return transforms
 
 
+def _pixel_rows(msg: Image, pixel_bytes: int, what: str) -> np.ndarray:
+    """An image message's pixel bytes, (H, W * pixel_bytes) uint8, row padding dropped.
+
+    Raises:
+        ValueError: Data that does not fill the image.
+    """
+    height, width, step = int(msg.height), int(msg.width), int(msg.step)
+    data = bytes(msg.data)
+    if height < 1 or width < 1 or step < pixel_bytes * width or len(data) < height * step:
+        raise ValueError(
+            f"{width}x{height} {what} with step {step} and {len(data)} bytes of data: malformed"
+        )
+    rows = np.frombuffer(data, dtype=np.uint8, count=height * step).reshape(height, step)
+    return rows[:, : pixel_bytes * width]
+
+
 def rgb_from_image(msg: Image) -> np.ndarray:
     """An ``rgb8`` or ``bgr8`` ``sensor_msgs/Image`` as an (H, W, 3) uint8 RGB array.
 
@@ -163,14 +179,7 @@ def rgb_from_image(msg: Image) -> np.ndarray:
     """
     if msg.encoding not in ("rgb8", "bgr8"):
         raise ValueError(f"'{msg.encoding}' image; expected rgb8 or bgr8")
-    height, width, step = int(msg.height), int(msg.width), int(msg.step)
-    data = bytes(msg.data)
-    if height < 1 or width < 1 or step < 3 * width or len(data) < height * step:
-        raise ValueError(
-            f"{width}x{height} image with step {step} and {len(data)} bytes of data: malformed"
-        )
-    rows = np.frombuffer(data, dtype=np.uint8, count=height * step).reshape(height, step)
-    pixels = rows[:, : 3 * width].reshape(height, width, 3)
+    pixels = _pixel_rows(msg, 3, "image").reshape(int(msg.height), int(msg.width), 3)
     return pixels[..., ::-1].copy() if msg.encoding == "bgr8" else pixels.copy()
 
 
@@ -183,12 +192,6 @@ def depth_from_image(msg: Image) -> np.ndarray:
     """
     if msg.encoding != "32FC1":
         raise ValueError(f"'{msg.encoding}' depth image; expected 32FC1")
-    height, width, step = int(msg.height), int(msg.width), int(msg.step)
-    data = bytes(msg.data)
-    if height < 1 or width < 1 or step < 4 * width or len(data) < height * step:
-        raise ValueError(
-            f"{width}x{height} depth image with step {step} and {len(data)} bytes: malformed"
-        )
     dtype = np.dtype(">f4" if msg.is_bigendian else "<f4")
-    rows = np.frombuffer(data, dtype=np.uint8, count=height * step).reshape(height, step)
-    return rows[:, : 4 * width].copy().view(dtype).reshape(height, width).astype(np.float32)
+    rows = _pixel_rows(msg, 4, "depth image").copy()
+    return rows.view(dtype).reshape(int(msg.height), int(msg.width)).astype(np.float32)
