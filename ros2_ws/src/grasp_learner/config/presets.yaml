@@ -150,7 +150,10 @@ pick_and_place:
   grasp_start_fraction: 0.5
 # Soft fruit (the sim node's soft_object): the rigid cube's learner without grasp starts, which
 # no soft run has measured; the soft experiment used `preset:=pick_and_place_demos` with soft
-# demonstrations, the rigid cube's learner from demonstrations.
+# demonstrations, the rigid cube's learner from demonstrations. With grasp starts as well
+# (`grasp_start_fraction:=0.5`, bench soft_her's ripe_grasp_start) the ripe tomato reached 0.88
+# held-out success, 1 % bruised, against 0.58 without (seed 0, 300k env steps): not yet a preset
+# of its own until more seeds agree (docs/experiments/soft_her.md).
 soft_pick_and_place:
   <<: *object_tasks
 
