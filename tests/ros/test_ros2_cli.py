@@ -40,6 +40,7 @@ EXECUTABLES = [
     ("grasp_learner", "evaluate"),
     ("grasp_learner", "plot"),
     ("grasp_learner", "train"),
+    ("grasp_perception", "perception_node"),
     ("grasp_sim", "sim_node"),
 ]
 # Prints every argument it is given on a line of its own: what `--prefix` put in front shows
