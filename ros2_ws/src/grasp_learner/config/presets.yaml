@@ -152,8 +152,8 @@ pick_and_place:
 # no soft run has measured; the soft experiment used `preset:=pick_and_place_demos` with soft
 # demonstrations, the rigid cube's learner from demonstrations. With grasp starts as well
 # (`grasp_start_fraction:=0.5`, bench soft_her's ripe_grasp_start) the ripe tomato reached 0.88
-# held-out success, 1 % bruised, against 0.58 without (seed 0, 300k env steps): not yet a preset
-# of its own until more seeds agree (docs/experiments/soft_her.md).
+# and 0.67 held-out success, 1 and 2 % bruised, against 0.58 and 0.60 without (seeds 0, 1, 300k
+# env steps): not yet a preset of its own (docs/experiments/soft_her.md).
 soft_pick_and_place:
   <<: *object_tasks
 
