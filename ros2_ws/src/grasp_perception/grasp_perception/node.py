@@ -74,7 +74,6 @@ class PerceptionNode(Node):
         self._depth: Image | None = None
         self._finger_width = float("nan")
         self._tactile: TactileState | None = None
-        self.published = 0
         self._publisher = contract.create_publisher(self, contract.OBJECT_ESTIMATE)
         for endpoint, callback in (
             (contract.RGB_IMAGE, self._on_rgb),
@@ -161,7 +160,6 @@ class PerceptionNode(Node):
         now = self.get_clock().now().nanoseconds
         out.age = max(now - _stamp_ns(rgb.header), 0) / 1e9
         self._publisher.publish(out)
-        self.published += 1
 
 
 def main(args: list[str] | None = None) -> int:
