@@ -125,12 +125,15 @@ from short_training import (
     held_out_success,
     quartiles,
     result_groups,
+    scores_by_policy,
     short_training,
+    validation_by_policy,
+    validation_pick,
 )
 
 from grasp_learner.config import make_config
-from grasp_learner.evaluate_node import POLICIES
 from grasp_learner.plot import plot_groups
+from grasp_learner.run_agent import POLICIES
 from grasp_runtime.domains import isolate
 from grasp_sim.tasks import Push
 
@@ -259,7 +262,8 @@ def run_setting(name: str, seed: int, epochs: int, work: Path, validate: bool = 
     if lacking:
         result = score_policies(run_dir, result)
     if validate and "validation_by_policy" not in result:
-        result, lacking = validate_policies(run_dir, result), True
+        result = {**result, "validation_by_policy": validation_by_policy(run_dir, TASK)}
+        lacking = True
     if lacking:
         result_path.write_text(json.dumps(result, indent=2) + "\n")
     return result
@@ -299,53 +303,11 @@ def train_setting(name: str, seed: int, epochs: int, directory: Path) -> tuple[P
 
 def score_policies(run_dir: Path, result: dict) -> dict:
     """``result`` with ``held_out_by_policy``: the held-out success with each of ``evaluate``'s
-    POLICIES (the weights it can act with).
-
-    The run's own policy (its ``averaged_policy``) scored ``held_out_success``; the other is
-    evaluated here, and its commands and score kept in ``held_out_POLICY.txt``.
+    POLICIES (the run's own from ``held_out_success``, the other kept in ``held_out_POLICY.txt``).
     """
-    hyperparameters = json.loads((run_dir / "config.json").read_text())["hyperparameters"]
-    averaged = bool(hyperparameters.get("averaged_policy", False))
-    scores = {}
-    for policy, means_averaged in POLICIES.items():
-        if means_averaged == averaged:
-            scores[policy] = result["held_out_success"]
-        else:
-            scores[policy] = held_out_success(
-                run_dir, TASK, eval_params=[f"policy:={policy}"], record=f"held_out_{policy}.txt"
-            )
-    return {**result, "held_out_by_policy": scores}
-
-
-def validate_policies(run_dir: Path, result: dict) -> dict:
-    """``result`` with ``validation_by_policy``: the success on VALIDATION_EPISODES validation
-    episodes with each of ``evaluate``'s POLICIES, kept in ``validation_POLICY.txt``.
-    """
-    scores = {
-        policy: held_out_success(
-            run_dir,
-            TASK,
-            episodes=VALIDATION_EPISODES,
-            seed=VALIDATION_SEED,
-            eval_params=[f"policy:={policy}"],
-            record=f"validation_{policy}.txt",
-        )
-        for policy in POLICIES
-    }
-    return {**result, "validation_by_policy": scores}
-
-
-def validation_pick(runs: list[dict]) -> str | None:
-    """The weights whose median validation success over ``runs`` is highest (the latest on a
-    tie); ``None`` unless every run was validated.
-    """
-    if not all("validation_by_policy" in run for run in runs):
-        return None
-    medians = {
-        policy: statistics.median(run["validation_by_policy"][policy] for run in runs)
-        for policy in POLICIES
-    }
-    return max(POLICIES, key=lambda policy: (medians[policy], policy == "latest"))
+    own = {"success": result["held_out_success"]}
+    scores = scores_by_policy(run_dir, TASK, own=own)
+    return {**result, "held_out_by_policy": {p: score["success"] for p, score in scores.items()}}
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -28,6 +28,9 @@ with 2 sim nodes, ``--seeds`` seeds each:
 ``randomised``        soft PickAndPlace, the ``produce`` mix: each episode one of tomato, peach
                       and strawberry, drawn from its ranges, held within the band they share;
                       one policy, scored on the mix and on each fruit (``produce/tomato``...)
+``*_grasp_start``     ``firm``, ``peach``, ``strawberry`` (their presets alone) and
+                      ``randomised`` with grasp starts, as ``ripe_grasp_start``; and
+                      ``ripe_grasp_start_grip_goal``, grasp starts and the grip in the goal
 ====================  ========================================================================
 
 Success is at the goal and undamaged. Every run is scored on 100 held-out episodes (reset seeds
@@ -57,10 +60,22 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from machine import reference_line
-from short_training import ROOT, held_out, quartiles, result_groups, short_training
+from short_training import (
+    ROOT,
+    VALIDATION_EPISODES,
+    VALIDATION_SEED,
+    held_out,
+    own_policy,
+    quartiles,
+    result_groups,
+    short_training,
+    validation_by_policy,
+    validation_pick,
+)
 
 from grasp_learner.config import make_config
 from grasp_learner.plot import plot_groups
+from grasp_learner.run_agent import POLICIES
 from grasp_learner.run_dir import MANIFEST_FILE
 from grasp_runtime.domains import isolate
 from grasp_sim.env import TASKS
@@ -101,6 +116,11 @@ class Arm:
         return f"demos-{self.soft_object or 'rigid'}" + (f"-{self.variant}" if self.variant else "")
 
 
+PRODUCE = ("produce/tomato", "produce/peach", "produce/strawberry")
+# Half the training episodes start with the object held (test episodes never): the learner's
+# grasp_start_fraction.
+GRASP_STARTS = ["grasp_start_fraction:=0.5"]
+
 # The expert succeeds unharmed on 1.00 of 100 seeded episodes with every object (seeds
 # 500-599, tests/unit/test_expert.py), so 100 undisturbed episodes give 100 demonstrations.
 ARMS = {
@@ -118,18 +138,27 @@ ARMS = {
         variant="dart",
     ),
     "ripe_low_noise": Arm("soft_pick_and_place", "tomato", ["random_eps:=0.1", "noise_eps:=0.1"]),
-    "ripe_grasp_start": Arm("soft_pick_and_place", "tomato", ["grasp_start_fraction:=0.5"]),
-    "randomised": Arm(
-        "soft_pick_and_place",
-        "produce",
-        scored_on=("produce/tomato", "produce/peach", "produce/strawberry"),
-    ),
+    "ripe_grasp_start": Arm("soft_pick_and_place", "tomato", GRASP_STARTS),
+    "randomised": Arm("soft_pick_and_place", "produce", scored_on=PRODUCE),
     "ripe_grip_goal": Arm(
         "soft_pick_and_place",
         "tomato",
         ["limit_relabel_p:=0.5"],
         sim=["grip_goal:=true"],
         variant="grip_goal",
+    ),
+    "ripe_grasp_start_grip_goal": Arm(
+        "soft_pick_and_place",
+        "tomato",
+        [*GRASP_STARTS, "limit_relabel_p:=0.5"],
+        sim=["grip_goal:=true"],
+        variant="grip_goal",
+    ),
+    "firm_grasp_start": Arm("soft_pick_and_place", "firm", GRASP_STARTS),
+    "peach_grasp_start": Arm("soft_pick_and_place", "peach", GRASP_STARTS),
+    "strawberry_grasp_start": Arm("soft_pick_and_place", "strawberry", GRASP_STARTS),
+    "randomised_grasp_start": Arm(
+        "soft_pick_and_place", "produce", GRASP_STARTS, scored_on=PRODUCE
     ),
 }
 
@@ -174,8 +203,11 @@ def demonstrations(arm: Arm, work: Path) -> Path:
     return bags[0]
 
 
-def run_arm(name: str, seed: int, env_steps: int, work: Path) -> dict:
-    """Trains and evaluates one arm and seed, or reads the result of an earlier call."""
+def run_arm(name: str, seed: int, env_steps: int, work: Path, validate: bool = False) -> dict:
+    """Trains and evaluates one arm and seed, or reads the result of an earlier call and adds
+    the scores it lacks: the held-out scores with both of ``evaluate``'s weights, and with
+    ``validate`` the validation episodes' success with each.
+    """
     arm = ARMS[name]
     epochs = epochs_for(arm, env_steps)
     directory = work / f"{name}-seed{seed}"
@@ -187,7 +219,26 @@ def run_arm(name: str, seed: int, env_steps: int, work: Path) -> dict:
                 f"{directory} was trained for {result['epochs']} epochs, not {epochs}: "
                 "give another --work"
             )
-        return result
+        run_dir = directory / result["run_dir"]
+    else:
+        run_dir, result = train_arm(name, seed, epochs, work)
+    lacking = "held_out_by_policy" not in result
+    if lacking:
+        result = {**result, "held_out_by_policy": held_out_by_policy(arm, run_dir, result)}
+    if validate and "validation_by_policy" not in result:
+        validation = validation_by_policy(run_dir, arm.task, arm.sim_params)
+        result, lacking = {**result, "validation_by_policy": validation}, True
+    if lacking:
+        result_path.write_text(json.dumps(result, indent=2) + "\n")
+    return result
+
+
+def train_arm(name: str, seed: int, epochs: int, work: Path) -> tuple[Path, dict]:
+    """Trains one arm and seed in ``work`` and scores it on the held-out episodes with its own
+    weights.
+    """
+    arm = ARMS[name]
+    directory = work / f"{name}-seed{seed}"
     bag = demonstrations(arm, work)
     if directory.exists():  # an interrupted run: start it again from nothing
         shutil.rmtree(directory)
@@ -201,17 +252,8 @@ def run_arm(name: str, seed: int, env_steps: int, work: Path) -> dict:
     )  # fmt: skip
     (run_dir,) = [path.parent for path in directory.glob("*/config.json")]
     manifest = json.loads((run_dir / MANIFEST_FILE).read_text())
-    scores = held_out(run_dir, arm.task, arm.sim_params)
-    for fruit in arm.scored_on:
-        sim = [param for param in arm.sim_params if not param.startswith("soft_object:=")]
-        one = held_out(
-            run_dir,
-            arm.task,
-            [f"soft_object:={fruit}", *sim],
-            record=f"held_out_{fruit.replace('/', '_')}.txt",
-        )
-        scores.update({f"{fruit}_{key}": value for key, value in one.items()})
-    result = {
+    scores = held_out_scores(arm, run_dir)
+    return run_dir, {
         "arm": name,
         "seed": seed,
         "run_dir": run_dir.name,
@@ -225,8 +267,43 @@ def run_arm(name: str, seed: int, env_steps: int, work: Path) -> dict:
         "launch_wall_s": time.perf_counter() - start,
         **{f"held_out_{key}": value for key, value in scores.items()},
     }
-    result_path.write_text(json.dumps(result, indent=2) + "\n")
-    return result
+
+
+def held_out_scores(arm: Arm, run_dir: Path, policy: str | None = None) -> dict[str, float]:
+    """A run's held-out scores on the arm's object and on each it is also scored on (keys
+    prefixed with the object), with ``policy``'s weights (the run's own if ``None``).
+    """
+    eval_params = [] if policy is None else [f"policy:={policy}"]
+    suffix = "" if policy is None else f"_{policy}"
+    scores = held_out(
+        run_dir, arm.task, arm.sim_params, eval_params=eval_params, record=f"held_out{suffix}.txt"
+    )
+    for fruit in arm.scored_on:
+        sim = [param for param in arm.sim_params if not param.startswith("soft_object:=")]
+        one = held_out(
+            run_dir,
+            arm.task,
+            [f"soft_object:={fruit}", *sim],
+            eval_params=eval_params,
+            record=f"held_out_{fruit.replace('/', '_')}{suffix}.txt",
+        )
+        scores.update({f"{fruit}_{key}": value for key, value in one.items()})
+    return scores
+
+
+def held_out_by_policy(arm: Arm, run_dir: Path, result: dict) -> dict[str, dict[str, float]]:
+    """The held-out scores with each of ``evaluate``'s POLICIES: the run's own from
+    ``result``, the other's evaluated.
+    """
+    own = {
+        key.removeprefix("held_out_"): value
+        for key, value in result.items()
+        if key.startswith("held_out_") and key != "held_out_by_policy"
+    }
+    return {
+        policy: own if policy == own_policy(run_dir) else held_out_scores(arm, run_dir, policy)
+        for policy in POLICIES
+    }
 
 
 def training_rate(runs: list[dict]) -> float:
@@ -259,6 +336,12 @@ def main(argv: list[str] | None = None) -> int:
         action="store_true",
         help="train nothing: the table and the plot of the arms and seeds already measured",
     )
+    parser.add_argument(
+        "--validate",
+        action="store_true",
+        help=f"score every run on {VALIDATION_EPISODES} validation episodes (seed "
+        f"{VALIDATION_SEED}) with both weights too, to pick the weights without the held-out ones",
+    )
     options = parser.parse_args(argv)
     domain, _lease = isolate()  # a ROS domain of its own, held until the benchmark ends
     print(f"ROS domain {domain}")
@@ -272,13 +355,23 @@ def main(argv: list[str] | None = None) -> int:
                 and not (options.work / f"{name}-seed{seed}" / RESULT_FILE).is_file()
             ):
                 continue
-            result = run_arm(name, seed, options.env_steps, options.work)
+            result = run_arm(name, seed, options.env_steps, options.work, options.validate)
             results.setdefault(name, []).append(result)
             force = result.get("held_out_mean_peak_force")
+            averaged = result["held_out_by_policy"]["averaged"]
+            validation = result.get("validation_by_policy")
+            validated = (
+                ", validation {:.2f} and {:.2f}".format(*(validation[p] for p in POLICIES))
+                if validation
+                else ""
+            )
             print(
                 f"  {name:15s} seed {seed}: held-out success {result['held_out_success']:.2f}, "
                 f"damage rate {result.get('held_out_damage_rate', 0.0):.2f}, mean peak force "
-                f"{'n/a' if force is None else f'{force:.1f} N'}, "
+                f"{'n/a' if force is None else f'{force:.1f} N'} "
+                f"({own_policy(options.work / f'{name}-seed{seed}' / result['run_dir'])} "
+                f"weights); averaged weights {averaged['success']:.2f}, "
+                f"{averaged.get('damage_rate', 0.0):.2f}{validated}; "
                 f"{result['train_wall_s'] / 60:.1f} min",
                 flush=True,
             )
@@ -303,6 +396,18 @@ def main(argv: list[str] | None = None) -> int:
                 f"| {label} | {len(runs)} | {' | '.join(cells)} | {demos} | {minutes:.1f} "
                 f"| {rates[name]:.0f} |"
             )
+    print(
+        "\n| arm | seeds | held-out success, median [IQR]: latest weights | damage rate | "
+        "averaged weights | damage rate | weights the validation episodes pick |"
+        "\n|---|---|---|---|---|---|---|"
+    )
+    for name, runs in results.items():
+        cells = [
+            _summary([run["held_out_by_policy"][policy].get(key) for run in runs])
+            for policy in POLICIES
+            for key in ("success", "damage_rate")
+        ]
+        print(f"| {name} | {len(runs)} | {' | '.join(cells)} | {validation_pick(runs) or '-'} |")
     if "rigid" in rates and not options.measured:
         # Soft training at >= 0.8x the rigid task's rate, in the same run (--measured gathers
         # runs of other times, on a machine whose speed drifts).

@@ -8,6 +8,7 @@ numbers: the learner's clock starts with training.
 from __future__ import annotations
 
 import csv
+import json
 import re
 import signal
 import statistics
@@ -18,6 +19,7 @@ from pathlib import Path
 
 from ament_index_python.packages import get_package_prefix
 
+from grasp_learner.run_agent import POLICIES
 from grasp_learner.run_dir import PROGRESS_FILE
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -175,6 +177,71 @@ def held_out(
         if found:
             scores[key] = float(found.group(1))
     return scores
+
+
+def own_policy(run_dir: Path) -> str:
+    """The key of POLICIES that a run acts with by its own config (its ``averaged_policy``)."""
+    hyperparameters = json.loads((run_dir / "config.json").read_text())["hyperparameters"]
+    averaged = bool(hyperparameters.get("averaged_policy", False))
+    (policy,) = [name for name, means_averaged in POLICIES.items() if means_averaged == averaged]
+    return policy
+
+
+def scores_by_policy(
+    run_dir: Path,
+    task: str,
+    sim_params: Sequence[str] = (),
+    episodes: int = 100,
+    seed: int = HELD_OUT_SEED,
+    record: str = "held_out",
+    own: dict[str, float] | None = None,
+) -> dict[str, dict[str, float]]:
+    """:func:`held_out` scores of a run with each of ``evaluate``'s POLICIES (the weights it can
+    act with), each kept in ``RECORD_POLICY.txt``.
+
+    ``own``, where given, is the score the run's own policy (its ``averaged_policy``) already
+    has on these episodes: that policy is not evaluated again.
+    """
+    scores = {}
+    for policy in POLICIES:
+        if own is not None and policy == own_policy(run_dir):
+            scores[policy] = own
+        else:
+            scores[policy] = held_out(
+                run_dir,
+                task,
+                sim_params,
+                episodes=episodes,
+                seed=seed,
+                eval_params=[f"policy:={policy}"],
+                record=f"{record}_{policy}.txt",
+            )
+    return scores
+
+
+def validation_by_policy(
+    run_dir: Path, task: str, sim_params: Sequence[str] = ()
+) -> dict[str, float]:
+    """The success on VALIDATION_EPISODES validation episodes (VALIDATION_SEED) with each of
+    ``evaluate``'s POLICIES, each kept in ``validation_POLICY.txt``.
+    """
+    scores = scores_by_policy(
+        run_dir, task, sim_params, VALIDATION_EPISODES, VALIDATION_SEED, "validation"
+    )
+    return {policy: score["success"] for policy, score in scores.items()}
+
+
+def validation_pick(runs: list[dict]) -> str | None:
+    """The weights whose median validation success (``validation_by_policy``) over ``runs`` is
+    highest (the latest on a tie); ``None`` unless every run was validated.
+    """
+    if not all("validation_by_policy" in run for run in runs):
+        return None
+    medians = {
+        policy: statistics.median(run["validation_by_policy"][policy] for run in runs)
+        for policy in POLICIES
+    }
+    return max(POLICIES, key=lambda policy: (medians[policy], policy == "latest"))
 
 
 def _shown_path(path: Path) -> Path:

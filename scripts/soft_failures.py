@@ -7,6 +7,7 @@ it and lost it, or held it to the end short of the goal.
 Usage (in ``./grasp shell``)::
 
     python scripts/soft_failures.py RUN_DIR [--soft-object produce/peach] [--episodes 100]
+        [--seed 12345] [--policy run|latest|averaged]
 
 The episodes are those ``evaluate`` scores against one sim node with ``seed:=12345`` (its reset
 seeds drawn as it draws them, never a training seed), on the gymnasium env in the robot base
@@ -25,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from grasp_learner.rollouts import SEED_BOUND, evaluation_rngs
-from grasp_learner.run_agent import agent_for
+from grasp_learner.run_agent import POLICIES, agent_for, policy_overrides
 from grasp_learner.run_dir import MANIFEST_FILE
 from grasp_sim.gym_env import GraspGoalEnv
 
@@ -53,6 +54,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--soft-object", help="the object to score on (default: the run's)")
     parser.add_argument("--episodes", type=int, default=100)
     parser.add_argument("--seed", type=int, default=HELD_OUT_SEED, help="evaluate's seed")
+    parser.add_argument(
+        "--policy",
+        choices=["run", *POLICIES],
+        default="run",
+        help="the weights to act with, as evaluate's policy parameter (run: the run's choice)",
+    )
     options = parser.parse_args(argv)
     manifest = json.loads((options.run_dir / MANIFEST_FILE).read_text())
     trained = manifest["environments"][0]["parameters"]
@@ -65,7 +72,8 @@ def main(argv: list[str] | None = None) -> int:
         grip_goal=bool(trained.get("grip_goal", False)),
     )
     try:
-        agent = agent_for(options.run_dir, env.task_spec, env.backend.observation_layout())
+        layout = env.backend.observation_layout()
+        agent = agent_for(options.run_dir, env.task_spec, layout, policy_overrides(options.policy))
         seed_rng, rng = evaluation_rngs(options.seed)
         kinds: Counter[str] = Counter()
         misses: Counter[str] = Counter()
@@ -91,7 +99,10 @@ def main(argv: list[str] | None = None) -> int:
     finally:
         env.close()
     n = options.episodes
-    print(f"{options.run_dir.name} on {soft_object or trained['task']}: {n} episodes")
+    print(
+        f"{options.run_dir.name} on {soft_object or trained['task']}: {n} episodes, "
+        f"seed {options.seed}, policy {options.policy}"
+    )
     print(
         f"success {np.mean(successes):.2f}, damaged {sum(kinds.values()) / n:.2f}, "
         f"mean peak pad force {np.mean(peaks):.1f} N (median {np.median(peaks):.1f})"

@@ -14,11 +14,12 @@ import numpy as np
 import pytest
 import torch
 
+from grasp_interface.spec import TaskSpec
 from grasp_learner import pretrained
 from grasp_learner.agent_file import load_agent, save_agent
 from grasp_learner.config import make_config, make_saved_config
 from grasp_learner.ddpg import DDPGAgent, is_policy_state, policy_state
-from grasp_learner.run_agent import agent_for
+from grasp_learner.run_agent import agent_for, policy_overrides
 from grasp_learner.run_dir import AGENT_FILE, CONFIG_FILE, MANIFEST_FILE
 
 SHIPPED = pretrained.names(pretrained.SOURCE_ROOT)
@@ -132,3 +133,36 @@ def test_a_run_of_a_renamed_preset_keeps_its_saved_values():
     assert tuple(config.hidden_sizes) == (16,) and config.gamma == 0.9
     with pytest.raises(ValueError, match="unknown preset"):
         make_config("a_preset_renamed_since", saved)
+
+
+def test_a_policy_override_picks_the_weights_a_run_acts_with(tmp_path):
+    # What evaluate's and scripts/soft_failures.py's `policy` choose, on a run whose own choice
+    # is the latest weights.
+    config = make_config("reach", {"hidden_sizes": [8, 8]})
+    agent = DDPGAgent(4, 3, 2, config)
+    torch.manual_seed(1)
+    for parameter in agent.actor_target.parameters():
+        parameter.data.normal_()
+    run = tmp_path / "run"
+    run.mkdir()
+    save_agent(run / AGENT_FILE, agent.state_dict())
+    (run / CONFIG_FILE).write_text(
+        json.dumps({"preset": "reach", "hyperparameters": {"hidden_sizes": [8, 8]}})
+    )
+    spec = TaskSpec(
+        task="reach", reward_type="sparse", observation_dim=4, goal_dim=3, action_dim=2,
+        max_episode_steps=4,
+    )  # fmt: skip
+    obs, goals = np.random.default_rng(2).normal(size=(5, 4)), np.zeros((5, 3))
+
+    def acts(policy):
+        loaded = agent_for(run, spec, None, policy_overrides(policy))
+        return loaded.act(obs, goals, True, np.random.default_rng(0))
+
+    latest = agent.act(obs, goals, True, np.random.default_rng(0), actor=agent.actor)
+    averaged = agent.act(obs, goals, True, np.random.default_rng(0), actor=agent.actor_target)
+    np.testing.assert_array_equal(acts("run"), latest)
+    np.testing.assert_array_equal(acts("latest"), latest)
+    np.testing.assert_array_equal(acts("averaged"), averaged)
+    with pytest.raises(ValueError, match="policy must be one of"):
+        policy_overrides("best")

@@ -47,7 +47,7 @@ from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.exits import exit_status
 from grasp_learner.rollouts import SEED_BOUND, evaluation_rngs
 from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecEnv
-from grasp_learner.run_agent import build_agent, load_run, run_config
+from grasp_learner.run_agent import POLICIES, build_agent, load_run, policy_overrides, run_config
 from grasp_learner.run_dir import MANIFEST_FILE, read_json
 from grasp_msgs.msg import EpisodeSummary
 from grasp_runtime.handshake import SpecHandshake
@@ -58,8 +58,6 @@ PACKAGE = "grasp_learner"
 PARAMETER_FILE = "evaluate.yaml"
 # learner.yaml parameters that mean the same here as for `train`.
 _SHARED = ("env_namespaces", "connect_timeout", "step_timeout", "lockstep_poll")
-# The evaluate `policy` parameter's values, and the averaged_policy each of them means.
-POLICIES = {"latest": False, "averaged": True}
 _CAMERA_HINT = "start sim_node with -p camera_rate:=25.0"
 # Seconds without a new frame after the recorded episode before the recording is closed.
 _FRAMES_SETTLE = 0.3
@@ -336,9 +334,7 @@ def main(args: list[str] | None = None) -> int:
         node = EvaluateNode()
         logger = node.get_logger()
         run, state = load_run(run_dir)
-        config = run_config(
-            run, {} if node.policy == "run" else {"averaged_policy": POLICIES[node.policy]}
-        )
+        config = run_config(run, policy_overrides(node.policy))
         torch.set_num_threads(config.torch_threads)
         logger.info(f"evaluating {run_dir}, waiting for environment(s) {node.namespaces}")
         env = RosVecEnv(

@@ -18,6 +18,23 @@ from grasp_learner.ddpg import DDPGAgent, is_policy_state
 from grasp_learner.run_dir import AGENT_FILE, CONFIG_FILE, read_json
 from grasp_learner.trainer import observation_index
 
+# The weights a run can act with (evaluate's ``policy`` parameter), and the averaged_policy
+# each of them means; "run" keeps the run's own choice.
+POLICIES = {"latest": False, "averaged": True}
+
+
+def policy_overrides(policy: str) -> dict[str, Any]:
+    """The config overrides that make a run act with ``policy`` ("run" or a key of POLICIES).
+
+    Raises:
+        ValueError: If ``policy`` is neither.
+    """
+    if policy == "run":
+        return {}
+    if policy not in POLICIES:
+        raise ValueError(f"policy must be one of {['run', *POLICIES]}, got {policy!r}")
+    return {"averaged_policy": POLICIES[policy]}
+
 
 def load_run(run_dir: Path) -> tuple[dict[str, Any], dict[str, Any]]:
     """The run's config and its agent weights.
