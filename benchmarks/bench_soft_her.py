@@ -19,6 +19,9 @@ with 2 sim nodes, ``--seeds`` seeds each:
 ``ripe_low_noise``    as ``ripe``, exploring as Nair et al. (2018) did with demonstrations:
                       ``random_eps:=0.1 noise_eps:=0.1`` instead of the paper's 0.3 and 0.2
                       (a random gripper action opens the hand and drops the fruit)
+``ripe_width``        as ``ripe``, with the force band off: the gripper component sets a finger
+                      width target, as the rigid tasks' does (sim ``force_band:=false``; the
+                      expert's demonstrations close slowly and hold by width)
 ``ripe_grasp_start``  as ``ripe``, with half the training episodes starting with the fruit
                       held at the middle of its band (``grasp_start_fraction:=0.5``, as
                       Andrychowicz et al. 2017 did for the cube); test episodes never
@@ -137,6 +140,7 @@ ARMS = {
         demo_episodes=150,  # disturbed, some fail: about 100 successful ones
         variant="dart",
     ),
+    "ripe_width": Arm("soft_pick_and_place", "tomato", sim=["force_band:=false"], variant="width"),
     "ripe_low_noise": Arm("soft_pick_and_place", "tomato", ["random_eps:=0.1", "noise_eps:=0.1"]),
     "ripe_grasp_start": Arm("soft_pick_and_place", "tomato", GRASP_STARTS),
     "randomised": Arm("soft_pick_and_place", "produce", scored_on=PRODUCE),

@@ -341,6 +341,11 @@ def test_topics_services_and_actions_have_the_contract_types(robot):
 def test_task_spec_describes_the_observation(robot):
     spec = robot.spec()
     assert spec.action_dim == 4 and spec.goal_dim == 3
+    # The pick-and-place task's last action component drives a gripper; a force-band one names
+    # the forces it squeezes within, so that a driver can keep to them.
+    assert spec.gripper in ("width", "force_band")
+    assert len(spec.grip_band) == (2 if spec.gripper == "force_band" else len(spec.grip_band))
+    assert list(spec.grip_band) == sorted(spec.grip_band) and all(f > 0 for f in spec.grip_band)
     assert spec.observation_stops[-1] == spec.observation_dim
     assert spec.observation_starts[0] == 0
     assert list(spec.observation_starts[1:]) == list(spec.observation_stops[:-1])

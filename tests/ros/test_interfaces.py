@@ -60,6 +60,8 @@ ODD_SPEC = TaskSpecCore(
     damage_penalty=0.5,
     arm_action_scale=0.03,
     finger_action_scale=0.1,
+    gripper="force_band",
+    grip_band=(3.5, 18.0),
 )
 """A task spec whose every field but the frame differs from its default."""
 

@@ -55,11 +55,13 @@ def test_each_run_is_scored_with_both_policies_and_old_results_get_the_missing_o
 
     evaluated = []
 
-    def held_out_success(run_dir, task, eval_params=(), record="held_out.txt", **episodes):
+    def held_out(run_dir, task, sim_params=(), eval_params=(), record="held_out.txt", **episodes):
         evaluated.append((run_dir.name, task, list(eval_params), record))
-        return 0.9
+        return {"success": 0.9}
 
-    monkeypatch.setattr(bench_push, "held_out_success", held_out_success)
+    import short_training  # on the path with bench_push: the evaluations it runs
+
+    monkeypatch.setattr(short_training, "held_out", held_out)
     for averaged, other in ((None, "averaged"), (True, "latest")):
         run_dir = tmp_path / f"{other}-seed0" / "run"
         run_dir.mkdir(parents=True)
@@ -88,11 +90,13 @@ def test_validation_scores_both_policies_once_and_picks_by_the_median(
     evaluated = []
     validation = {"latest": 0.8, "averaged": 0.85}
 
-    def held_out_success(run_dir, task, episodes, seed, eval_params, record):
+    def held_out(run_dir, task, sim_params, episodes, seed, eval_params, record):
         evaluated.append((episodes, seed, list(eval_params), record))
-        return validation[eval_params[0].removeprefix("policy:=")]
+        return {"success": validation[eval_params[0].removeprefix("policy:=")]}
 
-    monkeypatch.setattr(bench_push, "held_out_success", held_out_success)
+    import short_training  # on the path with bench_push: the evaluations it runs
+
+    monkeypatch.setattr(short_training, "held_out", held_out)
     run_dir = tmp_path / "contact_x2_movement-seed0" / "run"
     run_dir.mkdir(parents=True)
     scored = {"run_dir": "run", "held_out_by_policy": {"latest": 0.7, "averaged": 0.75}}

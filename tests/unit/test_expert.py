@@ -103,6 +103,20 @@ def test_the_expert_picks_and_places_soft_fruit_unharmed(fruit: str, threshold: 
     assert rate >= threshold
 
 
+@pytest.mark.parametrize("fruit", ["tomato", "firm"])
+def test_with_the_band_off_the_expert_closes_slowly_and_holds_by_width(fruit: str) -> None:
+    # The width channel (the sim's force_band:=false): measured on seeds 500-519, tomato,
+    # peach, strawberry and firm 1.00 without noise; the tomato with Gaussian action noise 0.05
+    # 0.15 success and 0.45 damaged (1.00 and 0.00 with the band), with 0.2 none delivered.
+    rate = success_rate(
+        "soft_pick_and_place",
+        range(FIRST_SEED, FIRST_SEED + 10),
+        soft_object=fruit,
+        force_band=False,
+    )
+    assert rate >= 0.9
+
+
 def test_the_fingers_open_wide_before_they_descend_onto_a_fruit() -> None:
     # The peach episodes in which descending with the fingers half open (52 mm on its 60 mm)
     # pressed it to 33-37 N, past its pressure rule.

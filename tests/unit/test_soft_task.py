@@ -451,3 +451,37 @@ def test_the_gymnasium_env_serves_each_fruit_and_relabels_with_damage() -> None:
         np.testing.assert_array_equal(relabelled, [0.0, -1.0])
     finally:
         env.close()
+
+
+def test_the_spec_says_which_gripper_channel_the_task_has() -> None:
+    low, high = PRESETS["tomato"].grip_band
+    with GoalEnvCore(TASK, soft_object="tomato") as env:
+        assert (env.spec.gripper, env.spec.grip_band) == ("force_band", (low, high))
+    # The band off: the rigid tasks' width channel, the fruit's band still named for its user.
+    with GoalEnvCore(TASK, soft_object="tomato", force_band=False) as env:
+        assert (env.spec.gripper, env.spec.grip_band) == ("width", (low, high))
+    with GoalEnvCore("pick_and_place") as env:
+        assert (env.spec.gripper, env.spec.grip_band) == ("width", None)
+    with GoalEnvCore("push") as env:
+        assert (env.spec.gripper, env.spec.grip_band) == ("none", None)
+    with pytest.raises(ValueError, match="has no force band"):
+        GoalEnvCore("pick_and_place", force_band=False)
+    with pytest.raises(ValueError, match="force_band must be a bool"):
+        GoalEnvCore(TASK, force_band="no")
+
+
+def test_with_the_band_off_the_gripper_component_sets_a_width_and_can_crush() -> None:
+    # What the band prevents: a width target inside the fruit is pressed with all the hand's
+    # force, so a full closing command on a held tomato bruises it at once.
+    with GoalEnvCore(TASK, soft_object="tomato", force_band=False) as env:
+        radius = task_of(env).preset.radius
+        env.reset(seed=0, object_position=(0.0, 0.0, radius))
+        move(env, (0.0, 0.0, radius + 0.08), 1.0, 10)
+        move(env, (0.0, 0.0, radius), 1.0, 10, speed=0.3)
+        obs, info = move(env, (0.0, 0.0, radius), -0.01, 20, until=pads_touch)
+        assert pads_touch(obs) and not info["damaged"]
+        width = env.finger_width()
+        _, info = move(env, (0.0, 0.0, radius), 0.0, 3)  # held where it is: the width stays
+        assert abs(env.finger_width() - width) < 1e-3 and not info["damaged"]
+        _, info = move(env, (0.0, 0.0, radius), -1.0, 5)
+        assert info["damaged"]

@@ -84,6 +84,8 @@ def spec_to_msg(spec: TaskSpec, layout: Sequence[ObservationField] = ()) -> Task
         damage_penalty=float(spec.damage_penalty),
         arm_action_scale=float(spec.arm_action_scale),
         finger_action_scale=float(spec.finger_action_scale),
+        gripper=spec.gripper,
+        grip_band=[] if spec.grip_band is None else [float(force) for force in spec.grip_band],
     )
 
 
@@ -105,6 +107,8 @@ def spec_from_msg(msg: TaskSpecMsg) -> TaskSpec:
         damage_penalty=msg.damage_penalty,
         arm_action_scale=msg.arm_action_scale,
         finger_action_scale=msg.finger_action_scale,
+        gripper=msg.gripper,
+        grip_band=tuple(msg.grip_band) if len(msg.grip_band) else None,
     )
 
 

@@ -31,6 +31,11 @@ m/s, docs/arm.md): a steady action of 1 keeps it at full speed, a smaller one sl
 FINGER_ACTION_SCALE = 0.2
 """Metres of finger-width target change for a gripper action component of 1 (width-controlled
 grippers; a force-band gripper reads the component as :mod:`grasp_interface.grip_band` says)."""
+GRIPPERS = ("none", "width", "force_band")
+"""What a task's gripper action component does: there is none (the fingers are held shut:
+Reach, Push, Slide), it changes the finger width target by ``finger_action_scale`` metres per
+unit with the fingers pushing with all the hand's force (PickAndPlace), or it drives the
+force-band gripper of :mod:`grasp_interface.grip_band` within ``grip_band`` (the soft tasks)."""
 
 
 class ObservationField(NamedTuple):
@@ -139,6 +144,11 @@ class TaskSpec:
             A driver scales the policy's actions by it.
         finger_action_scale: Metres of finger-width target change for a gripper component of 1
             (tasks whose gripper opens): see :data:`FINGER_ACTION_SCALE`.
+        gripper: What the gripper component does, one of :data:`GRIPPERS`.
+        grip_band: ``(low, high)`` finger forces in N between which the object is held and not
+            harmed (its preset's band: the squeeze of a ``"force_band"`` gripper, and the
+            forces a ``"width"`` gripper's user should keep to), or ``None`` where any grip
+            will do (rigid objects).
     """
 
     task: str
@@ -156,9 +166,22 @@ class TaskSpec:
     damage_penalty: float = 0.0
     arm_action_scale: float = ARM_ACTION_SCALE
     finger_action_scale: float = FINGER_ACTION_SCALE
+    gripper: str = "width"
+    grip_band: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         rewards.validate_reward_type(self.reward_type)
+        if self.gripper not in GRIPPERS:
+            raise ValueError(f"unknown gripper {self.gripper!r}; expected one of {GRIPPERS}")
+        if self.grip_band is not None:
+            band = tuple(float(force) for force in self.grip_band)
+            if len(band) != 2 or not (0.0 < band[0] < band[1] and math.isfinite(band[1])):
+                raise ValueError(
+                    f"grip_band must be (low, high) N with 0 < low < high, got {self.grip_band!r}"
+                )
+            object.__setattr__(self, "grip_band", band)
+        if self.gripper == "force_band" and self.grip_band is None:
+            raise ValueError("a force_band gripper needs the grip_band it squeezes within")
         validate_control_mode(self.control_mode)
         if not isinstance(self.goal_frame_id, str):
             raise ValueError(f"goal_frame_id must be a frame name, got {self.goal_frame_id!r}")
@@ -216,4 +239,6 @@ class TaskSpec:
             name: float(value) if fields[name].type == "float" else value
             for name, value in data.items()
         }
+        if values.get("grip_band") is not None:  # a JSON list
+            values["grip_band"] = tuple(values["grip_band"])
         return cls(**values)

@@ -14,7 +14,9 @@ along the base frame's axes; for PickAndPlace a fourth changes the finger width 
 ``finger_action_scale`` metres per step (``+`` opens, ``-`` closes). SoftPickAndPlace is
 PickAndPlace with a force-band gripper (:mod:`grasp_interface.grip_band`): the expert closes the
 hand with -1 and, once both pads press on the fruit, holds it :data:`SOFT_GRIP` of the way up
-the fruit's band.
+the fruit's band. With the width channel instead (the spec's ``gripper`` "width", the sim's
+``force_band:=false``) the expert closes slowly, and on until the pads' forces reach the same
+place in the band (:data:`WIDTH_CLOSE`, :data:`WIDTH_PER_NEWTON`).
 """
 
 from __future__ import annotations
@@ -54,6 +56,17 @@ SOFT_OPEN_WIDTH = 0.075
 opens at 0.1 m/s, and a descent that starts before it has lands the fingers on a wide fruit
 (seeds 542 and 549: a peach pressed to 33-37 N, past its pressure rule, with the fingers at
 52 mm on its 60 mm)."""
+WIDTH_CLOSE = -0.01
+"""Gripper component with which the width channel closes on a soft object: 2 mm of width per
+25 Hz step (0.05 m/s, half the hand's top speed). Closing faster strikes the fruit: the
+tomato's pads stiffen by about 3.6 N per mm each (its preset's contact stiffness), so one step
+of -0.02 already adds about 7 N."""
+WIDTH_PER_NEWTON = 0.0004
+"""Metres of finger width the width channel's hold closes per newton that the pads' mean force
+lies below the force it holds at: a fifth of what the tomato's two pads in series would ask (1.8
+N per mm of width), so that the hold settles without overshoot. It only closes: with the target
+at the measured width the finger motors lock where they are and keep the squeeze, and widening
+a grip on a stiff object (the firm control) lets go of it at once."""
 SOFT_TOUCH = 0.05
 """Normal force (N) each finger pad must feel for the expert to count a soft object as held: the
 force-limited fingers close slowly, and a fruit is held only once both pads press on it."""
@@ -161,8 +174,15 @@ class ScriptedExpert:
         self._slices = {name: slice(field.start, field.stop) for name, field in fields.items()}
         soft = spec.task == "soft_pick_and_place"
         self._soft = soft
-        self._close = -1.0
+        # The width channel on a fruit (the band off): closed slowly, held by a force servo.
+        self._width_servo = soft and spec.gripper == "width"
+        if self._width_servo and spec.grip_band is None:
+            raise ValueError("a soft task's width gripper needs the spec's grip_band to hold in")
+        self._close = WIDTH_CLOSE if self._width_servo else -1.0
         self._hold = grip_band.command_for(grip) if soft else -1.0
+        if self._width_servo:
+            low, high = spec.grip_band
+            self._hold_force = low + grip * (high - low)
         self._held_width = SOFT_HELD_WIDTH if soft else self.HELD_WIDTH
         self._policy = {
             "reach": self._reach,
@@ -287,6 +307,14 @@ class ScriptedExpert:
         limit = np.array([speed, speed, max(speed, self.SOFT_LIFT_SPEED)])
         return np.clip(carry, -limit, limit)
 
+    def _hold_for(self, observation: np.ndarray) -> float:
+        """The gripper component that keeps a held fruit at the expert's place in its band."""
+        if not self._width_servo:
+            return self._hold
+        force = float(np.mean(self._field(observation, "pad_normal_forces")))
+        change = min(force - self._hold_force, 0.0) * WIDTH_PER_NEWTON
+        return float(max(change / self.spec.finger_action_scale, WIDTH_CLOSE))
+
     def _pick_and_place(self, observation: np.ndarray, goal: np.ndarray) -> np.ndarray:
         ee = self._field(observation, "ee_position")
         cube = self._field(observation, "object_position")
@@ -304,7 +332,8 @@ class ScriptedExpert:
         if lateral < self.HOLD_REACH and vertical < self.HOLD_REACH and held:
             # Held: carry the cube so that its centre reaches the goal, fingers kept closed.
             if soft:
-                return np.append(self._soft_carry(ee, cube, goal, width), self._hold)
+                carry = self._soft_carry(ee, cube, goal, width)
+                return np.append(carry, self._hold_for(observation))
             return np.append(self._toward(ee, goal + (ee - cube)), self._hold)
         if lateral < self.GRASP_REACH and vertical < grasp_height and width > low:
             return np.append(self._toward(ee, cube), self._close)

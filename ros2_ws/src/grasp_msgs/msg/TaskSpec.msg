@@ -30,6 +30,14 @@ float64 damage_penalty
 float64 arm_action_scale
 # Metres of finger-width target change for a gripper action component of 1.
 float64 finger_action_scale
+# What the gripper action component does: "none" (no component: the fingers are held shut),
+# "width" (it changes the finger width target by finger_action_scale metres per unit, the
+# fingers pushing with the hand's full force) or "force_band" (the open/closed hand of
+# grasp_interface.grip_band, squeezing within grip_band).
+string gripper
+# [low, high] finger forces in N between which the object is held and not harmed (a soft
+# object's band: the squeeze of a "force_band" gripper); empty where any grip will do.
+float64[] grip_band
 
 # Layout of the observation vector: entry i spans [observation_starts[i], observation_stops[i])
 # and is named observation_names[i], in observation_units[i]. observation_frames[i] is the frame

@@ -29,5 +29,11 @@
     # sparse_grip_limit (dense_grip_limit), and the damage flag keeps the impact rule alone.
     # The task as posed keeps its rewards; a learner may relabel the limit (limit_relabel_p).
     grip_goal: false
+    # soft_pick_and_place only (refused elsewhere when false): the gripper component drives the
+    # force-band hand of grasp_interface.grip_band, squeezing within the fruit's grip_band.
+    # false: the rigid tasks' channel instead, a finger width target change of up to 0.2 m per
+    # unit with the fingers pushing with the hand's full force (the gripper before the band,
+    # kept to measure what the band does for learning).
+    force_band: true
     # What the task's normalised actions move: ee (end-effector displacement) or joints.
     control_mode: ee

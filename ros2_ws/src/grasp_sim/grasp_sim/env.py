@@ -87,6 +87,10 @@ class GoalEnvCore:
             the observation the episode's peak grip, and the spec's reward type becomes
             ``reward_type`` + ``"_grip_limit"`` (:mod:`grasp_interface.rewards`). Off by
             default.
+        force_band: Soft tasks: the gripper component drives the force-band hand
+            (:mod:`grasp_interface.grip_band`); ``False`` gives them the rigid tasks' width
+            target channel instead (the spec's ``gripper`` says which). Only soft tasks take
+            ``False``.
 
     Raises:
         ValueError: If the task, the reward type, the control mode or the soft object is
@@ -110,6 +114,7 @@ class GoalEnvCore:
         soft_object: str | None = None,
         contact_start_aim: float = 0.0,
         grip_goal: bool = False,
+        force_band: bool = True,
     ) -> None:
         try:
             task_cls = TASKS[task]
@@ -131,7 +136,16 @@ class GoalEnvCore:
                     "soft object in the goal, and only soft_pick_and_place has one"
                 )
             task_cls = GripGoalSoftPickAndPlace
-        task_options = {"soft_object": soft_object} if soft and soft_object is not None else {}
+        if not isinstance(force_band, bool | np.bool_):
+            raise ValueError(f"force_band must be a bool, got {force_band!r}")
+        if not force_band and not soft:
+            raise ValueError(
+                f"task {task!r} has no force band: force_band:=false changes a soft task's "
+                "gripper channel, and only soft_pick_and_place has one"
+            )
+        task_options: dict = {} if force_band else {"force_band": False}
+        if soft and soft_object is not None:
+            task_options["soft_object"] = soft_object
         if not 0.0 <= contact_start_aim <= 1.0:  # also refuses NaN
             raise ValueError(f"contact_start_aim must lie in [0, 1], got {contact_start_aim}")
         refusal = task_cls.start_refusal(CONTACT_START)
@@ -167,6 +181,8 @@ class GoalEnvCore:
             damage_penalty=task_cls.DAMAGE_PENALTY if soft else 0.0,
             arm_action_scale=task_cls.arm_action_scale,
             finger_action_scale=task_cls.finger_action_scale,
+            gripper=self._robot.gripper,
+            grip_band=getattr(self._task, "grip_band", None),
         )
         spec = self._spec
         self._reward_fn = rewards.make_reward_fn(

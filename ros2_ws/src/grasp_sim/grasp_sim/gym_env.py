@@ -91,6 +91,7 @@ class GraspGoalEnv(gymnasium.Env):
         render_mode: str | None = None,
         soft_object: str | None = None,
         grip_goal: bool = False,
+        force_band: bool = True,
     ) -> None:
         if render_mode is not None:
             raise ValueError(f"render_mode must be None, got {render_mode!r}")
@@ -101,6 +102,7 @@ class GraspGoalEnv(gymnasium.Env):
             control_mode=control_mode,
             soft_object=soft_object,
             grip_goal=grip_goal,
+            force_band=force_band,
         )
         self.task_spec = self.backend.spec
         vector = {

@@ -46,6 +46,7 @@ class PyBulletBackend(RobotBackend):
         soft_object: str | None = None,
         contact_start_aim: float = 0.0,
         grip_goal: bool = False,
+        force_band: bool = True,
     ) -> None:
         self._env = GoalEnvCore(
             task=task,
@@ -54,6 +55,7 @@ class PyBulletBackend(RobotBackend):
             soft_object=soft_object,
             contact_start_aim=contact_start_aim,
             grip_goal=grip_goal,
+            force_band=force_band,
         )
         core_spec = self._env.spec
         self._frames = WorldToBase(

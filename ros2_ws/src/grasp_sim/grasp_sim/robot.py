@@ -218,6 +218,16 @@ class Panda:
         return self._ee_position
 
     @property
+    def gripper(self) -> str:
+        """What the action's gripper component does: a :data:`grasp_interface.spec.GRIPPERS`
+        name ("none" when the gripper is blocked, "force_band" with a ``grip_band``, else
+        "width").
+        """
+        if self.block_gripper:
+            return "none"
+        return "force_band" if self._grip_band is not None else "width"
+
+    @property
     def grip_band(self) -> tuple[float, float] | None:
         """The ``(low, high)`` finger forces in N of the force-band gripper action, or ``None``."""
         return self._grip_band

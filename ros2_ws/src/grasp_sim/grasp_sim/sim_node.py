@@ -27,6 +27,7 @@ def make_backend(
     soft_object: str = "",
     contact_start_aim: float = 0.0,
     grip_goal: bool = False,
+    force_band: bool = True,
 ) -> RobotBackend:
     """The PyBullet simulation (imported here so that importing this module needs no pybullet).
 
@@ -34,6 +35,8 @@ def make_backend(
     value a rigid task takes). ``contact_start_aim`` is the share of contact starts that put the
     gripper on the side of the object away from the goal. ``grip_goal`` puts the allowed grip in
     the soft task's goal (:class:`grasp_sim.tasks.SoftPickAndPlace` says how and why).
+    ``force_band`` false gives the soft task the rigid tasks' width-target gripper channel
+    instead of its force band.
     """
     from grasp_sim.pybullet_backend import PyBulletBackend
 
@@ -44,6 +47,7 @@ def make_backend(
         soft_object=soft_object or None,
         contact_start_aim=contact_start_aim,
         grip_goal=grip_goal,
+        force_band=force_band,
     )
 
 
@@ -63,6 +67,7 @@ def backend_from_parameters(node: Node) -> RobotBackend:
         value("soft_object"),
         value("contact_start_aim"),
         value("grip_goal"),
+        value("force_band"),
     )
 
 

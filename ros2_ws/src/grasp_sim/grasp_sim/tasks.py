@@ -860,6 +860,10 @@ class SoftPickAndPlace(PickAndPlace):
         robot: The robot acting in the scene (its gripper must open).
         soft_object: A preset name of ``config/soft_objects.yaml``.
         presets: The presets to choose from; ``None`` loads the installed file.
+        force_band: Whether the gripper component drives the force band (above); ``False``
+            gives the robot the rigid tasks' width target channel instead, the fingers pushing
+            with all the hand's force wherever the target lies inside the fruit: the gripper
+            before the band, kept to measure what the band does for learning.
 
     Raises:
         ValueError: If the preset is unknown.
@@ -892,13 +896,15 @@ class SoftPickAndPlace(PickAndPlace):
         robot: Panda,
         soft_object: str = DEFAULT_OBJECT,
         presets: Mapping[str, SoftObjectPreset] | None = None,
+        force_band: bool = True,
     ) -> None:
         self.objects: SoftObjectMix = resolve_soft_object(soft_object, presets)
         self.preset = self.objects.presets[0]
         self._use_ranges(self.preset)
         super().__init__(sim, robot)
         self.grip_band = self.objects.grip_band
-        robot.grip_band = self.grip_band
+        self.force_band = bool(force_band)
+        robot.grip_band = self.grip_band if self.force_band else None
         for link in Panda.FINGER_JOINTS:
             sim.set_contact_compliance(
                 Panda.BODY_NAME, self.FINGER_CONTACT_STIFFNESS, self.FINGER_CONTACT_DAMPING, link
@@ -1047,7 +1053,10 @@ class SoftPickAndPlace(PickAndPlace):
         return 0.5 * (low + high)
 
     def _close_for_grasp_start(self) -> None:
-        self._robot.grip(self.grasp_start_force)
+        if self.force_band:
+            self._robot.grip(self.grasp_start_force)
+        else:  # the width channel: closed as the rigid tasks close on the cube
+            super()._close_for_grasp_start()
 
     def step_physics(self) -> None:
         sim = self._sim
@@ -1124,8 +1133,9 @@ class GripGoalSoftPickAndPlace(SoftPickAndPlace):
         robot: Panda,
         soft_object: str = SoftPickAndPlace.DEFAULT_OBJECT,
         presets: Mapping[str, SoftObjectPreset] | None = None,
+        force_band: bool = True,
     ) -> None:
-        super().__init__(sim, robot, soft_object, presets)
+        super().__init__(sim, robot, soft_object, presets, force_band)
         # The parent tasks keep the goal position; the limit is kept beside it.
         self._goal = np.zeros(3)
         self._goal_limit = self.GRIP_LIMIT
