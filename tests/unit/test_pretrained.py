@@ -120,6 +120,11 @@ def test_export_keeps_the_weights_the_test_episodes_act_with(tmp_path):
     np.testing.assert_array_equal(loaded.act(obs, goals, True, rng), expected)
     assert not np.allclose(expected, agent.act(obs, goals, True, rng, actor=agent.actor))
     assert policy_state(agent.state_dict(), False)["actor"].keys() == state["actor"].keys()
+    # The other weights, chosen on validation episodes: the actor's, whatever the run's choice.
+    out = pretrained.export(run, tmp_path / "latest", "./grasp train", "1.00", 1.0, "latest")
+    latest = load_agent(out / AGENT_FILE)["actor"]
+    assert all(torch.equal(latest[k], v) for k, v in agent.actor.state_dict().items())
+    assert json.loads((out / MANIFEST_FILE).read_text())["pretrained"]["weights"] == "actor"
 
 
 def test_an_unknown_name_lists_the_shipped_ones(tmp_path):

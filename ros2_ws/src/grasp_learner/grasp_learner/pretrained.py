@@ -13,7 +13,8 @@ A policy is only as good as the simulator it was trained in: when the sim change
 its manifest names and exported anew::
 
     python -m grasp_learner.pretrained export RUN_DIR NAME --command "..." \
-        --held-out "0.84 on 100 held-out episodes (seed 12345)" --held-out-success 0.84
+        --held-out "0.84 on 100 held-out episodes (seed 12345)" --held-out-success 0.84 \
+        [--policy averaged]
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from typing import Any
 from grasp_learner.agent_file import load_agent, save_agent
 from grasp_learner.checkpoint import CheckpointError
 from grasp_learner.ddpg import policy_state
+from grasp_learner.run_agent import POLICIES, policy_overrides
 from grasp_learner.run_dir import AGENT_FILE, CONFIG_FILE, MANIFEST_FILE, read_json
 
 PACKAGE = "grasp_learner"
@@ -68,7 +70,12 @@ def resolve(name: str, where: Path | None = None) -> Path:
 
 
 def export(
-    run_dir: Path, out_dir: Path, command: str, held_out: str, held_out_success: float
+    run_dir: Path,
+    out_dir: Path,
+    command: str,
+    held_out: str,
+    held_out_success: float,
+    policy: str = "run",
 ) -> Path:
     """Writes the policy of a ``train`` run as a shipped one.
 
@@ -79,13 +86,20 @@ def export(
         held_out: Its held-out result as the docs report it, recorded in the manifest.
         held_out_success: That success rate as a number, which the shipped policy's test holds
             it to.
+        policy: The weights to ship: "run" those the run's test episodes acted with (its
+            ``averaged_policy``), or one of :data:`grasp_learner.run_agent.POLICIES` (chosen
+            on validation episodes, as ``evaluate``'s ``policy`` parameter scores them).
 
     Returns:
         ``out_dir``.
     """
     config = read_json(run_dir, CONFIG_FILE)
     manifest = read_json(run_dir, MANIFEST_FILE)
-    averaged = bool(config["hyperparameters"].get("averaged_policy", False))
+    averaged = bool(
+        policy_overrides(policy).get(
+            "averaged_policy", config["hyperparameters"].get("averaged_policy", False)
+        )
+    )
     state = policy_state(load_agent(run_dir / AGENT_FILE), averaged)
     if out_dir.exists():
         shutil.rmtree(out_dir)
@@ -133,6 +147,12 @@ def main(argv: list[str] | None = None) -> int:
     out.add_argument("--command", required=True, help="the command that trained the run")
     out.add_argument("--held-out", required=True, help="its held-out result, as documented")
     out.add_argument("--held-out-success", type=float, required=True, help="that success rate")
+    out.add_argument(
+        "--policy",
+        choices=["run", *POLICIES],
+        default="run",
+        help="the weights to ship (run: those its test episodes acted with)",
+    )
     out.add_argument("--to", type=Path, default=SOURCE_ROOT, help="where to write (the source)")
     options = parser.parse_args(argv)
     try:
@@ -143,6 +163,7 @@ def main(argv: list[str] | None = None) -> int:
                 options.command,
                 options.held_out,
                 options.held_out_success,
+                options.policy,
             )
             size = sum(f.stat().st_size for f in path.iterdir())
             print(f"wrote {path} ({size / 1e3:.0f} kB)")
