@@ -148,15 +148,6 @@ slide:
 pick_and_place:
   <<: *object_tasks
   grasp_start_fraction: 0.5
-# Soft fruit (the sim node's soft_object): the rigid cube's learner without grasp starts, which
-# no soft run has measured; the soft experiment used `preset:=pick_and_place_demos` with soft
-# demonstrations, the rigid cube's learner from demonstrations. With grasp starts as well
-# (`grasp_start_fraction:=0.5`, bench soft_her's ripe_grasp_start) the ripe tomato reached 0.88
-# and 0.67 held-out success, 1 and 2 % bruised, against 0.58 and 0.60 without (seeds 0, 1, 300k
-# env steps): not yet a preset of its own (docs/experiments/soft_her.md).
-soft_pick_and_place:
-  <<: *object_tasks
-
 # PickAndPlace learning from demonstrations as in Nair et al. (2018), "Overcoming Exploration in
 # Reinforcement Learning with Demonstrations": the object tasks' learner without grasp starts,
 # and every update also draws 128 transitions from the demonstration bags (`train --demos BAG
@@ -171,8 +162,27 @@ soft_pick_and_place:
 # (grasp_start_fraction 0.5) seeds 0, 1 0.83, 0.83, no better; on the arm before the limits
 # seeds 0, 1, 2 0.90, 0.93, 0.86 (29-35 min of training), against 0.4 test success after 910k
 # without demonstrations. docs/results holds the runs.
-pick_and_place_demos:
+pick_and_place_demos: &pick_and_place_demos
   <<: *object_tasks
   demo_batch_size: 128
   bc_weight: 1000.0
   q_filter: true
+
+# Soft fruit (the sim node's soft_object) from demonstrations of the scripted expert holding it
+# (`./grasp demonstrate --task soft_pick_and_place`, then `train ... demos:=[BAG]`):
+# pick_and_place_demos with half the training episodes starting with the fruit held at the
+# middle of its band (grasp_start_fraction; test episodes never), and the test episodes acting
+# with the averaged weights (averaged_policy). Why: the policies learnt from demonstrations grasp
+# the fruit and lose the carry (held to the end but short of the goal 18-24 % of held-out
+# episodes, held then lost 10-17 %), and episodes that start held train the carry from the first
+# epoch; the averaged weights were chosen on 300 validation episodes (seed 777: 0.90, 0.72, 0.91
+# against the latest weights' 0.81, 0.59, 0.73). Measured (bench soft_her, ripe tomato, 100
+# demonstrations, 300k env steps, 2 sim nodes, 100 held-out episodes), seeds 0, 1, 2: 0.90,
+# 0.71, 0.85 (median 0.85) held-out success, 3, 6, 5 % bruised; with the latest weights 0.88,
+# 0.67, 0.73, 1, 2, 5 %; without grasp starts (pick_and_place_demos, latest weights) 0.58, 0.60,
+# 0.57, 3, 3, 5 %. The goal (0.90, 2 % bruised) is missed. docs/experiments/soft_her.md.
+# Without --demos it trains as pick_and_place does (from scratch, with grasp starts).
+soft_pick_and_place:
+  <<: *pick_and_place_demos
+  grasp_start_fraction: 0.5
+  averaged_policy: true
