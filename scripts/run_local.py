@@ -3,7 +3,8 @@
 Usage (through ``./grasp train`` and ``./grasp demonstrate``)::
 
     run_local.py [--task reach] [--envs N] [--learners L] [--reward-type sparse]
-                 [--record all|eval|N] [--sim-param name:=value ...] [name:=value ...]
+                 [--record all|eval|N] [--object-source camera]
+                 [--sim-param name:=value ...] [name:=value ...]
     run_local.py --demonstrate [--task pick_and_place] [--envs N] [name:=value ...]
     run_local.py --resume RUN_DIR [--sim-param name:=value ...] [name:=value ...]
     run_local.py --try NAME [name:=value ...]
@@ -17,6 +18,11 @@ With ``--record`` a ``record`` node writes the
 episodes (all, evaluation only, or every N-th) to ``<run dir>/bags``. Ctrl-C stops every process
 cleanly; when the learners finish, the sim nodes are stopped and the
 first failing learner's exit status (else 0) is returned.
+
+With ``--object-source camera`` the learner never sees the simulator's object state: every sim
+node publishes its camera at the control rate (``camera_rate:=25.0``), a ``perception_node``
+beside each (its namespace, the task's object: the cube, or the soft task's fruit) estimates the
+object from it, and the learner (``object_source:=camera``) reads the estimates instead.
 
 ``--resume RUN_DIR`` continues a saved run exactly (``train --resume``) with the task, sim nodes
 and learners it had. When a learner fails, the launcher stops the sim nodes and prints the
@@ -130,6 +136,33 @@ def supervise(
     return [learner.returncode for learner in learners]
 
 
+def perception_params(task: str | None, sim_params: list[str]) -> list[str]:
+    """``perception_node``'s object model (``-p name:=value`` arguments) for the object of the
+    task the sim nodes serve: the tasks' cube as its parameter file has it, or the soft task's
+    fruit, a sphere of its preset's radius.
+
+    Raises:
+        ValueError: If the task has no object the node can model (Reach has none, Slide's puck
+            is a cylinder), or a mix's fruits differ in size.
+    """
+    task = task or "reach"
+    if task in ("push", "pick_and_place"):
+        return []
+    if task != "soft_pick_and_place":
+        raise ValueError(f"--object-source camera: the perception node has no model of {task}'s")
+    from grasp_sim.soft_objects import resolve_soft_object
+    from grasp_sim.tasks import FRUIT_COLOUR, SoftPickAndPlace
+
+    given = [p.split(":=", 1)[1] for p in sim_params if p.startswith("soft_object:=")]
+    mix = resolve_soft_object(given[-1] if given else SoftPickAndPlace.DEFAULT_OBJECT)
+    radii = {preset.radius for preset in mix.presets}
+    if len(radii) != 1:
+        raise ValueError("--object-source camera: the mix's fruits differ in size")
+    colour = ",".join(f"{c:g}" for c in FRUIT_COLOUR[:3])
+    params = ["object_shape:=sphere", f"object_size:={radii.pop():g}", f"object_colour:=[{colour}]"]
+    return [arg for param in params for arg in ("-p", param)]
+
+
 def resumable_run(run_dir: Path) -> dict:
     """What a saved run needs to go on: its task, sim nodes and learners (``config.json``).
 
@@ -144,7 +177,12 @@ def resumable_run(run_dir: Path) -> dict:
         raise ValueError(f"{run_dir} is not a run directory ({error})") from None
     if not any(run_dir.glob("checkpoint*.pt")):
         raise ValueError(f"{run_dir} has no checkpoint yet: nothing to resume")
-    return {"task": task, "envs": len(namespaces), "learners": int(config.get("world_size", 1))}
+    return {
+        "task": task,
+        "envs": len(namespaces),
+        "learners": int(config.get("world_size", 1)),
+        "object_source": config.get("object_source", "ground_truth"),
+    }
 
 
 def newest_run(runs_dir: Path, since: float) -> Path | None:
@@ -280,6 +318,12 @@ def main(argv: list[str] | None = None) -> int:
         metavar="NAME",
         help="run a policy shipped with grasp_learner against a sim node (./grasp try NAME)",
     )
+    parser.add_argument(
+        "--object-source",
+        choices=["ground_truth", "camera"],
+        default=None,
+        help="camera: the learner reads the object from a perception node beside each sim node",
+    )
     parser.add_argument("params", nargs="*", help="learner parameters as name:=value")
     options = parser.parse_args(argv)
     if options.try_name is not None:
@@ -302,6 +346,12 @@ def main(argv: list[str] | None = None) -> int:
                 parser.error(f"--envs {given}: {options.resume} ran {value} sim node(s)")
             setattr(options, name, value)
         options.learners = saved["learners"]
+        if options.object_source not in (None, saved["object_source"]):
+            parser.error(
+                f"--object-source {options.object_source}: {options.resume} learnt from "
+                f"{saved['object_source']}"
+            )
+        options.object_source = saved["object_source"]
     if options.demonstrate:
         if options.learners != 1 or options.record not in (None, "all"):
             parser.error("--demonstrate records every episode of one expert process")
@@ -322,6 +372,17 @@ def main(argv: list[str] | None = None) -> int:
     for param in [*options.params, *options.sim_param]:
         if ":=" not in param:
             parser.error(f"parameters are name:=value, got '{param}'")
+    camera = options.object_source == "camera"
+    if camera and options.demonstrate:
+        parser.error("--object-source camera trains a learner; the expert reads ground truth")
+    perception_args: list[str] = []
+    if camera:
+        try:
+            perception_args = perception_params(options.task, options.sim_param)
+        except ValueError as error:
+            parser.error(str(error))
+        if not any(p.startswith("camera_rate:=") for p in options.sim_param):
+            options.sim_param.append("camera_rate:=25.0")  # a frame for every control step
 
     try:
         # The lease lives as long as this launcher, which outlives every node it starts.
@@ -348,6 +409,8 @@ def main(argv: list[str] | None = None) -> int:
     # With a recorder the learners wait for it before their first episode (a name:=value given
     # here still wins).
     learner_params = ["-p", "recorders:=1"] if options.record is not None else []
+    if camera:
+        learner_params += ["-p", "object_source:=camera"]
     learner_params += [arg for p in options.params for arg in ("-p", p)]
     if options.demonstrate:
         learner_params += ["-p", f"task:={options.task}"]
@@ -376,6 +439,16 @@ def main(argv: list[str] | None = None) -> int:
         sim_commands.append([str(sim), *ros_args])
     sims = [subprocess.Popen(command, start_new_session=True) for command in sim_commands]
     recorders = []
+    if camera:
+        perception = resolve_executable("grasp_perception", "perception_node")
+        for namespace in namespaces:
+            ns = ["-r", f"__ns:=/{namespace}"] if namespace else []
+            recorders.append(  # stopped with the recorders, after the learners
+                subprocess.Popen(
+                    [str(perception), "--ros-args", *perception_args, *ns],
+                    start_new_session=True,
+                )
+            )
     if options.record is not None:
         record = resolve_executable("grasp_bag", "record")
         ns_list = f"env_namespaces:=[{','.join(namespaces)}]" if options.envs > 1 else None

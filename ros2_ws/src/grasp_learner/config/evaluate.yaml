@@ -13,6 +13,11 @@
     # (the weights of its last update) or "averaged" (its target actor, the Polyak average of
     # its recent weights).
     policy: run
+    # Where the object's state in the observations comes from: "run" (the source the run learnt
+    # from), "ground_truth" or "camera" (each environment's perception node; learner.yaml says
+    # more). A policy of either source acts on the other: trained on ground truth and evaluated
+    # on the camera is the HER paper's real-robot experiment.
+    object_source: run
     # PNG file for a strip of the first episode's camera frames ("" records none); the sim node
     # must publish its camera (-p camera_rate:=25.0).
     frames_png: ""

@@ -27,6 +27,16 @@
     # (163 and 165), so it is off by default.
     # range: 0.0..
     lockstep_poll: 0.0
+    # Where the object's state in the observations comes from: ground_truth (the environment's
+    # observations as they come) or camera (each environment's perception node, from the camera
+    # frame of the same step: `ros2 run grasp_perception perception_node` in its namespace,
+    # beside a sim node with -p camera_rate:=25.0). The success the sim judges stays ground
+    # truth; grasp_learner.object_source says what replaces what.
+    object_source: ground_truth
+    # Seconds to wait for a step's object estimate once its observation arrived (object_source
+    # camera); a frame without one counts as not seeing the object.
+    # range: 0.0..
+    estimate_timeout: 1.0
     # Recorders (`ros2 run grasp_bag record`) to wait for, up to connect_timeout, before the
     # first episode, so that none goes unrecorded; ./grasp train --record sets 1. 0 starts at
     # once.

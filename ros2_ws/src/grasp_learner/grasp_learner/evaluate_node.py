@@ -45,6 +45,7 @@ from grasp_learner.checkpoint import CheckpointError
 from grasp_learner.ddpg import DDPGAgent
 from grasp_learner.events import EpisodeEvents, publish_manifest
 from grasp_learner.exits import exit_status
+from grasp_learner.object_source import validate_object_source
 from grasp_learner.rollouts import SEED_BOUND, evaluation_rngs
 from grasp_learner.ros_env import EnvProtocolError, EnvUnavailableError, RosVecEnv
 from grasp_learner.run_agent import POLICIES, build_agent, load_run, policy_overrides, run_config
@@ -57,7 +58,9 @@ from grasp_runtime.process import init_ros
 PACKAGE = "grasp_learner"
 PARAMETER_FILE = "evaluate.yaml"
 # learner.yaml parameters that mean the same here as for `train`.
-_SHARED = ("env_namespaces", "connect_timeout", "step_timeout", "lockstep_poll")
+_SHARED = (
+    "env_namespaces", "connect_timeout", "step_timeout", "lockstep_poll", "estimate_timeout"
+)  # fmt: skip
 _CAMERA_HINT = "start sim_node with -p camera_rate:=25.0"
 # Seconds without a new frame after the recorded episode before the recording is closed.
 _FRAMES_SETTLE = 0.3
@@ -82,6 +85,10 @@ class EvaluateNode(Node):
         self.connect_timeout = float(self.get_parameter("connect_timeout").value)
         self.step_timeout = float(self.get_parameter("step_timeout").value)
         self.lockstep_poll = float(self.get_parameter("lockstep_poll").value)
+        self.estimate_timeout = float(self.get_parameter("estimate_timeout").value)
+        self.object_source = str(self.get_parameter("object_source").value)
+        if self.object_source != "run":
+            validate_object_source(self.object_source)
         self.episodes = self._number("episodes", int)
         self.seed = self._number("seed", int)
         self.policy = str(self.get_parameter("policy").value)
@@ -337,8 +344,20 @@ def main(args: list[str] | None = None) -> int:
         config = run_config(run, policy_overrides(node.policy))
         torch.set_num_threads(config.torch_threads)
         logger.info(f"evaluating {run_dir}, waiting for environment(s) {node.namespaces}")
+        object_source = (
+            run.get("object_source", "ground_truth")
+            if node.object_source == "run"
+            else node.object_source
+        )
+        logger.info(f"the object's state from: {object_source}")
         env = RosVecEnv(
-            node, node.namespaces, node.connect_timeout, node.step_timeout, node.lockstep_poll
+            node,
+            node.namespaces,
+            node.connect_timeout,
+            node.step_timeout,
+            node.lockstep_poll,
+            object_source=object_source,
+            estimate_timeout=node.estimate_timeout,
         )
         spec = env.spec
         agent = build_agent(run_dir, run, state, config, spec, env.layout)
@@ -360,6 +379,7 @@ def main(args: list[str] | None = None) -> int:
                     "episodes": node.episodes,
                     "seed": node.seed,
                     "averaged_policy": config.averaged_policy,
+                    "object_source": object_source,
                 },
             },
         )
@@ -374,6 +394,8 @@ def main(args: list[str] | None = None) -> int:
                 f"to {node.frames_png}"
             )
         print(f"success rate {successes.mean():.2f} over {len(successes)} episodes", flush=True)
+        if object_source == "camera":
+            logger.info(env.estimates_summary().removeprefix("; "))
         if spec.damage_penalty > 0.0:
             print(f"damage rate {damaged.mean():.2f} over {len(damaged)} episodes", flush=True)
             forces = summaries.peak_forces(env, ran, timeout=5.0)

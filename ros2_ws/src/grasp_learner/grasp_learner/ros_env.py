@@ -16,6 +16,11 @@ as :class:`grasp_learner.vec_env.InProcessVecEnv` does.
 Each environment serves one controller at a time (:mod:`grasp_env_server.session`): the first
 reset opens a session, every command carries its token, and :meth:`RosVecEnv.close` ends it. An
 environment that serves another learner refuses the reset as busy (:class:`EnvBusyError`).
+
+With ``object_source="camera"`` the object's state in every batch is what a perception node in
+each environment's namespace estimated from the camera frame of the same step (its
+``object_estimate``, stamped as the observation is), never the environment's ground truth
+(:mod:`grasp_learner.object_source`).
 """
 
 from __future__ import annotations
@@ -33,14 +38,21 @@ from rclpy.parameter import parameter_value_to_python
 from grasp_interface import contract, messages
 from grasp_interface.rewards import DAMAGED
 from grasp_interface.spec import TaskSpec
+from grasp_learner.object_source import CameraObjectSource, Estimates, validate_object_source
 from grasp_learner.vec_env import reset_lists
-from grasp_msgs.msg import ArmCommand, GoalObservation
+from grasp_msgs.msg import ArmCommand, GoalObservation, ObjectEstimate
 from grasp_msgs.srv import GetTaskSpec, Reset
 from grasp_runtime.lockstep import SubscriptionWaiter
 from grasp_runtime.process import raise_pending_interrupt
 
 # How often a blocked wait checks whether the environment's node is still there.
 _LIVENESS_PERIOD = 0.5
+# Estimates kept per environment while their observations are awaited (a few steps' worth).
+_ESTIMATES_KEPT = 64
+
+
+def _stamp_ns(header) -> int:
+    return int(header.stamp.sec) * 1_000_000_000 + int(header.stamp.nanosec)
 
 
 class EnvUnavailableError(RuntimeError):
@@ -80,6 +92,16 @@ class _Remote:
     """The latest answer, which stands in for a failed environment's until its next reset."""
     expert_pub: object = None
     """Publisher of the expert's labels (a demonstrator's only, see :class:`RosVecEnv`)."""
+    estimate_sub: object = None
+    """Subscription to the perception node's estimates (``object_source="camera"`` only)."""
+    estimates: dict | None = None
+    """The latest estimates by their frame's stamp (ns)."""
+
+
+def _on_estimate(remote: _Remote, msg: ObjectEstimate) -> None:
+    remote.estimates[_stamp_ns(msg.header)] = msg
+    while len(remote.estimates) > _ESTIMATES_KEPT:
+        del remote.estimates[next(iter(remote.estimates))]
 
 
 def _json_value(value):
@@ -109,6 +131,15 @@ class RosVecEnv:
             and publishes each beside its command on the environment's ``expert_command`` topic
             (same ``seq``), for a recorder to keep (DART: the command carries injected noise,
             the label what the expert meant).
+        object_source: ``"ground_truth"`` (the environment's observation as it comes) or
+            ``"camera"`` (the object's fields from each environment's perception node; see the
+            module docstring).
+        estimate_timeout: Seconds to wait for a step's estimate once its observation arrived;
+            a frame without one counts as not seeing the object (:attr:`estimates_missing`).
+
+    Raises:
+        ValueError: If ``object_source`` is unknown, or the task's observation has object
+            fields the camera cannot stand for.
     """
 
     def __init__(
@@ -120,9 +151,15 @@ class RosVecEnv:
         poll: float = 0.002,
         recover_timeout: float = 0.0,
         expert_labels: bool = False,
+        object_source: str = "ground_truth",
+        estimate_timeout: float = 1.0,
     ) -> None:
         if not namespaces:
             raise ValueError("at least one environment namespace is needed")
+        self.object_source = validate_object_source(object_source)
+        self._estimate_timeout = float(estimate_timeout)
+        self.estimates_missing = 0
+        """Frames whose estimate did not arrive within ``estimate_timeout`` (camera only)."""
         self._node = node
         self._executor = SingleThreadedExecutor(context=node.context)
         self._executor.add_node(node)
@@ -141,6 +178,9 @@ class RosVecEnv:
         self.observations_received = 0
         self._wait_for_services(connect_timeout)
         self.spec = self._fetch_spec()
+        self._camera: CameraObjectSource | None = None
+        if self.object_source == "camera":
+            self._camera = CameraObjectSource(self.spec, self.layout, self.num_envs)
         self._waiter = SubscriptionWaiter(
             node.context, [remote.observation_sub for remote in self._remotes]
         )
@@ -164,6 +204,14 @@ class RosVecEnv:
             lambda msg, remote=remote: _on_observation(remote, msg),
             namespace,
         )
+        if self.object_source == "camera":
+            remote.estimates = {}
+            remote.estimate_sub = contract.create_subscription(
+                node,
+                contract.OBJECT_ESTIMATE,
+                lambda msg, remote=remote: _on_estimate(remote, msg),
+                namespace,
+            )
         return remote
 
     def _client(self, service: contract.Endpoint, namespace: str):
@@ -204,6 +252,16 @@ class RosVecEnv:
                     raise EnvUnavailableError(
                         f"{self._describe(remote)}: command/observation topics not matched "
                         f"after {timeout:.0f} s"
+                    )
+                self._spin(0.05)
+            estimates = remote.estimate_sub
+            while estimates is not None and estimates.get_publisher_count() == 0:
+                if time.monotonic() > deadline:
+                    raise EnvUnavailableError(
+                        f"{self._describe(remote)}: object_source camera, but no perception node "
+                        f"publishes '{estimates.topic_name}' after {timeout:.0f} s "
+                        "(ros2 run grasp_perception perception_node, in the namespace, beside a "
+                        "sim node with a camera: -p camera_rate:=25.0)"
                     )
                 self._spin(0.05)
 
@@ -338,7 +396,10 @@ class RosVecEnv:
                 remote.failed = ""
             remote.over = False
             remote.last = answer
-        return self._batch(answers)
+        batch = self._batch(answers)
+        if self._camera is not None:
+            batch = self._camera.reset(batch, self._estimates(answers))
+        return batch
 
     def _reset_all(self, seeds: list, starts: list[str]) -> list[GoalObservation]:
         futures = []
@@ -470,7 +531,52 @@ class RosVecEnv:
             answers.append(remote.last)
         rewards = np.array([a.reward for a in answers], dtype=np.float64)
         successes = np.array([a.is_success for a in answers], dtype=bool)
-        return self._batch(answers), rewards, successes
+        batch = self._batch(answers)
+        if self._camera is not None:
+            batch = self._camera.step(batch, self._estimates(answers))
+        return batch, rewards, successes
+
+    def estimates_summary(self) -> str:
+        """``"; N of M frames saw the object, K estimates missing"`` with the camera source,
+        else empty: for the log line that ends a run.
+        """
+        if self._camera is None:
+            return ""
+        return (
+            f"; {self._camera.frames_seen} of {self._camera.frames} frames saw the object, "
+            f"{self.estimates_missing} estimate(s) missing"
+        )
+
+    def _estimates(self, answers: list[GoalObservation]) -> Estimates:
+        """Each answer's estimate (the one stamped as it is), waited for up to the estimate
+        timeout; one that does not come is "not seen".
+        """
+        stamps = [_stamp_ns(answer.header) for answer in answers]
+        deadline = time.monotonic() + self._estimate_timeout
+        while not all(
+            stamp in remote.estimates or remote.failed
+            for remote, stamp in zip(self._remotes, stamps, strict=True)
+        ):
+            if time.monotonic() > deadline:
+                break
+            self._spin(0.002)
+        seen = np.zeros(self.num_envs, dtype=bool)
+        position = np.full((self.num_envs, 3), np.nan)
+        for index, (remote, stamp) in enumerate(zip(self._remotes, stamps, strict=True)):
+            estimate = remote.estimates.get(stamp)
+            if estimate is None:
+                self.estimates_missing += 1
+                self._node.get_logger().warning(
+                    f"{self._describe(remote)}: no object estimate for the frame of its step "
+                    f"{answers[index].step} within {self._estimate_timeout:.1f} s: taken as not "
+                    "seen",
+                    throttle_duration_sec=5.0,
+                )
+                continue
+            seen[index] = bool(estimate.seen)
+            p = estimate.position
+            position[index] = (p.x, p.y, p.z)
+        return Estimates(seen, position)
 
     def _note_end(self, remote: _Remote) -> None:
         """Marks an environment whose answer ended its episode; says why when it ended early."""

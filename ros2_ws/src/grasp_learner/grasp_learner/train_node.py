@@ -48,6 +48,7 @@ from grasp_learner.events import (
     wait_for_recorders,
 )
 from grasp_learner.exits import exit_status
+from grasp_learner.object_source import validate_object_source
 from grasp_learner.ros_env import RosVecEnv
 from grasp_learner.run_dir import (
     CONFIG_FILE,
@@ -181,6 +182,21 @@ class TrainNode(Node):
         self.bags = [path for path in self.get_parameter("bags").value if path]
         self.demos = [path for path in self.get_parameter("demos").value if path]
         self.pretrain_updates = int(self.get_parameter("pretrain_updates").value)
+        self.object_source = validate_object_source(self.get_parameter("object_source").value)
+        if resuming:
+            # The observations a run learnt from stay its own.
+            ran = run.get("object_source", "ground_truth")
+            if self.object_source not in (ran, "ground_truth"):
+                raise ValueError(
+                    f"{self.resume_dir} learnt from object_source '{ran}': a resume keeps it"
+                )
+            self.object_source = ran
+        self.estimate_timeout = float(self.get_parameter("estimate_timeout").value)
+        if self.object_source == "camera" and (self.demos or self.bags):
+            raise ValueError(
+                "object_source camera: demos and bags hold the simulator's object state, which "
+                "the camera's learner must not see; train without them"
+            )
 
 
 # The learner's own stack: what serves its environments (a simulator, a robot driver) runs in
@@ -266,6 +282,7 @@ def _manifest(node: TrainNode, spec, demonstrations: list[dict], env: RosVecEnv)
         "environments": env.environment_parameters(),
         **provenance(MANIFEST_PACKAGES),
         "demonstrations": demonstrations,
+        "object_source": node.object_source,
     }
 
 
@@ -408,6 +425,7 @@ def _run_dir(
                 "task": spec.to_dict(),
                 "env_namespaces": node.namespaces,
                 "world_size": node.world_size,
+                "object_source": node.object_source,
             },
         )
         manifest = _manifest(node, spec, demo_bags, env)
@@ -528,10 +546,15 @@ def main(args: list[str] | None = None) -> int:
             # Data-parallel learners step in lockstep with each other: one that waits for its
             # environment would stall the rest, so a failure there still ends the run.
             recover_timeout=node.recover_timeout if node.world_size == 1 else 0.0,
+            object_source=node.object_source,
+            estimate_timeout=node.estimate_timeout,
         )
         spec = env.spec
         events.task = spec.task
-        logger.info(f"connected: task '{spec.task}' ({spec.reward_type} reward)")
+        logger.info(
+            f"connected: task '{spec.task}' ({spec.reward_type} reward), object state from "
+            f"{'the perception node' if node.object_source == 'camera' else 'the environment'}"
+        )
         reward_fn = make_reward_fn(spec.reward_type, spec.distance_threshold, spec.damage_penalty)
         demos, demo_bags = _demonstrations(node, spec, parallel)
         if node.recorders:
@@ -573,6 +596,7 @@ def main(args: list[str] | None = None) -> int:
                 f"{env.commands_sent} commands sent, {env.observations_received} observations "
                 f"received; {env.failures} environment failure(s), {dropped} episode(s) "
                 f"dropped, {env.physics_failures} ended early by a physics failure"
+                + env.estimates_summary()
             )
             env.close()
         if parallel is not None:
