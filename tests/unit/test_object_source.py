@@ -100,3 +100,25 @@ def test_a_field_no_estimate_stands_for_is_refused() -> None:
     source = CameraObjectSource(SPEC, LAYOUT, 2)
     with pytest.raises(ValueError, match="estimates for 2 environments"):
         source.step(_batch(2), _estimates([0.4, 0.0, 0.03]))
+
+
+def test_the_launcher_gives_each_perception_node_the_task_s_object(monkeypatch) -> None:
+    from pathlib import Path
+
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parents[2] / "scripts"))
+    import run_local
+
+    from grasp_sim.soft_objects import load_presets
+
+    assert run_local.perception_params("pick_and_place", []) == []  # the node's default cube
+    params = run_local.perception_params("soft_pick_and_place", ["soft_object:=peach"])
+    radius = load_presets()["peach"].radius
+    assert params[1::2] == [
+        "object_shape:=sphere",
+        f"object_size:={radius:g}",
+        "object_colour:=[0.85,0.15,0.1]",
+    ]
+    refused = [("reach", []), ("slide", []), ("soft_pick_and_place", ["soft_object:=produce"])]
+    for task, sim in refused:
+        with pytest.raises(ValueError, match="--object-source camera"):
+            run_local.perception_params(task, sim)
