@@ -83,7 +83,7 @@ class CameraImages:
         rgb: Colour image (height, width, 3) uint8.
         depth: Depth (height, width) float32 in metres along the optical axis (the optical
             frame's z, not the distance along the pixel's ray); the far plane where nothing is
-            seen.
+            seen, NaN where the camera measured no depth (REP 118; a stereo camera's holes).
     """
 
     rgb: np.ndarray

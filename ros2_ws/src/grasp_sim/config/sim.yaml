@@ -35,5 +35,10 @@
     # unit with the fingers pushing with the hand's full force (the gripper before the band,
     # kept to measure what the band does for learning).
     force_band: true
+    # The camera's depth images with the errors of a stereo camera of the Intel RealSense D435
+    # class (grasp_sim/depth_noise.py): noise growing with the square of the distance (3.6 mm
+    # at 1 m, the D400 datasheet's RMS formula) and no depth (NaN) beyond an object's edges.
+    # false: exact depth.
+    depth_noise: false
     # What the task's normalised actions move: ee (end-effector displacement) or joints.
     control_mode: ee

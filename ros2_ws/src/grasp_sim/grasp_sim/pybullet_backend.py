@@ -27,6 +27,7 @@ from grasp_interface.frames import BASE_FRAME
 from grasp_interface.spec import ObservationField, TaskSpec
 from grasp_sim.camera import Camera
 from grasp_sim.camera_model import CameraConfig
+from grasp_sim.depth_noise import StereoDepthNoise
 from grasp_sim.env import GoalEnvCore
 from grasp_sim.frames import WORLD_FRAME, WorldToBase
 from grasp_sim.tactile import TactileSensor
@@ -35,7 +36,9 @@ from grasp_sim.tactile import TactileSensor
 class PyBulletBackend(RobotBackend):
     """One PyBullet world serving one task, in the robot base frame.
 
-    The arguments are :class:`~grasp_sim.env.GoalEnvCore`'s.
+    The arguments are :class:`~grasp_sim.env.GoalEnvCore`'s, and ``depth_noise``: whether the
+    camera's depth images carry a D435-class camera's errors (:mod:`grasp_sim.depth_noise`),
+    drawn from a generator seeded with each reset's seed.
     """
 
     def __init__(
@@ -47,7 +50,10 @@ class PyBulletBackend(RobotBackend):
         contact_start_aim: float = 0.0,
         grip_goal: bool = False,
         force_band: bool = True,
+        depth_noise: bool = False,
     ) -> None:
+        self._depth_noise = StereoDepthNoise() if depth_noise else None
+        self._noise_rng = np.random.default_rng()
         self._env = GoalEnvCore(
             task=task,
             reward_type=reward_type,
@@ -90,6 +96,7 @@ class PyBulletBackend(RobotBackend):
         frames, goal_dim = self._frames, self._spec.goal_dim
         goal_array = GoalEnvCore.validate_point("goal", goal, goal_dim)
         object_array = GoalEnvCore.validate_point("object_position", object_position, 3)
+        self._noise_rng = np.random.default_rng(seed)
         obs = self._env.reset(
             seed=seed,
             goal=None if goal_array is None else frames.goal_to_world(goal_array),
@@ -200,7 +207,11 @@ class PyBulletBackend(RobotBackend):
     def capture(self) -> CameraImages:
         if self._camera is None:
             raise RuntimeError("configure_camera() first")
-        return self._camera.capture()
+        images = self._camera.capture()
+        if self._depth_noise is None:
+            return images
+        depth = self._depth_noise.apply(images.depth, self._camera.config.far, self._noise_rng)
+        return dataclasses.replace(images, depth=depth)
 
     def close(self) -> None:
         self._env.close()

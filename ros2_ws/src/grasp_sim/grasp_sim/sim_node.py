@@ -28,6 +28,7 @@ def make_backend(
     contact_start_aim: float = 0.0,
     grip_goal: bool = False,
     force_band: bool = True,
+    depth_noise: bool = False,
 ) -> RobotBackend:
     """The PyBullet simulation (imported here so that importing this module needs no pybullet).
 
@@ -36,7 +37,8 @@ def make_backend(
     gripper on the side of the object away from the goal. ``grip_goal`` puts the allowed grip in
     the soft task's goal (:class:`grasp_sim.tasks.SoftPickAndPlace` says how and why).
     ``force_band`` false gives the soft task the rigid tasks' width-target gripper channel
-    instead of its force band.
+    instead of its force band. ``depth_noise`` gives the camera's depth a D435-class camera's
+    errors (:mod:`grasp_sim.depth_noise`).
     """
     from grasp_sim.pybullet_backend import PyBulletBackend
 
@@ -48,6 +50,7 @@ def make_backend(
         contact_start_aim=contact_start_aim,
         grip_goal=grip_goal,
         force_band=force_band,
+        depth_noise=depth_noise,
     )
 
 
@@ -68,6 +71,7 @@ def backend_from_parameters(node: Node) -> RobotBackend:
         value("contact_start_aim"),
         value("grip_goal"),
         value("force_band"),
+        value("depth_noise"),
     )
 
 
