@@ -10,24 +10,34 @@ estimator alone does not yet fuse with the hand (their share seen and median err
 too). For the others it prints the share seen and the median and 95th percentile of the
 position error; for all, the estimate's time per frame against the render's (the baseline: the
 same frames, in the same process), beside this machine's reference speed.
-The episode seeds (from 20000) are used by no test and no training.
+The episode seeds (from 20000) are used by no test and no training. With ``--depth-noise``
+every task runs again with the depth of a D435-class stereo camera (the sim's ``depth_noise``,
+:mod:`grasp_sim.depth_noise`), a row of its own.
+
+With ``--lockstep N`` it then trains PickAndPlace for N env steps twice through ROS, as
+``./grasp train`` does (1 sim node, the learner): without the camera (the baseline) and with
+``--object-source camera`` (the sim's camera at the control rate, a perception node, the learner
+waiting for each step's estimate), and prints each run's env steps/s and their ratio.
 
 Usage::
 
-    ./grasp bench perception [--episodes 10]
+    ./grasp bench perception [--episodes 10] [--depth-noise] [--lockstep 10000]
 """
 
 from __future__ import annotations
 
 import argparse
+import shutil
 import statistics
 import sys
 import time
+from pathlib import Path
 
 import gymnasium
 import numpy as np
 from grasp_perception.estimator import CameraView, ObjectEstimator, ObjectModel
 from machine import reference_line
+from short_training import short_training
 
 from grasp_learner.expert import ScriptedExpert
 from grasp_sim.gym_env import register_envs
@@ -95,9 +105,34 @@ def run_case(env_id: str, options: dict, model: ObjectModel, episodes: int) -> d
     }
 
 
+def lockstep_rates(env_steps: int, work: Path) -> dict[str, float]:
+    """Env steps/s of PickAndPlace training through ROS without the camera and with the camera
+    object source, ``env_steps`` each (whole cycles of 2 episodes).
+    """
+    cycles = max(1, env_steps // (2 * 50))
+    params = ["n_epochs:=1", f"n_cycles:={cycles}", "n_test_rollouts:=1", "seed:=0"]
+    rates = {}
+    for name, launcher in (("ground truth", []), ("camera", ["--object-source", "camera"])):
+        directory = work / name.replace(" ", "_")
+        if directory.exists():
+            shutil.rmtree(directory)
+        last = short_training("pick_and_place", params, directory, launcher)
+        rates[name] = last["env_steps_per_s"]
+    return rates
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--episodes", type=int, default=10, help="expert episodes per task")
+    parser.add_argument(
+        "--depth-noise", action="store_true", help="each task again with a D435-class depth"
+    )
+    parser.add_argument(
+        "--lockstep", type=int, metavar="N", help="train N env steps with and without the camera"
+    )
+    parser.add_argument(
+        "--work", type=Path, default=Path("runs/bench_perception"), help="the --lockstep runs"
+    )
     options = parser.parse_args(argv)
     register_envs()
     print(reference_line())
@@ -106,10 +141,14 @@ def main(argv: list[str] | None = None) -> int:
         "seen in hand | error in hand, median | estimate per frame | render per frame (baseline) "
         "| ratio |\n|---|---|---|---|---|---|---|---|---|---|---|"
     )
-    for name, (env_id, env_options, (shape, size, colour)) in CASES.items():
+    cases = [(name, case, False) for name, case in CASES.items()]
+    if options.depth_noise:
+        cases += [(f"{name}, D435-class depth", case, True) for name, case in CASES.items()]
+    for name, (env_id, env_options, (shape, size, colour)), noise in cases:
         if size is None:
             size = load_presets()[env_options["soft_object"]].radius
-        r = run_case(env_id, env_options, ObjectModel(shape, size, colour), options.episodes)
+        model = ObjectModel(shape, size, colour)
+        r = run_case(env_id, {**env_options, "depth_noise": noise}, model, options.episodes)
         print(
             f"| {name} | {r['free']} | {r['seen']:.3f} | {r['median_mm']:.1f} mm | "
             f"{r['p95_mm']:.1f} mm | {r['held']} | {r['held_seen']:.2f} | "
@@ -118,6 +157,11 @@ def main(argv: list[str] | None = None) -> int:
             f"{r['estimate_ms'] / r['render_ms']:.2f}x |",
             flush=True,
         )
+    if options.lockstep:
+        rates = lockstep_rates(options.lockstep, options.work)
+        baseline = rates["ground truth"]
+        for name, rate in rates.items():
+            print(f"lockstep training, {name}: {rate:.0f} env steps/s ({rate / baseline:.2f}x)")
     return 0
 
 

@@ -71,6 +71,9 @@ class GraspGoalEnv(gymnasium.Env):
             soft tasks (``None``: the task's default).
         grip_goal: Soft tasks only: the goal's fourth component is the allowed grip, and the
             reward type its ``*_grip_limit`` variant (:class:`grasp_sim.env.GoalEnvCore`).
+        force_band: Soft tasks: ``False`` gives the gripper the rigid tasks' width channel.
+        depth_noise: The camera's depth with a D435-class camera's errors
+            (:mod:`grasp_sim.depth_noise`).
 
     Attributes:
         backend: The simulated robot, for the driver-style commands, poses and sensors.
@@ -92,6 +95,7 @@ class GraspGoalEnv(gymnasium.Env):
         soft_object: str | None = None,
         grip_goal: bool = False,
         force_band: bool = True,
+        depth_noise: bool = False,
     ) -> None:
         if render_mode is not None:
             raise ValueError(f"render_mode must be None, got {render_mode!r}")
@@ -103,6 +107,7 @@ class GraspGoalEnv(gymnasium.Env):
             soft_object=soft_object,
             grip_goal=grip_goal,
             force_band=force_band,
+            depth_noise=depth_noise,
         )
         self.task_spec = self.backend.spec
         vector = {
