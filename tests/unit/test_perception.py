@@ -238,11 +238,9 @@ def test_the_simulator_s_renders_give_the_object_within_millimetres(task, soft_o
     finally:
         backend.close()
     print(f"{task} depth noise {depth_noise}: median {np.median(errors) * 1e3:.1f} mm")
-    # With the camera's noise the box fit, which reads the points' extremes, misses the goal's
-    # 5 mm median on the cube (measured on these seeds: 7.1 mm, against 2.5 mm without noise;
-    # the sphere's least-squares fit keeps it): the bound here is what it does today.
-    median = 0.010 if depth_noise and soft_object is None else 0.005
-    assert np.median(errors) <= median and np.percentile(errors, 95) <= 0.015, errors
+    # Measured on these seeds, median: the cube 1.0 mm, 3.0 with noise (7.1 when the box was
+    # placed by its points' extremes alone, which the noise pushes outwards); the tomato 1.8.
+    assert np.median(errors) <= 0.005 and np.percentile(errors, 95) <= 0.015, errors
 
 
 # -- the object in the closed hand ------------------------------------------------------------

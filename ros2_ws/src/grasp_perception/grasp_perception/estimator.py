@@ -21,8 +21,10 @@ along the optical axis, registered, pinhole ``K``) and the optical frame's pose 
    (a centroid of the visible points would sit up to a radius too close to the camera). A
    sphere (the soft fruit) is fitted by least squares on the points' distances to its surface,
    its radius known. A box (the cube) is taken as level: its yaw from the smallest rectangle
-   around its points seen from above, its centre half an edge behind the faces the camera sees
-   and below its top face. A box tilted out of the horizontal (held askew in the hand) biases
+   around its points seen from above, its centre started half an edge behind the faces the
+   camera sees and below its top face, then fitted by least squares on the points' signed
+   distances from its surface (a depth camera's noise pushes the extremes that start it
+   outwards; the fit of every point is not biased by it). A box tilted out of the horizontal (held askew in the hand) biases
    that by up to a fraction of its edge.
 4. **Covariance.** From the fit's residuals, never below what the pixels' size allows (a pixel
    spans ``z / f`` metres; a centroid of ``n`` of them is known to about that over
@@ -268,15 +270,61 @@ class ObjectEstimator:
         centre_along = np.where(toward > 0.0, along.max(axis=0) - half, along.min(axis=0) + half)
         top = points[:, 2].max()
         on_top = points[points[:, 2] >= top - self.TOP_FACE_TOLERANCE]
-        centre = np.r_[centre_along @ axes, np.median(on_top[:, 2]) - half]
-        # The extremes are single pixels, each known to about a pixel's footprint; the top's
-        # height is a median of the top face's points.
-        across = pixel + model_error
-        height = float(np.var(on_top[:, 2])) / len(on_top) + pixel / len(on_top) + model_error
-        return centre, np.diag([across, across, height])
+        start = np.r_[centre_along @ axes, np.median(on_top[:, 2]) - half]
+        # The extremes are single pixels, which a depth camera's noise pushes outwards: they only
+        # start the fit of the box's surface to every point (least squares, unbiased by noise).
+        return _fit_box(points, start, yaw, half, pixel / len(points) + model_error)
 
     TOP_FACE_TOLERANCE = 0.002
     """A box's points this close (m) below its highest make its top face."""
+
+
+def _box_distances(
+    points: np.ndarray, centre: np.ndarray, rotation: np.ndarray, half: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Signed distances of points from the surface of a cube (``half`` its half edge) at
+    ``centre``, turned by ``rotation``, and their gradients with respect to the centre.
+    """
+    local = (points - centre) @ rotation  # coordinates along the box's axes
+    excess = np.abs(local) - half
+    outside = np.maximum(excess, 0.0) * np.sign(local)
+    norm = np.linalg.norm(outside, axis=1)
+    inside = norm <= 0.0
+    distances = np.where(inside, excess.max(axis=1), norm)
+    gradient = outside / np.maximum(norm, 1e-12)[:, None]  # along the local axes, at the point
+    nearest = excess.argmax(axis=1)
+    rows = np.flatnonzero(inside)
+    gradient[rows] = 0.0
+    gradient[rows, nearest[rows]] = np.sign(local[rows, nearest[rows]])
+    return distances, -(gradient @ rotation.T)  # moving the centre moves the surface the other way
+
+
+def _fit_box(
+    points: np.ndarray, start: np.ndarray, yaw: float, half: float, floor: float, iterations=20
+) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares centre of a level cube of known size and yaw through ``points``
+    (Gauss-Newton on their signed distances from its surface), from ``start``.
+    """
+    c, s = math.cos(yaw), math.sin(yaw)
+    rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    centre = np.asarray(start, dtype=np.float64)
+    start = centre
+    damping = np.eye(3) * len(points) * 1e-3  # Levenberg: a face seen edge-on constrains little
+    for _ in range(iterations):
+        residuals, jacobian = _box_distances(points, centre, rotation, half)
+        step = np.linalg.solve(jacobian.T @ jacobian + damping, -(jacobian.T @ residuals))
+        centre = centre + step
+        if np.linalg.norm(step) < 1e-7:
+            break
+    if np.linalg.norm(centre - start) > half:  # lost: the start is nearer than that
+        centre = start
+    residuals, jacobian = _box_distances(points, centre, rotation, half)
+    variance = float(residuals @ residuals) / max(len(points) - 3, 1)
+    try:
+        covariance = np.linalg.inv(jacobian.T @ jacobian) * variance
+    except np.linalg.LinAlgError:
+        covariance = np.full((3, 3), np.inf)
+    return centre, covariance + np.eye(3) * floor
 
 
 def _box_yaw(xy: np.ndarray) -> float:
