@@ -24,8 +24,8 @@ along the optical axis, registered, pinhole ``K``) and the optical frame's pose 
    around its points seen from above, its centre started half an edge behind the faces the
    camera sees and below its top face, then fitted by least squares on the points' signed
    distances from its surface (a depth camera's noise pushes the extremes that start it
-   outwards; the fit of every point is not biased by it). A box tilted out of the horizontal (held askew in the hand) biases
-   that by up to a fraction of its edge.
+   outwards; the fit of every point is not biased by it). A box tilted out of the horizontal
+   (held askew in the hand) biases that by up to a fraction of its edge.
 4. **Covariance.** From the fit's residuals, never below what the pixels' size allows (a pixel
    spans ``z / f`` metres; a centroid of ``n`` of them is known to about that over
    ``sqrt(12 n)``), so an estimate from few pixels says it is uncertain, plus the shape model's
