@@ -128,6 +128,7 @@ GRASP_STARTS = ["grasp_start_fraction:=0.5"]
 # 500-599, tests/unit/test_expert.py), so 100 undisturbed episodes give 100 demonstrations.
 ARMS = {
     "rigid": Arm("pick_and_place"),
+    "rigid_grasp_start": Arm("pick_and_place", learner=GRASP_STARTS),
     "firm": Arm("soft_pick_and_place", "firm"),
     "ripe": Arm("soft_pick_and_place", "tomato"),
     "ripe_no_tactile": Arm(
