@@ -12,7 +12,10 @@ position error; for all, the estimate's time per frame against the render's (the
 same frames, in the same process), beside this machine's reference speed.
 The episode seeds (from 20000) are used by no test and no training. With ``--depth-noise``
 every task runs again with the depth of a D435-class stereo camera (the sim's ``depth_noise``,
-:mod:`grasp_sim.depth_noise`), a row of its own.
+:mod:`grasp_sim.depth_noise`), a row of its own. With ``--variations`` it runs again with the
+camera's appearance drawn for every episode (:mod:`grasp_sim.appearance`): the light and the
+object's and the table's colours; a camera pose off its published one by up to 2 cm and 2
+degrees; and all of them with the D435-class depth.
 
 With ``--lockstep N`` it then trains PickAndPlace for N env steps twice through ROS, as
 ``./grasp train`` does (1 sim node, the learner): without the camera (the baseline) and with
@@ -21,12 +24,13 @@ waiting for each step's estimate), and prints each run's env steps/s and their r
 
 Usage::
 
-    ./grasp bench perception [--episodes 10] [--depth-noise] [--lockstep 10000]
+    ./grasp bench perception [--episodes 10] [--depth-noise] [--variations] [--lockstep 10000]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import shutil
 import statistics
 import sys
@@ -40,6 +44,7 @@ from machine import reference_line
 from short_training import short_training
 
 from grasp_learner.expert import ScriptedExpert
+from grasp_sim.appearance import AppearanceRanges
 from grasp_sim.gym_env import register_envs
 from grasp_sim.soft_objects import load_presets
 from grasp_sim.tasks import FRUIT_COLOUR, OBJECT_COLOUR
@@ -47,6 +52,10 @@ from grasp_sim.tasks import FRUIT_COLOUR, OBJECT_COLOUR
 EYE, TARGET = (1.5, 0.0, 0.6), (0.6, 0.0, 0.1)
 SIZE, FOV = 128, 60.0
 FIRST_SEED = 20000
+LOOKS = AppearanceRanges(light=True, colours=True)
+"""``--variations``' light and colours."""
+POSE_ERROR = AppearanceRanges(camera_position_error=0.02, camera_angle_error=2.0)
+"""``--variations``' camera pose error: the issue's 2 cm and 2 degrees."""
 IN_HAND_FORCE = 0.05
 """Normal force (N) on each pad above which the object counts as held."""
 
@@ -128,6 +137,11 @@ def main(argv: list[str] | None = None) -> int:
         "--depth-noise", action="store_true", help="each task again with a D435-class depth"
     )
     parser.add_argument(
+        "--variations",
+        action="store_true",
+        help="each task again with varied light, colours and camera pose (and with the depth too)",
+    )
+    parser.add_argument(
         "--lockstep", type=int, metavar="N", help="train N env steps with and without the camera"
     )
     parser.add_argument(
@@ -141,14 +155,27 @@ def main(argv: list[str] | None = None) -> int:
         "seen in hand | error in hand, median | estimate per frame | render per frame (baseline) "
         "| ratio |\n|---|---|---|---|---|---|---|---|---|---|---|"
     )
-    cases = [(name, case, False) for name, case in CASES.items()]
+    variants: dict[str, dict] = {"": {}}
     if options.depth_noise:
-        cases += [(f"{name}, D435-class depth", case, True) for name, case in CASES.items()]
-    for name, (env_id, env_options, (shape, size, colour)), noise in cases:
+        variants[", D435-class depth"] = {"depth_noise": True}
+    if options.variations:
+        everything = dataclasses.replace(POSE_ERROR, light=True, colours=True)
+        variants[", varied light and colours"] = {"appearance": LOOKS}
+        variants[", camera pose error"] = {"appearance": POSE_ERROR}
+        variants[", all of them and D435-class depth"] = {
+            "appearance": everything,
+            "depth_noise": True,
+        }
+    cases = [
+        (name + suffix, case, extra)
+        for suffix, extra in variants.items()
+        for name, case in CASES.items()
+    ]
+    for name, (env_id, env_options, (shape, size, colour)), extra in cases:
         if size is None:
             size = load_presets()[env_options["soft_object"]].radius
         model = ObjectModel(shape, size, colour)
-        r = run_case(env_id, {**env_options, "depth_noise": noise}, model, options.episodes)
+        r = run_case(env_id, {**env_options, **extra}, model, options.episodes)
         print(
             f"| {name} | {r['free']} | {r['seen']:.3f} | {r['median_mm']:.1f} mm | "
             f"{r['p95_mm']:.1f} mm | {r['held']} | {r['held_seen']:.2f} | "

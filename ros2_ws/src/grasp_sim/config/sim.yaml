@@ -40,5 +40,22 @@
     # at 1 m, the D400 datasheet's RMS formula) and no depth (NaN) beyond an object's edges.
     # false: exact depth.
     depth_noise: false
+    # The camera's light, drawn for every episode (grasp_sim/appearance.py): its direction
+    # 30-90 degrees above the table from any side, diffuse and ambient shares of 0.3-0.6 each,
+    # a colour from warm to cool white. false: the renderer's fixed light. No shadows:
+    # TinyRenderer's shadow map streaks the table with false ones.
+    light_randomisation: false
+    # The object's colour (hue turned by up to 10 degrees, brightness 0.8-1.2 times), the table
+    # top's (grey 0.65-0.95, tinted by up to 0.05 per channel) and the floor's (grey 0.05-0.3),
+    # drawn for every episode. false: the colours the bodies are created with.
+    colour_randomisation: false
+    # The camera's true position differs from its published pose by up to this many metres
+    # along each axis, drawn for every episode: a calibration error, which the images show and
+    # camera_info and /tf_static do not.
+    # range: 0.0..0.05
+    camera_position_error: 0.0
+    # The same for its orientation, in degrees about each axis.
+    # range: 0.0..5.0
+    camera_angle_error: 0.0
     # What the task's normalised actions move: ee (end-effector displacement) or joints.
     control_mode: ee

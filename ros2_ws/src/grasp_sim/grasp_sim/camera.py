@@ -13,6 +13,7 @@ from types import TracebackType
 import numpy as np
 
 from grasp_interface.backend import CameraImages
+from grasp_sim.appearance import NOMINAL, Appearance
 from grasp_sim.camera_model import CameraConfig, CameraIntrinsics, camera_intrinsics
 from grasp_sim.physics import PyBullet
 from grasp_sim.renderer import (
@@ -57,6 +58,7 @@ class Camera:
         self._renderer: Renderer | None = None
         self._worker: RenderWorker | None = RenderWorker(c) if c.worker_process else None
         self._requested: tuple[np.ndarray, np.ndarray] | None = None
+        self._appearance = NOMINAL
         self._closed = False
         try:
             self._build()
@@ -85,6 +87,26 @@ class Camera:
         node publishes its pose, converted to the base frame, on ``/tf_static``.
         """
         return self._position.copy(), self._optical.copy()
+
+    @property
+    def appearance(self) -> Appearance:
+        """The light, colours and pose error the frames are drawn with."""
+        return self._appearance
+
+    def set_appearance(self, appearance: Appearance) -> None:
+        """Draws the next frames with ``appearance`` (:mod:`grasp_sim.appearance`).
+
+        The optical pose and the intrinsics stay the configured ones: a pose error is what the
+        images show and the published pose does not.
+        """
+        if self._closed:
+            raise RuntimeError("the camera is closed")
+        self._appearance = appearance
+        self._requested = None
+        if self._worker is not None:
+            self._worker.set_appearance(appearance)
+        elif self._renderer is not None:
+            self._renderer.set_appearance(appearance)
 
     def capture(self) -> CameraImages:
         """Renders the current state of the physics server.
@@ -168,7 +190,9 @@ class Camera:
         self._requested = None
         if self._worker is not None:
             self._worker.build(still, moving)
+            self._worker.set_appearance(self._appearance)
             return
         if self._renderer is not None:
             self._renderer.close()
         self._renderer = Renderer(self._config, still, moving)
+        self._renderer.set_appearance(self._appearance)

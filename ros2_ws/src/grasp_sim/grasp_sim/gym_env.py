@@ -29,6 +29,7 @@ from numpy.typing import ArrayLike
 
 from grasp_interface import rewards
 from grasp_interface.backend import NEUTRAL_START, Observation
+from grasp_sim.appearance import AppearanceRanges
 from grasp_sim.env import TASKS
 from grasp_sim.pybullet_backend import PyBulletBackend
 
@@ -74,6 +75,9 @@ class GraspGoalEnv(gymnasium.Env):
         force_band: Soft tasks: ``False`` gives the gripper the rigid tasks' width channel.
         depth_noise: The camera's depth with a D435-class camera's errors
             (:mod:`grasp_sim.depth_noise`).
+        appearance: What of the camera's picture varies from episode to episode (light,
+            colours, pose error: :class:`grasp_sim.appearance.AppearanceRanges`);
+            ``None``: nothing.
 
     Attributes:
         backend: The simulated robot, for the driver-style commands, poses and sensors.
@@ -96,6 +100,7 @@ class GraspGoalEnv(gymnasium.Env):
         grip_goal: bool = False,
         force_band: bool = True,
         depth_noise: bool = False,
+        appearance: AppearanceRanges | None = None,
     ) -> None:
         if render_mode is not None:
             raise ValueError(f"render_mode must be None, got {render_mode!r}")
@@ -108,6 +113,7 @@ class GraspGoalEnv(gymnasium.Env):
             grip_goal=grip_goal,
             force_band=force_band,
             depth_noise=depth_noise,
+            appearance=appearance,
         )
         self.task_spec = self.backend.spec
         vector = {

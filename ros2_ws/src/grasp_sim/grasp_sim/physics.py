@@ -861,6 +861,12 @@ class PyBullet:
         )
         return self._register(name, body_id)
 
+    def set_colour(self, name: str, rgba: Sequence[float], link: int = -1) -> None:
+        """Gives a body's (or link's) visual shapes a colour, RGBA in [0, 1]."""
+        pybullet.changeVisualShape(
+            self._body(name), link, rgbaColor=list(rgba), physicsClientId=self._id
+        )
+
     def set_base_poses(
         self, names: Sequence[str], positions: np.ndarray, orientations: np.ndarray
     ) -> None:
@@ -880,15 +886,23 @@ class PyBullet:
             )
 
     def render(
-        self, width: int, height: int, view_matrix: np.ndarray, projection_matrix: np.ndarray
+        self,
+        width: int,
+        height: int,
+        view_matrix: np.ndarray,
+        projection_matrix: np.ndarray,
+        lighting: Mapping[str, object] | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
-        """Rasterises the scene on the CPU with TinyRenderer (no shadows, no segmentation).
+        """Rasterises the scene on the CPU with TinyRenderer (no segmentation).
 
         Args:
             width: Image width in pixels.
             height: Image height in pixels.
             view_matrix: OpenGL view matrix (4, 4), world to camera coordinates.
             projection_matrix: OpenGL projection matrix (4, 4).
+            lighting: ``getCameraImage``'s light arguments (``lightDirection``, ``shadow``, ...;
+                :meth:`grasp_sim.appearance.Lighting.render_arguments`); none: TinyRenderer's
+                default light, without shadows.
 
         Returns:
             The colour image (height, width, 4) uint8 as RGBA and the depth buffer (height, width)
@@ -899,10 +913,10 @@ class PyBullet:
             height,
             viewMatrix=np.asarray(view_matrix, dtype=np.float64).T.ravel().tolist(),
             projectionMatrix=np.asarray(projection_matrix, dtype=np.float64).T.ravel().tolist(),
-            shadow=0,
             renderer=pybullet.ER_TINY_RENDERER,
             flags=pybullet.ER_NO_SEGMENTATION_MASK,
             physicsClientId=self._id,
+            **{"shadow": 0, **(lighting or {})},
         )
         rgba = np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)
         zbuffer = np.asarray(zbuffer, dtype=np.float32).reshape(height, width)

@@ -25,6 +25,7 @@ from grasp_interface.backend import (
 )
 from grasp_interface.frames import BASE_FRAME
 from grasp_interface.spec import ObservationField, TaskSpec
+from grasp_sim.appearance import NOMINAL, AppearanceRanges
 from grasp_sim.camera import Camera
 from grasp_sim.camera_model import CameraConfig
 from grasp_sim.depth_noise import StereoDepthNoise
@@ -32,13 +33,19 @@ from grasp_sim.env import GoalEnvCore
 from grasp_sim.frames import WORLD_FRAME, WorldToBase
 from grasp_sim.tactile import TactileSensor
 
+_APPEARANCE_STREAM = 1
+"""Second entry of the appearance generator's seed ``[reset seed, stream]``."""
+
 
 class PyBulletBackend(RobotBackend):
     """One PyBullet world serving one task, in the robot base frame.
 
-    The arguments are :class:`~grasp_sim.env.GoalEnvCore`'s, and ``depth_noise``: whether the
+    The arguments are :class:`~grasp_sim.env.GoalEnvCore`'s, ``depth_noise``: whether the
     camera's depth images carry a D435-class camera's errors (:mod:`grasp_sim.depth_noise`),
-    drawn from a generator seeded with each reset's seed.
+    and ``appearance``: the camera's light, colours and pose error, drawn for every episode
+    (:mod:`grasp_sim.appearance`); both are drawn from generators seeded with each reset's
+    seed, so that an episode looks the same whenever it is played again. The physics never
+    depends on either.
     """
 
     def __init__(
@@ -51,9 +58,12 @@ class PyBulletBackend(RobotBackend):
         grip_goal: bool = False,
         force_band: bool = True,
         depth_noise: bool = False,
+        appearance: AppearanceRanges | None = None,
     ) -> None:
         self._depth_noise = StereoDepthNoise() if depth_noise else None
         self._noise_rng = np.random.default_rng()
+        self._appearance_ranges = appearance if appearance is not None else AppearanceRanges()
+        self._appearance = NOMINAL
         self._env = GoalEnvCore(
             task=task,
             reward_type=reward_type,
@@ -105,7 +115,24 @@ class PyBulletBackend(RobotBackend):
             else frames.position_to_world(object_array),
             start=start,
         )
+        if self._appearance_ranges.varies:
+            # A stream of its own: drawing the appearance changes no depth noise.
+            rng = np.random.default_rng(None if seed is None else [seed, _APPEARANCE_STREAM])
+            self._appearance = self._appearance_ranges.sample(rng, self._created_colours())
+            if self._camera is not None:
+                self._camera.set_appearance(self._appearance)
         return frames.observation(obs)
+
+    def _created_colours(self) -> dict[str, tuple[float, float, float, float]]:
+        """The colours the bodies an appearance varies were created with."""
+        sim = self._env.sim
+        colours = {}
+        for name in ("object", "table", "plane"):
+            if name in sim.body_names():
+                records = sim.get_visual_shapes(name)
+                if records:
+                    colours[name] = tuple(float(c) for c in records[0]["rgba"])
+        return colours  # type: ignore[return-value]
 
     def step(self, action: np.ndarray) -> StepResult:
         return self._to_base(self._env.step(action))
@@ -189,6 +216,8 @@ class PyBulletBackend(RobotBackend):
             target=tuple(frames.position_to_world(np.asarray(target, dtype=np.float64))),
         )
         self._camera = Camera(self._env.sim, config)
+        if self._appearance is not NOMINAL:
+            self._camera.set_appearance(self._appearance)
         intrinsics = self._camera.intrinsics()
         position, orientation = self._camera.optical_pose()
         return CameraModel(

@@ -12,6 +12,9 @@ posed from the physics state before each frame:
 * The other links (the arm, task objects) are drawn every frame with shapes of the configured
   fidelity, inside the image window that holds them, and depth-composited over the background.
 * A frame whose link poses equal those of the previous frame is not drawn again.
+
+The light, the bodies' colours and the camera's pose error (:mod:`grasp_sim.appearance`) are
+the renderer's too: a new appearance redraws everything once.
 """
 
 from __future__ import annotations
@@ -29,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from grasp_interface.backend import CameraImages
+from grasp_sim.appearance import NOMINAL, Appearance
 from grasp_sim.camera_model import CameraConfig, linearize_depth, projection_matrix, view_matrix
 from grasp_sim.physics import PyBullet
 from grasp_sim.rotations import matrix_to_quaternion, optical_frame_quaternion, quaternion_to_matrix
@@ -49,6 +53,7 @@ class _Shape:
     position: np.ndarray
     orientation: np.ndarray
     reach: float = math.inf  # farthest point from the link frame's origin; inf: unknown
+    body: str = ""  # the physics body it belongs to, whose colour an appearance may replace
 
 
 Parts = list[tuple[str, list[int]]]
@@ -104,6 +109,7 @@ def layer_shapes(sim: PyBullet, parts: Parts, fidelity: str) -> list[_Shape]:
                     continue
                 if fidelity == "primitive" and shape.geometry == "mesh":
                     shape = _fit_box(shape, meshes)
+                shape.body = body
                 shapes.append(shape)
         offset += len(links)
     return shapes
@@ -194,6 +200,9 @@ class _Layer:
     def __init__(self, shapes: list[_Shape]) -> None:
         self.server = PyBullet(timestep=1.0, n_substeps=1, gravity=0.0)
         self.names = [f"shape{i}" for i in range(len(shapes))]
+        self.bodies = [shape.body for shape in shapes]
+        self.created_rgba = [shape.rgba for shape in shapes]
+        self.rgba = list(self.created_rgba)
         for name, shape in zip(self.names, shapes, strict=True):
             self.server.create_visual_body(
                 name,
@@ -207,6 +216,14 @@ class _Layer:
         self.rows = np.array([shape.row for shape in shapes], dtype=np.intp)
         self.reach = np.array([shape.reach for shape in shapes], dtype=np.float64)
         self.poses: np.ndarray | None = None  # (shapes, 7) poses the copies stand at
+
+    def colour(self, colours: dict[str, tuple[float, ...]]) -> None:
+        """Gives each copy its body's colour from ``colours``, or the one it was created with."""
+        for index, (name, body) in enumerate(zip(self.names, self.bodies, strict=True)):
+            rgba = tuple(colours.get(body, self.created_rgba[index]))
+            if rgba != self.rgba[index]:
+                self.server.set_colour(name, rgba)
+                self.rgba[index] = rgba
 
     def pose(self, frames: np.ndarray) -> np.ndarray | None:
         """Poses the copies at their links' frames (N, 7).
@@ -244,6 +261,7 @@ class Renderer:
         self._projection = shift @ projection_matrix(c.fov_deg, c.width / c.height, c.near, c.far)
         self._background = _Layer(still)
         self._foreground = _Layer(moving)
+        self._lighting: dict[str, object] = {}
         # Colours are kept as packed RGBA words, which NumPy composites several times faster
         # than separate bytes.
         self._background_rgba = np.zeros((c.height, c.width), dtype=np.uint32)
@@ -283,6 +301,21 @@ class Renderer:
         assert self._last is not None
         return self._last
 
+    def set_appearance(self, appearance: Appearance) -> None:
+        """Draws from now on with ``appearance``'s light, colours and camera pose."""
+        c = self._config
+        position, body = appearance.camera_pose(
+            np.asarray(c.position, dtype=np.float64), c.body_orientation()
+        )
+        self._view = view_matrix(position, optical_frame_quaternion(body))
+        lighting = appearance.lighting
+        self._lighting = {} if lighting is None else lighting.render_arguments()
+        colours = dict(appearance.colours)
+        for layer in (self._background, self._foreground):
+            layer.colour(colours)
+            layer.poses = None  # everything is drawn again
+        self._last = None
+
     def close(self) -> None:
         self._background.server.close()
         self._foreground.server.close()
@@ -304,7 +337,7 @@ class Renderer:
                 [0.0, 0.0, 0.0, 1.0],
             ]
         )
-        rgba, z = layer.server.render(w, h, self._view, crop @ self._projection)
+        rgba, z = layer.server.render(w, h, self._view, crop @ self._projection, self._lighting)
         return _packed(rgba), z
 
     def _draw_background(self, window: tuple[int, int, int, int]) -> None:
@@ -395,6 +428,13 @@ class RenderWorker:
         self._busy = True
         self._finish()
 
+    def set_appearance(self, appearance: Appearance) -> None:
+        """Replaces the worker's light, colours and camera pose."""
+        self._finish()
+        self._send(("appearance", appearance))
+        self._busy = True
+        self._finish()
+
     def draw(self, still: np.ndarray, moving: np.ndarray) -> None:
         """Starts drawing a frame from link frames; a frame not yet fetched is dropped."""
         self._finish()
@@ -445,6 +485,7 @@ def _serve(connection: Connection, memory_name: str, config: CameraConfig) -> No
     rgba_out = np.frombuffer(buffer, dtype=np.uint32, count=pixels)
     depth_out = np.frombuffer(buffer, dtype=np.float32, count=pixels, offset=4 * pixels)
     renderer: Renderer | None = None
+    appearance = NOMINAL
     failure = None
     if config.worker_cpu is not None:
         try:
@@ -467,6 +508,11 @@ def _serve(connection: Connection, memory_name: str, config: CameraConfig) -> No
                     if renderer is not None:
                         renderer.close()
                     renderer = Renderer(config, message[1], message[2])
+                    renderer.set_appearance(appearance)
+                elif message[0] == "appearance":
+                    appearance = message[1]
+                    if renderer is not None:
+                        renderer.set_appearance(appearance)
                 else:
                     assert renderer is not None
                     rgba, depth = renderer.draw(message[1], message[2])

@@ -29,6 +29,10 @@ def make_backend(
     grip_goal: bool = False,
     force_band: bool = True,
     depth_noise: bool = False,
+    light_randomisation: bool = False,
+    colour_randomisation: bool = False,
+    camera_position_error: float = 0.0,
+    camera_angle_error: float = 0.0,
 ) -> RobotBackend:
     """The PyBullet simulation (imported here so that importing this module needs no pybullet).
 
@@ -38,8 +42,10 @@ def make_backend(
     the soft task's goal (:class:`grasp_sim.tasks.SoftPickAndPlace` says how and why).
     ``force_band`` false gives the soft task the rigid tasks' width-target gripper channel
     instead of its force band. ``depth_noise`` gives the camera's depth a D435-class camera's
-    errors (:mod:`grasp_sim.depth_noise`).
+    errors (:mod:`grasp_sim.depth_noise`). The rest are the camera's appearance, drawn for
+    every episode (:class:`grasp_sim.appearance.AppearanceRanges` gives their ranges).
     """
+    from grasp_sim.appearance import AppearanceRanges
     from grasp_sim.pybullet_backend import PyBulletBackend
 
     return PyBulletBackend(
@@ -51,6 +57,12 @@ def make_backend(
         grip_goal=grip_goal,
         force_band=force_band,
         depth_noise=depth_noise,
+        appearance=AppearanceRanges(
+            light=light_randomisation,
+            colours=colour_randomisation,
+            camera_position_error=camera_position_error,
+            camera_angle_error=camera_angle_error,
+        ),
     )
 
 
@@ -72,6 +84,10 @@ def backend_from_parameters(node: Node) -> RobotBackend:
         value("grip_goal"),
         value("force_band"),
         value("depth_noise"),
+        value("light_randomisation"),
+        value("colour_randomisation"),
+        value("camera_position_error"),
+        value("camera_angle_error"),
     )
 
 
