@@ -16,6 +16,9 @@ step time. The ideas:
   collision mesh.
 * cached: the same with the still background cached and the moving links drawn into their image
   window only (``cache_background=True``, the default).
+* appearance: the default camera with a new appearance every episode (:mod:`grasp_sim.appearance`):
+  varied light and colours, then shadows as well (the renderer's shadow map,
+  :mod:`grasp_sim.shadows`).
 * thread: the default camera's link poses read after step k and the frame drawn by a second
   thread during step k + 1.
 * process: the same with the frame drawn by the camera's worker process
@@ -46,6 +49,7 @@ from dataclasses import replace
 import numpy as np
 import pybullet
 
+from grasp_sim.appearance import AppearanceRanges
 from grasp_sim.camera import Camera
 from grasp_sim.camera_model import CameraConfig
 from grasp_sim.env import GoalEnvCore
@@ -128,6 +132,29 @@ class Sync(Idea):
     def stop(self) -> None:
         if self._camera is not None:
             self._camera.close()
+
+
+class Styled(Sync):
+    """The product camera with an appearance drawn anew at every episode's first frame."""
+
+    def __init__(self, name: str, ranges: AppearanceRanges) -> None:
+        super().__init__(name, CONFIG)
+        self._ranges = ranges
+
+    def start(self, env: GoalEnvCore) -> tuple[GoalEnvCore, Hook]:
+        camera = self._camera = Camera(env._sim, self._config)
+        rng = np.random.default_rng(0)
+        colours = {"object": (0.1, 0.1, 0.9, 1.0), "table": (0.95,) * 3 + (1.0,)}
+        frames = 0
+
+        def hook() -> None:
+            nonlocal frames
+            if frames % EPISODE_STEPS == 0:
+                camera.set_appearance(self._ranges.sample(rng, colours))
+            frames += 1
+            camera.capture()
+
+        return env, hook
 
 
 class Threaded(Idea):
@@ -252,6 +279,14 @@ def _ideas() -> list[Idea]:
                 slow=fidelity == "visual",
             )
             for fidelity in fidelities
+        ),
+        Styled(
+            "cached, collision, varied light and colours",
+            AppearanceRanges(light=True, colours=True),
+        ),
+        Styled(
+            "  the same with shadows",
+            AppearanceRanges(light=True, colours=True, shadows=True),
         ),
         Threaded("cached, primitive, drawn by a thread"),
         Pipelined("cached, primitive, drawn by a worker process", None),

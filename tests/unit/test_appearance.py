@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import colorsys
+import dataclasses
 import math
 from collections.abc import Iterator
 
@@ -11,6 +12,7 @@ import pytest
 
 from grasp_sim.appearance import (
     NOMINAL,
+    STEADY_LIGHTING,
     Appearance,
     AppearanceRanges,
     Lighting,
@@ -64,6 +66,47 @@ def test_light_changes_the_colours_and_never_the_depth(scene: PyBullet) -> None:
         lit = camera.capture()
     assert np.mean(np.any(lit.rgb != nominal.rgb, axis=2)) > 0.5
     np.testing.assert_array_equal(lit.depth, nominal.depth)
+
+
+def test_shadows_darken_the_table_beside_a_block_away_from_the_light() -> None:
+    server = PyBullet()
+    try:
+        server.create_box("table", (1.0, 1.0, 0.2), 0.0, (0.0, 0.0, -0.2), CREATED["table"])
+        server.create_box("object", (0.05, 0.05, 0.15), 0.5, (0.0, 0.0, 0.15), CREATED["object"])
+        config = CameraConfig(
+            position=(0.0, 0.0, 1.2),
+            target=(0.0, 0.0, 0.0),
+            up=(1.0, 0.0, 0.0),
+            width=64,
+            height=64,
+        )
+        frames = {}
+        with Camera(server, config) as camera:
+            for shadows in (False, True):
+                # From +x, 45 degrees up: the block's shadow falls 0.3 m long towards -x.
+                light = Lighting(
+                    direction=(1.0, 0.0, 1.0), ambient=0.4, diffuse=0.5, shadows=shadows
+                )
+                camera.set_appearance(Appearance(lighting=light))
+                frames[shadows] = camera.capture()
+    finally:
+        server.close()
+    np.testing.assert_array_equal(frames[True].depth, frames[False].depth)
+    points = frames[False].depth
+    table = np.abs(points - 1.2) < 1e-3
+    brightness = {k: frame.rgb.astype(float).mean(axis=2) for k, frame in frames.items()}
+    darker = table & (brightness[True] < brightness[False] - 1.0)
+    # Image up is +x, the camera 1.2 m up with a 60 degree view: 0.69 m across 64 pixels.
+    metres = 2.0 * 1.2 * math.tan(math.radians(30.0)) / 64
+    rows, columns = np.nonzero(darker)
+    x = (31.5 - rows) * metres
+    y = (31.5 - columns) * metres
+    assert darker.sum() > 40  # the shadow is there: about 0.1 m by 0.25 m of table
+    assert np.all((x < -0.03) & (x > -0.37) & (np.abs(y) < 0.07))  # and nowhere else
+    assert x.min() < -0.3  # the whole length of it
+    # A shadowed pixel keeps its ambient share of the light: 0.4 / (0.4 + 0.5 cos 45).
+    ratio = np.median(brightness[True][darker] / brightness[False][darker])
+    assert ratio == pytest.approx(0.4 / (0.4 + 0.5 * math.cos(math.radians(45.0))), abs=0.06)
 
 
 def test_colours_replace_the_created_ones_and_go_back(scene: PyBullet) -> None:
@@ -131,9 +174,14 @@ def test_samples_stay_within_the_documented_ranges() -> None:
         assert np.all(np.abs(offset[3:]) <= math.radians(2.0))
 
 
-def test_nothing_varies_by_default() -> None:
-    assert not AppearanceRanges().varies
+def test_nothing_varies_by_default_and_shadows_alone_keep_one_light() -> None:
+    assert not AppearanceRanges().varies and AppearanceRanges().nominal
     assert AppearanceRanges().sample(np.random.default_rng(0), CREATED) == NOMINAL
+    shadows = AppearanceRanges(shadows=True)
+    assert not shadows.varies and not shadows.nominal
+    sample = shadows.sample(np.random.default_rng(0), CREATED)
+    assert sample.lighting == dataclasses.replace(STEADY_LIGHTING, shadows=True)
+    assert sample.colours == {} and sample.camera_offset == (0.0,) * 6
 
 
 @pytest.mark.parametrize(

@@ -42,13 +42,16 @@
     depth_noise: false
     # The camera's light, drawn for every episode (grasp_sim/appearance.py): its direction
     # 30-90 degrees above the table from any side, diffuse and ambient shares of 0.3-0.6 each,
-    # a colour from warm to cool white. false: the renderer's fixed light. No shadows:
-    # TinyRenderer's shadow map streaks the table with false ones.
+    # a colour from warm to cool white. false: the renderer's fixed light.
     light_randomisation: false
     # The object's colour (hue turned by up to 10 degrees, brightness 0.8-1.2 times), the table
     # top's (grey 0.65-0.95, tinted by up to 0.05 per channel) and the floor's (grey 0.05-0.3),
     # drawn for every episode. false: the colours the bodies are created with.
     colour_randomisation: false
+    # Bodies cast shadows, under the drawn light or a steady one above and behind the table
+    # (grasp_sim/shadows.py: a shadow map of the renderer's own; it costs a frame about 1.5 ms
+    # more, `./grasp bench camera`).
+    shadows: false
     # The camera's true position differs from its published pose by up to this many metres
     # along each axis, drawn for every episode: a calibration error, which the images show and
     # camera_info and /tf_static do not.

@@ -16,6 +16,8 @@ The ranges are assumed, not measured, and chosen to cover what a lab camera sees
   0.8-1.2 (ripe fruit differ that much; a dyed cube barely does).
 * **The table top** a light grey of 0.65-0.95 with a tint of up to 0.05 per channel, the floor
   0.05-0.3.
+* **Shadows** (on or off, not drawn): the renderer's own shadow map (:mod:`grasp_sim.shadows`),
+  under the drawn light or, without it, a steady one above and behind the table.
 * **The camera's pose** off its published (calibrated) pose by up to
   ``camera_position_error`` metres along each axis and ``camera_angle_error`` degrees about
   each axis: a calibration error, which the images show and the published pose does not.
@@ -24,6 +26,7 @@ The ranges are assumed, not measured, and chosen to cover what a lab camera sees
 from __future__ import annotations
 
 import colorsys
+import dataclasses
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -46,9 +49,8 @@ class Lighting:
         ambient: Share of a surface's colour lit regardless of direction.
         diffuse: Share lit in proportion to the cosine of the light's incidence.
         specular: Share of highlights.
-
-    No shadows: TinyRenderer's shadow map (``getCameraImage(shadow=1)``) streaks the table with
-    lines of false shadow at its default light distance and draws none beyond about 5 m.
+        shadows: Whether bodies cast shadows (the renderer's own shadow map,
+            :mod:`grasp_sim.shadows`).
     """
 
     direction: tuple[float, float, float] = (0.0, 0.0, 1.0)
@@ -56,6 +58,7 @@ class Lighting:
     ambient: float = 0.6
     diffuse: float = 0.35
     specular: float = 0.05
+    shadows: bool = False
 
     def __post_init__(self) -> None:
         if not np.linalg.norm(self.direction) > 1e-9:
@@ -107,6 +110,10 @@ class Appearance:
         return position + offset[:3], quaternion_multiply(body_orientation, turn)
 
 
+STEADY_LIGHTING = Lighting(direction=(-0.3, 0.3, 1.0))
+"""The light of shadows without randomised light: above the table, a little behind and to the
+robot's left, with TinyRenderer's default shares, so that the shadows fall beside what casts
+them."""
 NOMINAL = Appearance()
 
 
@@ -117,6 +124,7 @@ class AppearanceRanges:
     Attributes:
         light: Whether the light's direction, shares and colour vary.
         colours: Whether the object's, the table's and the floor's colours vary.
+        shadows: Whether bodies cast shadows (on or off for every episode, not drawn).
         camera_position_error: Largest error in metres of the camera's position along each axis.
         camera_angle_error: Largest error in degrees of the camera's orientation about each
             axis.
@@ -124,6 +132,7 @@ class AppearanceRanges:
 
     light: bool = False
     colours: bool = False
+    shadows: bool = False
     camera_position_error: float = 0.0
     camera_angle_error: float = 0.0
 
@@ -158,6 +167,11 @@ class AppearanceRanges:
             or self.camera_angle_error > 0.0
         )
 
+    @property
+    def nominal(self) -> bool:
+        """Whether every episode looks as it does to a camera without any of this."""
+        return not (self.varies or self.shadows)
+
     def sample(self, rng: np.random.Generator, base_colours: Mapping[str, RGBA]) -> Appearance:
         """Draws one episode's appearance.
 
@@ -169,7 +183,7 @@ class AppearanceRanges:
         Returns:
             The appearance; the nominal light, colours and pose where a part does not vary.
         """
-        lighting = None
+        lighting = dataclasses.replace(STEADY_LIGHTING, shadows=True) if self.shadows else None
         if self.light:
             elevation = math.radians(rng.uniform(*self.LIGHT_ELEVATION_DEG))
             azimuth = rng.uniform(-math.pi, math.pi)
@@ -187,6 +201,7 @@ class AppearanceRanges:
                 colour=colour,  # type: ignore[arg-type]
                 ambient=float(rng.uniform(*self.AMBIENT)),
                 diffuse=float(rng.uniform(*self.DIFFUSE)),
+                shadows=self.shadows,
             )
         colours: dict[str, RGBA] = {}
         if self.colours:

@@ -63,7 +63,12 @@ class PyBulletBackend(RobotBackend):
         self._depth_noise = StereoDepthNoise() if depth_noise else None
         self._noise_rng = np.random.default_rng()
         self._appearance_ranges = appearance if appearance is not None else AppearanceRanges()
-        self._appearance = NOMINAL
+        # Shadows alone are the same in every episode: drawn once, before any reset.
+        self._appearance = (
+            NOMINAL
+            if self._appearance_ranges.nominal
+            else self._appearance_ranges.sample(np.random.default_rng(0), {})
+        )
         self._env = GoalEnvCore(
             task=task,
             reward_type=reward_type,

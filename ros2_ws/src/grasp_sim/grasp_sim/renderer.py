@@ -14,7 +14,9 @@ posed from the physics state before each frame:
 * A frame whose link poses equal those of the previous frame is not drawn again.
 
 The light, the bodies' colours and the camera's pose error (:mod:`grasp_sim.appearance`) are
-the renderer's too: a new appearance redraws everything once.
+the renderer's too: a new appearance redraws everything once. Shadows come from a shadow map
+of both layers seen from the light (:mod:`grasp_sim.shadows`), the background's drawn when it
+is.
 """
 
 from __future__ import annotations
@@ -33,9 +35,16 @@ import numpy as np
 
 from grasp_interface.backend import CameraImages
 from grasp_sim.appearance import NOMINAL, Appearance
-from grasp_sim.camera_model import CameraConfig, linearize_depth, projection_matrix, view_matrix
+from grasp_sim.camera_model import (
+    CameraConfig,
+    camera_intrinsics,
+    linearize_depth,
+    projection_matrix,
+    view_matrix,
+)
 from grasp_sim.physics import PyBullet
 from grasp_sim.rotations import matrix_to_quaternion, optical_frame_quaternion, quaternion_to_matrix
+from grasp_sim.shadows import MAP_SIZE, LightView, shade, world_points
 
 _GREY = (0.7, 0.7, 0.7, 1.0)
 _DRAWABLE = ("box", "sphere", "capsule", "cylinder", "mesh")
@@ -262,6 +271,13 @@ class Renderer:
         self._background = _Layer(still)
         self._foreground = _Layer(moving)
         self._lighting: dict[str, object] = {}
+        intrinsics = camera_intrinsics(c)
+        self._intrinsics = (intrinsics.fx, intrinsics.fy, intrinsics.cx, intrinsics.cy)
+        self._eye = np.asarray(c.position, dtype=np.float64)
+        self._optical = optical_frame_quaternion(c.body_orientation())
+        self._light: LightView | None = None
+        self._shares = (0.0, 0.0)  # the light's ambient and diffuse shares, for shadows
+        self._background_shadow: np.ndarray | None = None  # the background's shadow map
         # Colours are kept as packed RGBA words, which NumPy composites several times faster
         # than separate bytes.
         self._background_rgba = np.zeros((c.height, c.width), dtype=np.uint32)
@@ -286,8 +302,10 @@ class Renderer:
         changed = self._last is None
         if before is None:
             self._draw_background((0, c.width, 0, c.height))
+            self._background_shadow = None
             changed = True
         elif layer.poses is not before:
+            self._background_shadow = None
             # Only the places the moved shapes left and took need drawing again.
             moved = np.any(layer.poses != before, axis=1)
             for poses in (before, layer.poses):
@@ -298,6 +316,8 @@ class Renderer:
         layer = self._foreground
         if layer.pose(moving) is not layer.poses or changed:
             self._last = self._draw_foreground()
+            if self._light is not None:
+                self._shadow(*self._last)
         assert self._last is not None
         return self._last
 
@@ -307,9 +327,15 @@ class Renderer:
         position, body = appearance.camera_pose(
             np.asarray(c.position, dtype=np.float64), c.body_orientation()
         )
-        self._view = view_matrix(position, optical_frame_quaternion(body))
+        self._eye, self._optical = position, optical_frame_quaternion(body)
+        self._view = view_matrix(self._eye, self._optical)
         lighting = appearance.lighting
         self._lighting = {} if lighting is None else lighting.render_arguments()
+        self._light = None
+        self._background_shadow = None
+        if lighting is not None and lighting.shadows:
+            self._light = LightView(np.asarray(lighting.direction), np.asarray(c.target))
+            self._shares = (lighting.ambient, lighting.diffuse)
         colours = dict(appearance.colours)
         for layer in (self._background, self._foreground):
             layer.colour(colours)
@@ -339,6 +365,34 @@ class Renderer:
         )
         rgba, z = layer.server.render(w, h, self._view, crop @ self._projection, self._lighting)
         return _packed(rgba), z
+
+    def _shadow_map(self, layer: _Layer) -> np.ndarray:
+        """One layer's depth (MAP_SIZE, MAP_SIZE) in metres, seen from the light."""
+        assert self._light is not None
+        _, z = layer.server.render(MAP_SIZE, MAP_SIZE, self._light.view, self._light.projection)
+        return self._light.map_depth(z)
+
+    def _shadow(self, rgba: np.ndarray, depth: np.ndarray) -> None:
+        """Darkens the shadowed pixels of a frame (packed colours, depth) in place."""
+        light = self._light
+        assert light is not None
+        if self._background_shadow is None:
+            self._background_shadow = self._shadow_map(self._background)
+        occluders = self._background_shadow
+        if self._foreground.names:
+            occluders = np.minimum(occluders, self._shadow_map(self._foreground))
+        points = world_points(depth, self._intrinsics, self._eye, self._optical)
+        channels = rgba.view(np.uint8).reshape(*rgba.shape, 4)
+        shade(
+            channels,
+            depth,
+            self._config.far,
+            points,
+            light,
+            occluders,
+            self._eye,
+            *self._shares,
+        )
 
     def _draw_background(self, window: tuple[int, int, int, int]) -> None:
         c = self._config

@@ -31,6 +31,7 @@ def make_backend(
     depth_noise: bool = False,
     light_randomisation: bool = False,
     colour_randomisation: bool = False,
+    shadows: bool = False,
     camera_position_error: float = 0.0,
     camera_angle_error: float = 0.0,
 ) -> RobotBackend:
@@ -60,6 +61,7 @@ def make_backend(
         appearance=AppearanceRanges(
             light=light_randomisation,
             colours=colour_randomisation,
+            shadows=shadows,
             camera_position_error=camera_position_error,
             camera_angle_error=camera_angle_error,
         ),
@@ -86,6 +88,7 @@ def backend_from_parameters(node: Node) -> RobotBackend:
         value("depth_noise"),
         value("light_randomisation"),
         value("colour_randomisation"),
+        value("shadows"),
         value("camera_position_error"),
         value("camera_angle_error"),
     )
