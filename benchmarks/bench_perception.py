@@ -13,8 +13,8 @@ same frames, in the same process), beside this machine's reference speed.
 The episode seeds (from 20000) are used by no test and no training. With ``--depth-noise``
 every task runs again with the depth of a D435-class stereo camera (the sim's ``depth_noise``,
 :mod:`grasp_sim.depth_noise`), a row of its own. With ``--variations`` it runs again with the
-camera's appearance drawn for every episode (:mod:`grasp_sim.appearance`): the light and the
-object's and the table's colours; a camera pose off its published one by up to 2 cm and 2
+camera's appearance drawn for every episode (:mod:`grasp_sim.appearance`): the light, the
+object's and the table's colours, and shadows; a camera pose off its published one by up to 2 cm and 2
 degrees; and all of them with the D435-class depth.
 
 With ``--lockstep N`` it then trains PickAndPlace for N env steps twice through ROS, as
@@ -52,8 +52,8 @@ from grasp_sim.tasks import FRUIT_COLOUR, OBJECT_COLOUR
 EYE, TARGET = (1.5, 0.0, 0.6), (0.6, 0.0, 0.1)
 SIZE, FOV = 128, 60.0
 FIRST_SEED = 20000
-LOOKS = AppearanceRanges(light=True, colours=True)
-"""``--variations``' light and colours."""
+LOOKS = AppearanceRanges(light=True, colours=True, shadows=True)
+"""``--variations``' light, colours and shadows."""
 POSE_ERROR = AppearanceRanges(camera_position_error=0.02, camera_angle_error=2.0)
 """``--variations``' camera pose error: the issue's 2 cm and 2 degrees."""
 IN_HAND_FORCE = 0.05
@@ -159,8 +159,8 @@ def main(argv: list[str] | None = None) -> int:
     if options.depth_noise:
         variants[", D435-class depth"] = {"depth_noise": True}
     if options.variations:
-        everything = dataclasses.replace(POSE_ERROR, light=True, colours=True)
-        variants[", varied light and colours"] = {"appearance": LOOKS}
+        everything = dataclasses.replace(POSE_ERROR, light=True, colours=True, shadows=True)
+        variants[", varied light, colours, shadows"] = {"appearance": LOOKS}
         variants[", camera pose error"] = {"appearance": POSE_ERROR}
         variants[", all of them and D435-class depth"] = {
             "appearance": everything,
