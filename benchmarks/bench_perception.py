@@ -14,8 +14,8 @@ The episode seeds (from 20000) are used by no test and no training. With ``--dep
 every task runs again with the depth of a D435-class stereo camera (the sim's ``depth_noise``,
 :mod:`grasp_sim.depth_noise`), a row of its own. With ``--variations`` it runs again with the
 camera's appearance drawn for every episode (:mod:`grasp_sim.appearance`): the light, the
-object's and the table's colours, and shadows; a camera pose off its published one by up to 2 cm and 2
-degrees; and all of them with the D435-class depth.
+object's and the table's colours, and shadows; a camera pose off its published one by up to
+2 cm and 2 degrees; and all of them with the D435-class depth.
 
 With ``--lockstep N`` it then trains PickAndPlace for N env steps twice through ROS, as
 ``./grasp train`` does (1 sim node, the learner): without the camera (the baseline) and with
