@@ -7,7 +7,8 @@ Usage (through ``./grasp train`` and ``./grasp demonstrate``)::
                  [--sim-param name:=value ...] [name:=value ...]
     run_local.py --demonstrate [--task pick_and_place] [--envs N] [name:=value ...]
     run_local.py --resume RUN_DIR [--sim-param name:=value ...] [name:=value ...]
-    run_local.py --try NAME [name:=value ...]
+    run_local.py --try NAME [--object-source camera] [--sim-param name:=value ...]
+                 [name:=value ...]
 
 ``name:=value`` pairs are learner parameters (``preset:=reach``, ``batch_size:=128``...). With
 ``--envs N`` there are N sim nodes under the namespaces ``env0`` ... ``env{N-1}``, driven in
@@ -36,7 +37,10 @@ With ``--try NAME`` (``./grasp try NAME``) a policy that ships with grasp_learne
 (:mod:`grasp_learner.pretrained`) runs against a sim node of the task and settings it was trained
 with: ``evaluate --pretrained NAME`` prints its success over 20 episodes and saves a strip of
 the first episode's camera frames to ``runs/try/NAME.png``. ``name:=value`` pairs are then
-``evaluate``'s parameters (``episodes:=100``, ``seed:=7``...).
+``evaluate``'s parameters (``episodes:=100``, ``seed:=7``...), ``--sim-param`` pairs the sim
+node's beyond the trained ones (``light_randomisation:=true``...), and ``--object-source
+camera`` has the policy act on a perception node's estimates of the object instead of the
+simulator's state (the HER paper's test of a policy trained on exact state).
 
 With ``--demonstrate`` the scripted expert (``demonstrate``) drives the sim nodes instead of a
 learner, and a recorder writes every episode to ``<run dir>/bags``: demonstrations for
@@ -217,27 +221,38 @@ def free_loopback_port() -> int:
         return sock.getsockname()[1]
 
 
-def try_pretrained(name: str, params: list[str]) -> int:
-    """Runs the shipped policy ``name`` against a sim node as it trained: the exit status of
-    ``evaluate``, or 130 on Ctrl-C.
+def try_pretrained(
+    name: str, params: list[str], sim_extra: list[str], object_source: str | None
+) -> int:
+    """Runs the shipped policy ``name`` against a sim node as it trained (with ``sim_extra``,
+    ``name:=value`` sim parameters, beyond it), acting on the ``object_source`` (``camera``:
+    a perception node's estimates; default: the run's own): the exit status of ``evaluate``,
+    or 130 on Ctrl-C.
+
+    Raises:
+        ValueError: If the policy is unknown, or the perception node cannot model its object.
     """
     from grasp_learner import pretrained
 
     run_dir = pretrained.resolve(name)
     manifest = json.loads((run_dir / "manifest.json").read_text())
     trained = manifest["environments"][0]["parameters"]
-    sim_params = [
-        arg
-        for key in TRY_SIM_PARAMETERS
-        if trained.get(key) not in (None, "")
-        for arg in ("-p", f"{key}:={trained[key]}")
-    ]
+    for param in sim_extra:
+        if ":=" not in param:
+            raise ValueError(f"sim parameters are name:=value, got '{param}'")
+    sim_pairs = [
+        f"{key}:={trained[key]}" for key in TRY_SIM_PARAMETERS if trained.get(key) not in (None, "")
+    ] + sim_extra
+    sim_params = [arg for pair in sim_pairs for arg in ("-p", pair)]
+    camera = object_source == "camera"
+    perception_args = perception_params(trained.get("task"), sim_pairs) if camera else []
     given = dict(p.split(":=", 1) for p in params if ":=" in p)
     strip = Path(given.get("frames_png", Path("runs") / "try" / f"{name}.png"))
     strip.parent.mkdir(parents=True, exist_ok=True)
     # The user's name:=value pairs come last: they win over these defaults.
     evaluate_params = [
         "-p", f"episodes:={TRY_EPISODES}", "-p", f"frames_png:={strip}", "-p", "frame_every:=4",
+        *(["-p", f"object_source:={object_source}"] if object_source else []),
         *(arg for p in params for arg in ("-p", p)),
     ]  # fmt: skip
     domain, lease = isolate()
@@ -253,6 +268,14 @@ def try_pretrained(name: str, params: list[str]) -> int:
         ],
         start_new_session=True,
     )
+    processes = [sim]
+    if camera:
+        perception = resolve_executable("grasp_perception", "perception_node")
+        processes.append(
+            subprocess.Popen(
+                [str(perception), "--ros-args", *perception_args], start_new_session=True
+            )
+        )
     evaluate = subprocess.Popen(
         [
             str(resolve_executable("grasp_learner", "evaluate")),
@@ -275,7 +298,7 @@ def try_pretrained(name: str, params: list[str]) -> int:
         status = 130
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_IGN)
-    stop([evaluate, sim])
+    stop([evaluate, *reversed(processes)])
     if status == 0:
         print(f"[grasp] camera strip of the first episode: {strip}", file=sys.stderr)
     return status
@@ -328,7 +351,9 @@ def main(argv: list[str] | None = None) -> int:
     options = parser.parse_args(argv)
     if options.try_name is not None:
         try:
-            return try_pretrained(options.try_name, options.params)
+            return try_pretrained(
+                options.try_name, options.params, options.sim_param, options.object_source
+            )
         except (ValueError, RuntimeError, OSError) as error:
             parser.error(str(error))
     if options.resume is not None:

@@ -5,8 +5,12 @@ from __future__ import annotations
 
 import json
 import re
+import subprocess
+import sys
 
 import pytest
+
+from tests.conftest import ROOT
 
 pytestmark = pytest.mark.ros
 
@@ -68,3 +72,29 @@ def test_a_camera_learner_refuses_what_would_show_it_ground_truth(start_node, tm
     )  # fmt: skip
     assert learner.popen.wait(timeout=60) != 0
     assert "no perception node publishes" in learner.output(), learner.output()
+
+
+def test_try_acts_on_the_camera_with_a_varied_scene(ros_domain, tmp_path):
+    """`./grasp try NAME --object-source camera`: the shipped policy, trained on the simulator's
+    object state, acts on a perception node's estimates of a scene with varied light, colours
+    and shadows."""
+    strip = tmp_path / "pick_and_place.png"
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "run_local.py"), "--try", "pick_and_place",
+         "--object-source", "camera", "--sim-param", "light_randomisation:=true",
+         "--sim-param", "colour_randomisation:=true", "--sim-param", "shadows:=true",
+         "episodes:=2", f"frames_png:={strip}"],
+        capture_output=True, text=True, timeout=240, cwd=tmp_path,
+    )  # fmt: skip
+    out = result.stdout + result.stderr
+    assert result.returncode == 0, out
+    assert "the object's state from: camera" in out
+    assert re.search(r"success rate (0\.00|0\.50|1\.00) over 2 episodes", out), out
+    assert strip.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", out
+    # A sim parameter that is no name:=value pair is refused in one line.
+    result = subprocess.run(
+        [sys.executable, str(ROOT / "scripts" / "run_local.py"), "--try", "pick_and_place",
+         "--sim-param", "shadows"],
+        capture_output=True, text=True, timeout=60, cwd=tmp_path,
+    )  # fmt: skip
+    assert result.returncode == 2 and "name:=value" in result.stderr, result.stderr
