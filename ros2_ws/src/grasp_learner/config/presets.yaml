@@ -159,18 +159,34 @@ pick_and_place:
 # nodes, 100 scripted demonstrations, 30 epochs = 300k env steps), on 100 held-out episodes:
 # on the arm within the Panda's limits seeds 0, 1, 2 0.78, 0.84, 0.70 (median 0.78: the goal of
 # 0.90 is not met; 18-29 min), with half the training episodes starting held as well
-# (grasp_start_fraction 0.5) seeds 0, 1 0.83, 0.83, no better; on the arm before the limits
-# seeds 0, 1, 2 0.90, 0.93, 0.86 (29-35 min of training), against 0.4 test success after 910k
-# without demonstrations. docs/results holds the runs.
+# (grasp_start_fraction 0.5) seeds 0, 1 0.83, 0.83, no better (with the averaged weights as well:
+# pick_and_place_demos_grasp_start below); on the arm before the limits seeds 0, 1, 2 0.90, 0.93,
+# 0.86 (29-35 min of training), against 0.4 test success after 910k without demonstrations.
+# docs/results holds the runs.
 pick_and_place_demos: &pick_and_place_demos
   <<: *object_tasks
   demo_batch_size: 128
   bc_weight: 1000.0
   q_filter: true
 
+# pick_and_place_demos with half the training episodes starting with the object held
+# (grasp_start_fraction; test episodes never) and the test episodes acting with the averaged
+# weights (averaged_policy: the target actor). Why: the policies from demonstrations grasp and
+# lose the carry, and episodes that start held train the carry from the first epoch; the
+# averaged weights were chosen on 300 validation episodes (seed 777), not on the held-out ones.
+# Measured on the arm within the Panda's limits (`./grasp bench soft_her --arms
+# rigid_grasp_start --seeds 0 1 --validate`: the cube, 100 demonstrations, 300k env steps, 2 sim
+# nodes, 100 held-out episodes), seeds 0, 1: 0.94, 0.90 held-out success (the goal of 0.90), in
+# 41 and 40 min of training; with the latest weights 0.88, 0.83; validation 0.90, 0.88 averaged
+# against 0.91, 0.86 latest (1.78 against 1.77 over both). docs/experiments/pick_and_place_demos.md.
+pick_and_place_demos_grasp_start: &pick_and_place_demos_grasp_start
+  <<: *pick_and_place_demos
+  grasp_start_fraction: 0.5
+  averaged_policy: true
+
 # Soft fruit (the sim node's soft_object) from demonstrations of the scripted expert holding it
 # (`./grasp demonstrate --task soft_pick_and_place`, then `train ... demos:=[BAG]`):
-# pick_and_place_demos with half the training episodes starting with the fruit held at the
+# pick_and_place_demos_grasp_start, that is pick_and_place_demos with half the training episodes starting with the fruit held at the
 # middle of its band (grasp_start_fraction; test episodes never), and the test episodes acting
 # with the averaged weights (averaged_policy). Why: the policies learnt from demonstrations grasp
 # the fruit and lose the carry (held to the end but short of the goal 18-24 % of held-out
@@ -181,8 +197,7 @@ pick_and_place_demos: &pick_and_place_demos
 # 0.71, 0.85 (median 0.85) held-out success, 3, 6, 5 % bruised; with the latest weights 0.88,
 # 0.67, 0.73, 1, 2, 5 %; without grasp starts (pick_and_place_demos, latest weights) 0.58, 0.60,
 # 0.57, 3, 3, 5 %. The goal (0.90, 2 % bruised) is missed. docs/experiments/soft_her.md.
-# Without --demos it trains as pick_and_place does (from scratch, with grasp starts).
+# Without --demos it trains as pick_and_place does (from scratch, with grasp starts). The same
+# setting as pick_and_place_demos_grasp_start, named for the soft task.
 soft_pick_and_place:
-  <<: *pick_and_place_demos
-  grasp_start_fraction: 0.5
-  averaged_policy: true
+  <<: *pick_and_place_demos_grasp_start
