@@ -102,7 +102,7 @@ def test_shadows_darken_the_table_beside_a_block_away_from_the_light() -> None:
     x = (31.5 - rows) * metres
     y = (31.5 - columns) * metres
     assert darker.sum() > 40  # the shadow is there: about 0.1 m by 0.25 m of table
-    assert np.all((x < -0.03) & (x > -0.37) & (np.abs(y) < 0.07))  # and nowhere else
+    assert np.all((x < -0.03) & (x > -0.38) & (np.abs(y) < 0.07))  # and nowhere else
     assert x.min() < -0.3  # the whole length of it
     # A shadowed pixel keeps its ambient share of the light: 0.4 / (0.4 + 0.5 cos 45).
     ratio = np.median(brightness[True][darker] / brightness[False][darker])

@@ -49,8 +49,8 @@
     # drawn for every episode. false: the colours the bodies are created with.
     colour_randomisation: false
     # Bodies cast shadows, under the drawn light or a steady one above and behind the table
-    # (grasp_sim/shadows.py: a shadow map of the renderer's own; it costs a frame about 1.5 ms
-    # more, `./grasp bench camera`).
+    # (grasp_sim/shadows.py: a shadow map of the renderer's own; it costs a 128x128 frame about
+    # 5 ms more, `./grasp bench camera`).
     shadows: false
     # The camera's true position differs from its published pose by up to this many metres
     # along each axis, drawn for every episode: a calibration error, which the images show and

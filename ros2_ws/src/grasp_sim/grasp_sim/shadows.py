@@ -28,8 +28,9 @@ LIGHT_DISTANCE = 20.0
 """Distance (m) of the shadow map's camera from the workspace centre, along the light."""
 MAP_RADIUS = 1.0
 """Half the width (m) of the workspace the shadow map covers."""
-MAP_SIZE = 256
-"""Pixels along each side of the shadow map (about 8 mm each at the workspace)."""
+MAP_SIZE = 128
+"""Pixels along each side of the shadow map (about 16 mm each at the workspace: 256 gave sharper
+edges at twice the cost, 11 against 5 ms more per frame)."""
 DEPTH_RANGE = 2.0
 """The map's depth reaches this far (m) before and beyond the workspace centre."""
 BIAS = 0.004
