@@ -175,10 +175,11 @@ pick_and_place_demos: &pick_and_place_demos
 # lose the carry, and episodes that start held train the carry from the first epoch; the
 # averaged weights were chosen on 300 validation episodes (seed 777), not on the held-out ones.
 # Measured on the arm within the Panda's limits (`./grasp bench soft_her --arms
-# rigid_grasp_start --seeds 0 1 --validate`: the cube, 100 demonstrations, 300k env steps, 2 sim
-# nodes, 100 held-out episodes), seeds 0, 1: 0.94, 0.90 held-out success (the goal of 0.90), in
-# 41 and 40 min of training; with the latest weights 0.88, 0.83; validation 0.90, 0.88 averaged
-# against 0.91, 0.86 latest (1.78 against 1.77 over both). docs/experiments/pick_and_place_demos.md.
+# rigid_grasp_start --seeds 0 1 2 --validate`: the cube, 100 demonstrations, 300k env steps, 2
+# sim nodes, 100 held-out episodes), seeds 0, 1, 2: 0.94, 0.90, 0.89 held-out success (median
+# 0.90, the goal), in 41, 40 and 33 min of training; with the latest weights 0.88, 0.83, 0.80;
+# validation 0.90, 0.88, 0.89 averaged against 0.91, 0.86, 0.85 latest.
+# docs/experiments/pick_and_place_demos.md.
 pick_and_place_demos_grasp_start: &pick_and_place_demos_grasp_start
   <<: *pick_and_place_demos
   grasp_start_fraction: 0.5
