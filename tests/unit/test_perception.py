@@ -14,6 +14,7 @@ from grasp_perception.estimator import (
     back_project,
 )
 from grasp_perception.hand import HandModel, fuse, hand_estimate
+from grasp_perception.kinematics import ARM_JOINTS, hand_frame, tcp_and_closing_axis
 from grasp_perception.pipeline import HandState, Pipeline
 from scipy.spatial.transform import Rotation
 
@@ -294,13 +295,17 @@ def test_an_object_held_in_the_simulated_hand_is_placed_by_hand_and_camera(task,
         for seed in range(10):
             obs = backend.reset(seed=seed, start="grasp")["observation"]
             ee, fingers = layout["ee_position"], layout["finger_width"]
-            pads = backend.tactile()
-            axis = pads[1].centroid - pads[0].centroid
+            # Where the hand is comes from the joint angles, as a robot has it; the simulator's
+            # hand point lies 1.6 mm further out than the Franka Hand's TCP.
+            state = backend.joint_state()
+            angles = dict(zip(state.names, state.positions, strict=True))
+            tcp, axis = tcp_and_closing_axis([angles[name] for name in ARM_JOINTS])
+            assert np.linalg.norm(tcp - obs[ee.start : ee.stop]) < 0.002
             hand = hand_estimate(
-                obs[ee.start : ee.stop],
+                tcp,
                 axis,
                 float(obs[fingers.start]),
-                all(pad.contact_count > 0 for pad in pads),
+                all(pad.contact_count > 0 for pad in backend.tactile()),
                 width,
             )
             assert hand.seen, (seed, hand.reason)
@@ -315,18 +320,52 @@ def test_an_object_held_in_the_simulated_hand_is_placed_by_hand_and_camera(task,
     assert np.median(errors) <= 0.005 and max(errors) <= 0.012, np.round(errors, 4)
 
 
+def test_the_hand_s_forward_kinematics_match_the_simulator_s_urdf():
+    import pybullet
+    import pybullet_data
+
+    client = pybullet.connect(pybullet.DIRECT)
+    try:
+        pybullet.setAdditionalSearchPath(pybullet_data.getDataPath(), physicsClientId=client)
+        body = pybullet.loadURDF(
+            "franka_panda/panda.urdf", useFixedBase=True, physicsClientId=client
+        )
+        limits = [pybullet.getJointInfo(body, j, physicsClientId=client)[8:10] for j in range(7)]
+        rng = np.random.default_rng(0)
+        for _ in range(50):
+            joints = rng.uniform(*np.transpose(limits))
+            for j, angle in enumerate(joints):
+                pybullet.resetJointState(body, j, angle, physicsClientId=client)
+            # Link 8 is the hand's mount (panda_hand), link 11 a point 0.105 m beyond it.
+            for link, offset in ((8, 0.0), (11, 0.105)):
+                position, orientation = pybullet.getLinkState(
+                    body, link, computeForwardKinematics=1, physicsClientId=client
+                )[4:6]
+                frame = hand_frame(joints, offset)
+                assert np.allclose(frame[:3, 3], position, atol=1e-6)
+                rotation = np.reshape(pybullet.getMatrixFromQuaternion(orientation), (3, 3))
+                assert np.allclose(frame[:3, :3], rotation, atol=1e-6)
+    finally:
+        pybullet.disconnect(client)
+    with pytest.raises(ValueError, match="7 arm joint angles"):
+        hand_frame([0.0] * 6)
+    with pytest.raises(ValueError, match="7 arm joint angles"):
+        hand_frame([0.0] * 6 + [np.nan])
+
+
 # -- the pipeline a node runs -------------------------------------------------------------------
 
 
 def test_the_pipeline_says_what_placed_the_object():
     view = look_at(EYE, TARGET)
-    centre = np.array([0.6, 0.0, 0.03])
+    # A hand reaching down in front of the camera, and a sphere between its fingers.
+    joints = np.array([0.0, 0.6, 0.0, -2.0, 0.0, 2.6, 0.785])
+    centre, _ = tcp_and_closing_axis(joints)
     pipeline = Pipeline(ObjectEstimator(SPHERE), HandModel())
     visible = ray_cast(view, [("sphere", centre, 0.03, RED)])
     hidden = ray_cast(view, [])
-    pads = np.array([centre - [0, 0.03, 0], centre + [0, 0.03, 0]])
-    holding = HandState(pads, (True, True), 0.059)
-    free = HandState(np.zeros((2, 3)), (False, False), 0.08)
+    holding = HandState(joints, (True, True), 0.059)
+    free = HandState(joints, (False, False), 0.08)
     assert pipeline.place(*visible, view, None).source == "camera"
     assert pipeline.place(*visible, view, free).source == "camera"
     both = pipeline.place(*visible, view, holding)
@@ -336,6 +375,8 @@ def test_the_pipeline_says_what_placed_the_object():
     nothing = pipeline.place(*hidden, view, free)
     assert nothing.source == "" and not nothing.estimate.seen
     # A hand state that cannot place anything (NaN width) leaves the camera alone.
-    broken = HandState(pads, (True, True), float("nan"))
+    broken = HandState(joints, (True, True), float("nan"))
+    assert pipeline.place(*visible, view, broken).source == "camera"
+    broken = HandState(np.full(7, np.nan), (True, True), 0.059)
     assert pipeline.place(*visible, view, broken).source == "camera"
     assert Pipeline(ObjectEstimator(SPHERE), None).place(*hidden, view, holding).source == ""

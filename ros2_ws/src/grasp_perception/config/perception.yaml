@@ -1,7 +1,8 @@
 # Defaults of the `perception_node` parameters (the object's position from the camera), e.g.
 #   ros2 run grasp_perception perception_node --ros-args -r __ns:=/env0 -p object_shape:=sphere
 # Start it in an environment's namespace: it listens there to the camera, the camera's pose,
-# the joint states and the finger pads, and publishes object_estimate.
+# the joint states (the arm's angles and the finger width) and the finger pads' contact, and
+# publishes object_estimate.
 # The comment above a parameter is its description (`ros2 param describe /env0/perception
 # NAME`), a `range:` line its allowed range (inclusive).
 /**:
@@ -33,8 +34,9 @@
     # (assumed); every estimate's covariance includes it.
     # range: 0.0..
     shape_error: 0.002
-    # Place an object the closed hand holds by the hand too (the pads' contact on `tactile`,
-    # the finger width from `joint_states`), fused with the camera by covariance.
+    # Place an object the closed hand holds by the hand too (where the hand is from the arm's
+    # joint angles and the finger width on `joint_states`, whether it holds the object from the
+    # pads' contact on `tactile`), fused with the camera by covariance.
     hand_fusion: true
     # Depth at and beyond which a pixel saw nothing, m (the simulated camera's far plane).
     # range: 0.0..

@@ -3,7 +3,8 @@
 Started in an environment's namespace (``--ros-args -r __ns:=/env0``), it subscribes to the
 camera (``camera/color/image_raw``, ``camera/depth/image_raw``, ``camera/color/camera_info``),
 the camera's pose (``camera/pose``, latched), and for an object in the hand ``joint_states``
-(the finger width) and ``tactile`` (the pads' contact). For every frame whose colour and depth
+(the arm's joint angles, which place the hand by its forward kinematics, and the finger width)
+and ``tactile`` (whether the pads touch). For every frame whose colour and depth
 images have arrived (the same stamp) it publishes ``object_estimate``: the object's centre in
 ``panda_link0`` with its covariance, the frame's stamp, the estimate's age and what placed it,
 or "not seen" with the reason. A frame is never answered with an earlier frame's estimate.
@@ -28,6 +29,7 @@ from grasp_interface import contract, messages
 from grasp_msgs.msg import ObjectEstimate, TactileState
 from grasp_perception.estimator import CameraView, ObjectEstimator, ObjectModel, PerceptionConfig
 from grasp_perception.hand import HandModel
+from grasp_perception.kinematics import ARM_JOINTS
 from grasp_perception.pipeline import HandState, Pipeline
 from grasp_runtime.params import declare_parameters
 from grasp_runtime.process import exit_status, init_ros, raise_pending_interrupt
@@ -73,6 +75,7 @@ class PerceptionNode(Node):
         self._rgb: Image | None = None
         self._depth: Image | None = None
         self._finger_width = float("nan")
+        self._arm = np.full(len(ARM_JOINTS), np.nan)
         self._tactile: TactileState | None = None
         self._publisher = contract.create_publisher(self, contract.OBJECT_ESTIMATE)
         for endpoint, callback in (
@@ -101,6 +104,8 @@ class PerceptionNode(Node):
         positions = dict(zip(msg.name, msg.position, strict=False))
         if all(name in positions for name in FINGER_JOINTS):
             self._finger_width = float(sum(positions[name] for name in FINGER_JOINTS))
+        if all(name in positions for name in ARM_JOINTS):
+            self._arm = np.array([positions[name] for name in ARM_JOINTS], dtype=np.float64)
 
     def _on_tactile(self, msg: TactileState) -> None:
         self._tactile = msg
@@ -125,9 +130,8 @@ class PerceptionNode(Node):
         tactile = self._tactile
         if tactile is None or len(tactile.fingers) != 2:
             return None
-        pads = np.array([[f.centroid.x, f.centroid.y, f.centroid.z] for f in tactile.fingers])
         touching = tuple(f.contact_count > 0 for f in tactile.fingers)
-        return HandState(pads, touching, self._finger_width)
+        return HandState(self._arm.copy(), touching, self._finger_width)
 
     def _try_estimate(self) -> None:
         rgb, depth = self._rgb, self._depth

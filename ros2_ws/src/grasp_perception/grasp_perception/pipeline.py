@@ -10,20 +10,21 @@ import numpy as np
 
 from grasp_perception.estimator import CameraView, Estimate, ObjectEstimator
 from grasp_perception.hand import HandModel, fuse, hand_estimate
+from grasp_perception.kinematics import tcp_and_closing_axis
 
 
 @dataclass(frozen=True)
 class HandState:
-    """What the hand says at a frame's time.
+    """What the robot says of its hand at a frame's time.
 
     Attributes:
-        pads: The two pads' contact centroids in the base frame (2, 3), metres (zeros without
-            contact).
-        touching: Whether each pad is in contact (2,).
-        finger_width: The distance between the fingers, metres.
+        joints: The 7 arm joint angles (rad, ``joint_states``): where the hand is, by the arm's
+            forward kinematics (:mod:`grasp_perception.kinematics`).
+        touching: Whether each finger pad is in contact (2,).
+        finger_width: The distance between the fingers, metres (``joint_states``).
     """
 
-    pads: np.ndarray
+    joints: np.ndarray
     touching: tuple[bool, bool]
     finger_width: float
 
@@ -60,13 +61,14 @@ class Pipeline:
         alone = Placed(camera, "camera" if camera.seen else "")
         if self.hand_model is None or hand is None or not all(hand.touching):
             return alone
-        pads = np.asarray(hand.pads, dtype=np.float64)
-        finite = np.all(np.isfinite(pads)) and np.isfinite(hand.finger_width)
-        if not finite or np.linalg.norm(pads[1] - pads[0]) < 1e-6:
+        joints = np.asarray(hand.joints, dtype=np.float64)
+        finite = np.all(np.isfinite(joints)) and np.isfinite(hand.finger_width)
+        if joints.shape != (7,) or not finite:
             return alone  # no hand state to place it by
+        tcp, axis = tcp_and_closing_axis(joints)
         held = hand_estimate(
-            pads.mean(axis=0),
-            pads[1] - pads[0],
+            tcp,
+            axis,
             hand.finger_width,
             True,
             self.object_width,
