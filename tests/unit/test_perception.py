@@ -11,6 +11,7 @@ from grasp_perception.estimator import (
     CameraView,
     ObjectEstimator,
     ObjectModel,
+    PerceptionConfig,
     back_project,
 )
 from grasp_perception.hand import HandModel, fuse, hand_estimate
@@ -241,6 +242,43 @@ def test_the_simulator_s_renders_give_the_object_within_millimetres(task, soft_o
     print(f"{task} depth noise {depth_noise}: median {np.median(errors) * 1e3:.1f} mm")
     # Measured on these seeds, median: the cube 1.0 mm, 3.0 with noise (7.1 when the box was
     # placed by its points' extremes alone, which the noise pushes outwards); the tomato 1.8.
+    assert np.median(errors) <= 0.005 and np.percentile(errors, 95) <= 0.015, errors
+
+
+@pytest.mark.parametrize(
+    ("task", "soft_object"), [("pick_and_place", None), ("soft_pick_and_place", "tomato")]
+)
+def test_the_object_is_seen_under_varied_light_and_colours(task, soft_object):
+    # The simulator's per-episode light and colours (grasp_sim.appearance's documented ranges)
+    # move the object's chromaticity: the node's tolerance must keep the object's pixels. Those
+    # are what a far wider tolerance finds (nothing else above the table comes within 0.5 of
+    # the object's colour); the old 0.12 lost the cube on 4 of these 40 starts.
+    from grasp_sim.appearance import AppearanceRanges
+    from grasp_sim.pybullet_backend import PyBulletBackend
+
+    model, _ = _sim_object(soft_object)
+    varied = AppearanceRanges(light=True, colours=True)
+    backend = PyBulletBackend(task, "sparse", "ee", soft_object=soft_object, appearance=varied)
+    try:
+        camera = backend.configure_camera(128, 128, 60.0, EYE, TARGET)
+        view = CameraView(camera.k, camera.position, camera.orientation, far=3.0)
+        estimator = ObjectEstimator(model)
+        wide = ObjectEstimator(model, PerceptionConfig(colour_tolerance=0.45))
+        errors = []
+        for seed in range(30000, 30040):
+            backend.reset(seed=seed)
+            images = backend.capture()
+            points, valid = back_project(images.depth, view)
+            kept = estimator.mask(images.rgb, points, valid).sum()
+            assert kept >= 0.95 * wide.mask(images.rgb, points, valid).sum(), seed
+            if kept < 20:
+                continue  # the arm hides it
+            estimate = estimator.estimate(images.rgb, images.depth, view)
+            assert estimate.seen, (seed, estimate.reason)
+            errors.append(np.linalg.norm(estimate.position - backend.poses()["object"][0]))
+    finally:
+        backend.close()
+    assert len(errors) >= 35
     assert np.median(errors) <= 0.005 and np.percentile(errors, 95) <= 0.015, errors
 
 

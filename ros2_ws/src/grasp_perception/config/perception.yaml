@@ -24,9 +24,11 @@
     # Points less than this above the table top are the table's, m.
     # range: 0.0..
     min_height: 0.003
-    # Largest distance in chromaticity (rgb / sum(rgb)) from the object's colour.
+    # Largest distance in chromaticity (rgb / sum(rgb)) from the object's colour (the simulator's
+    # varied light and colours move the cube's up to 0.15 from it; nothing else above the table
+    # comes within 0.5).
     # range: 0.0..1.0
-    colour_tolerance: 0.12
+    colour_tolerance: 0.25
     # Fewest object pixels that make an estimate; fewer is "not seen".
     # range: 1..
     min_pixels: 5

@@ -90,7 +90,12 @@ class PerceptionConfig:
         table_x: The table's extent along the base frame's x, metres.
         table_y: Its extent along y.
         min_height: Points less than this above the table top are the table's, metres.
-        colour_tolerance: Largest distance in chromaticity from the object's colour.
+        colour_tolerance: Largest distance in chromaticity from the object's colour. 0.25:
+            under the simulator's varied light and colours (``grasp_sim.appearance``: hue
+            within 10 degrees, warm to cool white light) the cube's pixels lie up to 0.15 from
+            its nominal colour (per-frame median, 100 starts; the tomato's up to 0.11), and
+            nothing else above the table comes within 0.5 of either, so 0.25 leaves a margin of
+            about 1.7 on one side and 2 on the other.
         min_brightness: Smallest mean of a pixel's R, G and B (in [0, 1]) whose colour is judged:
             darker pixels have no reliable hue.
         min_pixels: Fewest object pixels that make an estimate; fewer is "not seen".
@@ -105,7 +110,7 @@ class PerceptionConfig:
     table_x: tuple[float, float] = (-0.25, 0.85)
     table_y: tuple[float, float] = (-0.35, 0.35)
     min_height: float = 0.003
-    colour_tolerance: float = 0.12
+    colour_tolerance: float = 0.25
     min_brightness: float = 0.08
     min_pixels: int = 5
     shape_error: float = 0.002
