@@ -39,7 +39,13 @@ from pathlib import Path
 
 import gymnasium
 import numpy as np
-from grasp_perception.estimator import CameraView, ObjectEstimator, ObjectModel
+from grasp_perception.estimator import (
+    CameraView,
+    ObjectEstimator,
+    ObjectModel,
+    back_project,
+    quaternion_matrix,
+)
 from machine import reference_line
 from short_training import short_training
 
@@ -58,6 +64,45 @@ POSE_ERROR = AppearanceRanges(camera_position_error=0.02, camera_angle_error=2.0
 """``--variations``' camera pose error: the issue's 2 cm and 2 degrees."""
 IN_HAND_FORCE = 0.05
 """Normal force (N) on each pad above which the object counts as held."""
+IN_VIEW_PIXELS = 20
+"""Pixels of the object the camera truly sees (:func:`visible_pixels`) from which a frame counts
+as one with the object in view; with none it is hidden."""
+VISIBLE_DEPTH = 0.005
+"""How near (m) a pixel's depth must come to the object's surface along its ray to see it."""
+
+
+def visible_pixels(
+    depth: np.ndarray, view: CameraView, shape: str, size: float, pose: tuple
+) -> int:
+    """How many pixels truly see the object: their ray meets its shape (the sphere of radius
+    ``size``, or the box of edge ``size`` at its pose) and the rendered depth there is the
+    surface's, not something in front of it. The ground truth of "in view" and "hidden",
+    independent of the estimator's colours; it needs the clean depth and the true camera pose.
+    """
+    unit = np.ones(np.shape(depth))
+    points, _ = back_project(unit, view)
+    origin = np.asarray(view.position, dtype=np.float64)
+    rays = points - origin  # optical depth 1 along each
+    centre, orientation = (np.asarray(v, dtype=np.float64) for v in pose)
+    if shape == "sphere":
+        offset = origin - centre
+        b = rays @ offset
+        a = np.einsum("...i,...i->...", rays, rays)
+        disc = b * b - a * (offset @ offset - size * size)
+        hit = np.where(disc >= 0.0, (-b - np.sqrt(np.maximum(disc, 0.0))) / a, np.inf)
+    else:
+        rotation = quaternion_matrix(orientation)
+        o = rotation.T @ (origin - centre)
+        d = rays @ rotation
+        with np.errstate(divide="ignore", invalid="ignore"):
+            near = (-size / 2 - o) / d
+            far = (size / 2 - o) / d
+        entry = np.nanmax(np.minimum(near, far), axis=-1)
+        leave = np.nanmin(np.maximum(near, far), axis=-1)
+        hit = np.where((entry <= leave) & (leave > 0.0), entry, np.inf)
+    seen = np.isfinite(hit) & (np.abs(np.asarray(depth, dtype=np.float64) - hit) <= VISIBLE_DEPTH)
+    return int(seen.sum())
+
 
 CASES = {
     "pick_and_place (cube)": ("GraspPickAndPlace-v0", {}, ("box", 0.04, OBJECT_COLOUR[:3])),
@@ -70,6 +115,13 @@ CASES = {
 
 
 def run_case(env_id: str, options: dict, model: ObjectModel, episodes: int) -> dict:
+    # The ground truth of "in view" needs the depth as rendered and the camera where it says.
+    appearance = options.get("appearance")
+    truth = not options.get("depth_noise") and (
+        appearance is None
+        or (appearance.camera_position_error == 0.0 and appearance.camera_angle_error == 0.0)
+    )
+    in_view = in_view_seen = hidden = hidden_unseen = 0
     env = gymnasium.make(env_id, **options)
     backend = env.unwrapped.backend
     expert = ScriptedExpert(env.unwrapped.task_spec, backend.observation_layout())
@@ -89,8 +141,17 @@ def run_case(env_id: str, options: dict, model: ObjectModel, episodes: int) -> d
                 render_s.append(middle - start)
                 estimate_s.append(time.perf_counter() - middle)
                 in_hand = all(pad.normal_force > IN_HAND_FORCE for pad in backend.tactile())
+                pose = backend.poses()["object"]
+                if truth:
+                    pixels = visible_pixels(images.depth, view, model.shape, model.size, pose)
+                    if pixels >= IN_VIEW_PIXELS:
+                        in_view += 1
+                        in_view_seen += estimate.seen
+                    elif pixels == 0:
+                        hidden += 1
+                        hidden_unseen += not estimate.seen
                 if estimate.seen:
-                    error = float(np.linalg.norm(estimate.position - backend.poses()["object"][0]))
+                    error = float(np.linalg.norm(estimate.position - pose[0]))
                     (held_errors if in_hand else errors).append(error)
                 if in_hand:
                     held += 1
@@ -109,9 +170,17 @@ def run_case(env_id: str, options: dict, model: ObjectModel, episodes: int) -> d
         "held": held,
         "held_seen": held_seen / max(held, 1),
         "held_median_mm": 1e3 * statistics.median(held_errors) if held_errors else float("nan"),
+        "in_view": in_view if truth else None,
+        "in_view_seen": in_view_seen / max(in_view, 1),
+        "hidden": hidden if truth else None,
+        "hidden_unseen": hidden_unseen / max(hidden, 1),
         "estimate_ms": 1e3 * statistics.median(estimate_s),
         "render_ms": 1e3 * statistics.median(render_s),
     }
+
+
+def _share(frames: int | None, share: float) -> str:
+    return "n/a" if frames is None else f"{frames}, {share:.3f}"
 
 
 def lockstep_rates(env_steps: int, work: Path) -> dict[str, float]:
@@ -152,8 +221,9 @@ def main(argv: list[str] | None = None) -> int:
     print(reference_line())
     print(
         "| task | frames, object free | seen | error median | error p95 | frames in hand | "
-        "seen in hand | error in hand, median | estimate per frame | render per frame (baseline) "
-        "| ratio |\n|---|---|---|---|---|---|---|---|---|---|---|"
+        "seen in hand | error in hand, median | in view: frames, seen | hidden: frames, not seen | "
+        "estimate per frame | render per frame (baseline) | ratio |\n"
+        "|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     )
     variants: dict[str, dict] = {"": {}}
     if options.depth_noise:
@@ -179,8 +249,9 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"| {name} | {r['free']} | {r['seen']:.3f} | {r['median_mm']:.1f} mm | "
             f"{r['p95_mm']:.1f} mm | {r['held']} | {r['held_seen']:.2f} | "
-            f"{r['held_median_mm']:.1f} mm | "
-            f"{r['estimate_ms']:.2f} ms | {r['render_ms']:.2f} ms | "
+            f"{r['held_median_mm']:.1f} mm | {_share(r['in_view'], r['in_view_seen'])} | "
+            f"{_share(r['hidden'], r['hidden_unseen'])} | {r['estimate_ms']:.2f} ms | "
+            f"{r['render_ms']:.2f} ms | "
             f"{r['estimate_ms'] / r['render_ms']:.2f}x |",
             flush=True,
         )

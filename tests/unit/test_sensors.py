@@ -258,6 +258,8 @@ def test_simplified_robot_looks_mostly_like_the_detailed_one() -> None:
 def test_frames_follow_the_robot_and_teleported_bodies() -> None:
     with GoalEnvCore("reach") as env:
         env.reset(seed=0)
+        # A massless, opaque body: drawn into the cached background.
+        env._sim.create_box("post", (0.02, 0.02, 0.1), 0.0, (0.0, 0.0, 0.1), (0.9, 0.6, 0.1, 1.0))
         with Camera(env._sim, CameraConfig()) as camera:
             first = camera.capture()
             again = camera.capture()
@@ -266,12 +268,20 @@ def test_frames_follow_the_robot_and_teleported_bodies() -> None:
                 env.step(np.array([1.0, 1.0, 1.0]))
             moved = camera.capture()
             assert not np.array_equal(first.depth, moved.depth)
-            # The goal marker is drawn into the cached background: moving it redraws that.
+            # Teleporting a background body redraws the background.
+            env._sim.set_base_pose("post", (0.0, 0.1, 0.1))
+            post_moved = camera.capture()
+            env._sim.set_base_pose("post", (5.0, 5.0, -3.0))
+            post_gone = camera.capture()
+            # The translucent goal marker is not drawn at all: a robot's camera sees no goal.
             env._sim.set_base_pose("goal", (0.0, 0.0, 0.2))
-            marker_seen = camera.capture()
-            env._sim.set_base_pose("goal", (5.0, 5.0, -3.0))
-            marker_gone = camera.capture()
-    assert not np.array_equal(marker_seen.rgb, marker_gone.rgb)
+            marker_here = camera.capture()
+            env._sim.set_base_pose("goal", (0.1, -0.1, 0.1))
+            marker_there = camera.capture()
+    assert not np.array_equal(post_moved.rgb, post_gone.rgb)
+    assert not np.array_equal(post_moved.depth, post_gone.depth)
+    np.testing.assert_array_equal(marker_here.rgb, marker_there.rgb)
+    np.testing.assert_array_equal(marker_here.depth, marker_there.depth)
 
 
 def test_bodies_added_after_the_camera_are_drawn(sim: PyBullet) -> None:

@@ -6,12 +6,12 @@ meshes (about 100k triangles) and a floor that fills the image cost some 25 ms p
 Instead the camera keeps a render-only copy of the scene in two PyBullet servers of its own,
 posed from the physics state before each frame:
 
-* Links that only a teleport moves (massless bases: the floor, the table, goal markers, the
-  robot's base) are drawn with their visual shapes into a cached background, which is drawn
+* Links that only a teleport moves (massless bases: the floor, the table, the robot's base) are drawn with their visual shapes into a cached background, which is drawn
   again only when one of them has moved.
 * The other links (the arm, task objects) are drawn every frame with shapes of the configured
   fidelity, inside the image window that holds them, and depth-composited over the background.
 * A frame whose link poses equal those of the previous frame is not drawn again.
+* Translucent shapes (the goal markers) are not drawn: a robot's camera sees no goal.
 
 The light, the bodies' colours and the camera's pose error (:mod:`grasp_sim.appearance`) are
 the renderer's too: a new appearance redraws everything once. Shadows come from a shadow map
@@ -113,6 +113,11 @@ def layer_shapes(sim: PyBullet, parts: Parts, fidelity: str) -> list[_Shape]:
                     colour = records[0]["rgba"] if records else _GREY
                     records = [{**record, "rgba": colour} for record in collision]
             for record in records:
+                if float(record["rgba"][3]) < 1.0:
+                    # Translucent shapes are the goal markers, visual aids the physics does not
+                    # have: TinyRenderer would draw them opaque, hiding an object at its goal
+                    # and standing in the depth image as a solid. A robot's camera sees no goal.
+                    continue
                 shape = _shape(record, row, meshes)
                 if shape is None:
                     continue
