@@ -6,8 +6,9 @@ meshes (about 100k triangles) and a floor that fills the image cost some 25 ms p
 Instead the camera keeps a render-only copy of the scene in two PyBullet servers of its own,
 posed from the physics state before each frame:
 
-* Links that only a teleport moves (massless bases: the floor, the table, the robot's base) are drawn with their visual shapes into a cached background, which is drawn
-  again only when one of them has moved.
+* Links that only a teleport moves (massless bases: the floor, the table, the robot's base)
+  are drawn with their visual shapes into a cached background, which is drawn again only when
+  one of them has moved.
 * The other links (the arm, task objects) are drawn every frame with shapes of the configured
   fidelity, inside the image window that holds them, and depth-composited over the background.
 * A frame whose link poses equal those of the previous frame is not drawn again.
