@@ -53,12 +53,12 @@ def test_the_perception_node_finds_the_sim_s_cube(start_node, rclpy_node):
         assert np.linalg.norm(position - [truth.x, truth.y, truth.z]) < 0.01
         covariance = np.reshape(estimate.covariance, (3, 3))
         assert np.all(np.linalg.eigvalsh(covariance) > 0)
-        # The covariance owns the error: within three standard deviations on every axis. An axis
-        # that only faces seen edge-on constrain (y, seen from straight in front) may be loose;
-        # at least one is tight.
+        # The covariance owns the error: within three standard deviations on every axis. No
+        # axis is looser than a few pixels' footprint, not even the one that only faces seen
+        # edge-on constrain (y, seen from straight in front: the silhouette places it there).
         error = position - [truth.x, truth.y, truth.z]
         assert np.all(np.abs(error) <= 3.0 * np.sqrt(np.diag(covariance))), (error, covariance)
-        assert np.diag(covariance).min() < 1e-4, covariance
+        assert np.diag(covariance).max() < 0.015**2, covariance
         assert 0.0 <= estimate.age < 5.0 and estimate.pixels > 5
     # Its DDS stays on this machine, as every node's does.
     addresses = [c.laddr.ip for c in psutil.Process(perception.pid).net_connections(kind="udp")]

@@ -227,7 +227,7 @@ def test_the_simulator_s_renders_give_the_object_within_millimetres(task, soft_o
         camera = backend.configure_camera(128, 128, 60.0, EYE, TARGET)
         view = CameraView(camera.k, camera.position, camera.orientation, far=3.0)
         estimator = ObjectEstimator(model)
-        errors = []
+        errors, within = [], []
         for seed in range(20):
             backend.reset(seed=seed)
             images = backend.capture()
@@ -235,6 +235,13 @@ def test_the_simulator_s_renders_give_the_object_within_millimetres(task, soft_o
             truth = backend.poses()["object"][0]
             assert estimate.seen, (seed, estimate.reason)
             errors.append(np.linalg.norm(estimate.position - truth))
+            # The covariance is one: positive definite, no axis looser than a few pixels'
+            # footprint (about 9 mm at the object), and it owns the error (the 99.7 % bound of
+            # a chi-square of 3 degrees of freedom).
+            variances = np.linalg.eigvalsh(estimate.covariance)
+            assert variances.min() > 0.0 and variances.max() < 0.015**2, (seed, variances)
+            error = estimate.position - truth
+            within.append(error @ np.linalg.solve(estimate.covariance, error) <= 14.16)
             if depth_noise:
                 assert np.isnan(images.depth).any()  # holes beside the object's edges
     finally:
@@ -243,6 +250,7 @@ def test_the_simulator_s_renders_give_the_object_within_millimetres(task, soft_o
     # Measured on these seeds, median: the cube 1.0 mm, 3.0 with noise (7.1 when the box was
     # placed by its points' extremes alone, which the noise pushes outwards); the tomato 1.8.
     assert np.median(errors) <= 0.005 and np.percentile(errors, 95) <= 0.015, errors
+    assert np.mean(within) >= 0.9, within
 
 
 @pytest.mark.parametrize(

@@ -278,7 +278,14 @@ class ObjectEstimator:
         start = np.r_[centre_along @ axes, np.median(on_top[:, 2]) - half]
         # The extremes are single pixels, which a depth camera's noise pushes outwards: they only
         # start the fit of the box's surface to every point (least squares, unbiased by noise).
-        return _fit_box(points, start, yaw, half, pixel / len(points) + model_error)
+        # Along an edge whose side faces the camera sees edge-on, no surface point constrains
+        # the fit, and the centre stays where the silhouette's extreme put it: known to about a
+        # pixel's footprint (pixel is its square over 12).
+        silhouette = np.zeros((3, 3))
+        for axis in axes:
+            edge = np.r_[axis, 0.0]
+            silhouette += np.outer(edge, edge) / (12.0 * pixel)
+        return _fit_box(points, start, yaw, half, pixel / len(points) + model_error, silhouette)
 
     TOP_FACE_TOLERANCE = 0.002
     """A box's points this close (m) below its highest make its top face."""
@@ -305,10 +312,19 @@ def _box_distances(
 
 
 def _fit_box(
-    points: np.ndarray, start: np.ndarray, yaw: float, half: float, floor: float, iterations=20
+    points: np.ndarray,
+    start: np.ndarray,
+    yaw: float,
+    half: float,
+    floor: float,
+    silhouette: np.ndarray | None = None,
+    iterations: int = 20,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Least-squares centre of a level cube of known size and yaw through ``points``
     (Gauss-Newton on their signed distances from its surface), from ``start``.
+
+    ``silhouette`` is the information (inverse covariance, 1/m^2) that the start's extremes
+    give along directions the surface leaves free: the covariance combines it with the fit's.
     """
     c, s = math.cos(yaw), math.sin(yaw)
     rotation = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
@@ -325,8 +341,11 @@ def _fit_box(
         centre = start
     residuals, jacobian = _box_distances(points, centre, rotation, half)
     variance = float(residuals @ residuals) / max(len(points) - 3, 1)
+    information = jacobian.T @ jacobian / max(variance, 1e-12)
+    if silhouette is not None:
+        information = information + silhouette
     try:
-        covariance = np.linalg.inv(jacobian.T @ jacobian) * variance
+        covariance = np.linalg.inv(information)
     except np.linalg.LinAlgError:
         covariance = np.full((3, 3), np.inf)
     return centre, covariance + np.eye(3) * floor
