@@ -38,6 +38,7 @@ from grasp_learner.her import (
     episode_movement,
 )
 from grasp_learner.normalizer import RunningNormalizer
+from grasp_learner.rollouts import collect_rollout
 from grasp_learner.trainer import Trainer, observation_index
 from grasp_learner.vec_env import InProcessVecEnv
 
@@ -1159,3 +1160,41 @@ def test_movement_priority_is_the_replay_buffers_and_not_the_demonstrations() ->
     assert trainer.new_buffer(n_episodes=4).movement_priority == 0.0
     with pytest.raises(ValueError, match="movement_priority"):
         make_config("push", {"movement_priority": 1.5})
+
+
+class NamedPointEnv(PointGoalEnv):
+    """The point env whose observation names its field as an object task's does."""
+
+    def observation_layout(self):
+        return build_layout([("object_position", 2, "m", "")])
+
+
+def test_object_position_noise_is_in_the_training_observations_alone() -> None:
+    # The HER paper's retraining for a camera (Andrychowicz et al. 2017, 4.6): noise on the
+    # object's observed position in training episodes; achieved goals and tests stay exact.
+    config = small_config(object_position_noise=0.01, n_workers=2)
+    trainer = Trainer(InProcessVecEnv(NamedPointEnv, 2), config, sparse_reward)
+    noisy = collect_rollout(
+        trainer.env, trainer.agent, np.random.default_rng(5), np.random.default_rng(6),
+        False, object_noise=trainer.object_noise,
+    ).episodes  # fmt: skip
+    offsets = noisy.obs - noisy.ag
+    assert 0.006 < offsets.std() < 0.014 and abs(offsets.mean()) < 0.003
+    again = collect_rollout(
+        trainer.env, trainer.agent, np.random.default_rng(5), np.random.default_rng(6),
+        False, object_noise=trainer.object_noise,
+    ).episodes  # fmt: skip
+    np.testing.assert_array_equal(noisy.obs, again.obs)  # from the reset seeds: resumable
+    test = collect_rollout(
+        trainer.env, trainer.agent, np.random.default_rng(5), np.random.default_rng(6),
+        True, object_noise=trainer.object_noise,
+    ).episodes  # fmt: skip
+    np.testing.assert_array_equal(test.obs, test.ag)
+    assert (
+        Trainer(InProcessVecEnv(NamedPointEnv, 1), small_config(), sparse_reward).object_noise
+        is None
+    )
+    with pytest.raises(ValueError, match="object_position"):
+        Trainer(InProcessVecEnv(PointGoalEnv, 2), config, sparse_reward)
+    with pytest.raises(ValueError, match="object_position_noise"):
+        make_config("push", {"object_position_noise": -0.01})

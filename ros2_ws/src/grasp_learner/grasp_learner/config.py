@@ -106,6 +106,13 @@ class DDPGHERConfig:
             arm that comes to rest at each step's target low-passes the actions, so white noise
             mostly cancels; correlated noise moves it (DDPG's Ornstein-Uhlenbeck noise, and the
             coloured noise of Eberhard et al. 2023, serve the same end).
+        object_position_noise: Standard deviation (m) of Gaussian noise on the object's
+            position in the observations of the training episodes (not the test episodes', not
+            the achieved goals HER relabels with), each coordinate of every step drawn afresh
+            from a generator seeded by the episode's reset seed. Andrychowicz et al. (2017,
+            section 4.6) retrained their real Fetch's policy so with 1 cm: acting on a camera's
+            estimates it then succeeded on 5 of 5 trials instead of 2 of 5. Only for tasks whose
+            observation has an ``object_position``. 0 draws nothing.
         grasp_start_fraction: Fraction of the training episodes that start with the object
             already held in the closed gripper (``Reset.start`` "grasp"), each episode drawn
             from the run's seeded generator; test episodes never do. Andrychowicz et al.
@@ -183,6 +190,7 @@ class DDPGHERConfig:
     random_eps: float = 0.3
     noise_eps: float = 0.2
     noise_correlation: float = 0.0
+    object_position_noise: float = 0.0
     grasp_start_fraction: float = 0.0
     contact_start_fraction: float = 0.0
     replay_strategy: str = "future"
@@ -316,6 +324,7 @@ FIELD_BOUNDS: dict[str, Bounds] = {
     "random_eps": _FRACTION,
     "noise_eps": _NON_NEGATIVE,
     "noise_correlation": Bounds(0.0, 1.0, high_open=True),
+    "object_position_noise": _NON_NEGATIVE,
     "grasp_start_fraction": _FRACTION,
     "contact_start_fraction": _FRACTION,
     "replay_k": _NON_NEGATIVE,

@@ -15,12 +15,56 @@ import numpy as np
 
 from grasp_interface.backend import CONTACT_START, GRASP_START, NEUTRAL_START
 from grasp_interface.rewards import DAMAGED
+from grasp_interface.spec import ObservationField
 from grasp_learner.ddpg import Actor, DDPGAgent
 from grasp_learner.her import EpisodeBatch
 from grasp_learner.vec_env import EpisodeListener, VecGoalEnv
 
 SEED_BOUND = 2**31 - 1
 """Exclusive upper bound of the seeds drawn for environment resets."""
+NOISE_STREAM = 7
+"""Second word of the seed of an episode's observation noise (its reset seed is the first)."""
+
+
+class ObjectNoise:
+    """Gaussian noise on the object's position in a training episode's observations.
+
+    Each episode's draws come from a generator seeded by its reset seed (and
+    :data:`NOISE_STREAM`), so the noise needs no state of its own to resume exactly.
+
+    Args:
+        layout: The observation layout.
+        std: Standard deviation in m of every coordinate.
+
+    Raises:
+        ValueError: If the layout has no ``object_position`` field, or ``std`` is not positive.
+    """
+
+    FIELD = "object_position"
+
+    def __init__(self, layout: list[ObservationField] | None, std: float) -> None:
+        fields = {field.name: field for field in layout or ()}
+        if self.FIELD not in fields:
+            raise ValueError(
+                f"object_position_noise needs an '{self.FIELD}' observation field; the task has "
+                f"{sorted(fields)}"
+            )
+        if not std > 0.0:
+            raise ValueError(f"object_position_noise must be > 0, got {std}")
+        field = fields[self.FIELD]
+        self._slice = slice(field.start, field.stop)
+        self.std = float(std)
+        self._rngs: list[np.random.Generator] = []
+
+    def start(self, seeds: list[int]) -> None:
+        """Begins the episodes of one rollout, one reset seed per environment."""
+        self._rngs = [np.random.default_rng([seed, NOISE_STREAM]) for seed in seeds]
+
+    def apply(self, observation: np.ndarray) -> None:
+        """Adds one step's noise to a batch of observations (n, dim), in place."""
+        width = self._slice.stop - self._slice.start
+        noise = np.stack([rng.normal(0.0, self.std, width) for rng in self._rngs])
+        observation[:, self._slice] += noise
 
 
 def evaluation_rngs(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
@@ -74,6 +118,7 @@ def collect_rollout(
     policy: Actor | None = None,
     episodes: EpisodeListener | None = None,
     stop: Callable[[], bool] = lambda: False,
+    object_noise: ObjectNoise | None = None,
 ) -> Rollout | None:
     """Runs one episode in every copy of ``env`` and returns what it collected.
 
@@ -88,6 +133,9 @@ def collect_rollout(
         policy: The actor to act with; the agent's own by default.
         episodes: Told when the episodes start and end (e.g. to publish episode events).
         stop: Asked before every step; true abandons the rollout.
+        object_noise: Noise on the object's position in the observations the agent acts on
+            and that the episodes keep (not in the achieved goals); never when
+            ``deterministic``.
 
     Returns:
         The rollout, or None if ``stop`` said so.
@@ -103,7 +151,12 @@ def collect_rollout(
     goals = np.zeros((n, horizon, spec.goal_dim), dtype=np.float32)
     actions = np.zeros((n, horizon, spec.action_dim), dtype=np.float32)
     damaged = np.zeros((n, horizon), dtype=bool)
+    noisy = object_noise if not deterministic else None
+    if noisy is not None:
+        noisy.start(seeds)
     obs[:, 0] = obs_dict["observation"]
+    if noisy is not None:
+        noisy.apply(obs[:, 0])
     ag[:, 0] = obs_dict["achieved_goal"]
     success = np.zeros(n, dtype=bool)
     if episodes is not None:
@@ -125,6 +178,8 @@ def collect_rollout(
         obs_dict, rewards, success = env.step(actions[:, t])
         returns += rewards
         obs[:, t + 1] = obs_dict["observation"]
+        if noisy is not None:
+            noisy.apply(obs[:, t + 1])
         ag[:, t + 1] = obs_dict["achieved_goal"]
         if DAMAGED in obs_dict:
             damaged[:, t] = obs_dict[DAMAGED]

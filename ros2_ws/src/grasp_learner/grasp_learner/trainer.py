@@ -20,7 +20,7 @@ from grasp_learner.config import DDPGHERConfig
 from grasp_learner.ddpg import Actor, DDPGAgent
 from grasp_learner.distributed import DataParallel
 from grasp_learner.her import EpisodeBatch, HerReplayBuffer, RewardFn
-from grasp_learner.rollouts import Rollout, collect_rollout, score_episodes
+from grasp_learner.rollouts import ObjectNoise, Rollout, collect_rollout, score_episodes
 from grasp_learner.trainer_checkpoint import BUFFER_POLICIES
 from grasp_learner.vec_env import EpisodeListener, VecGoalEnv
 
@@ -138,6 +138,11 @@ class Trainer:
             config,
             parallel,
             observation_index(config, getattr(env, "layout", None)),
+        )
+        self.object_noise = (
+            ObjectNoise(getattr(env, "layout", None), config.object_position_noise)
+            if config.object_position_noise > 0.0
+            else None
         )
         self.buffer = self.new_buffer()
         self.demo_buffer: HerReplayBuffer | None = None
@@ -507,6 +512,7 @@ class Trainer:
             policy=policy,
             episodes=self.episodes,
             stop=lambda: self._stopping(boundary=False),
+            object_noise=self.object_noise,
         )
         if rollout is not None:
             self.dropped_episodes += rollout.dropped
