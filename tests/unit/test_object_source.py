@@ -122,3 +122,37 @@ def test_the_launcher_gives_each_perception_node_the_task_s_object(monkeypatch) 
     for task, sim in refused:
         with pytest.raises(ValueError, match="--object-source camera"):
             run_local.perception_params(task, sim)
+
+
+def test_a_held_object_moves_with_the_hand() -> None:
+    # Where the perception node placed the object by the closed hand, its velocity is the
+    # hand's own (the robot's proprioception), not the jitter of differenced estimates.
+    layout = build_layout(
+        [
+            ("ee_position", 3, "m", "panda_link0"),
+            ("ee_linear_velocity", 3, "m/s", ""),
+            ("object_position", 3, "m", "panda_link0"),
+            ("object_linear_velocity", 3, "m/s", ""),
+        ]
+    )
+    spec = TaskSpec(
+        task="pick_and_place", reward_type="sparse", observation_dim=12, goal_dim=3,
+        action_dim=4, control_dt=0.04,
+    )  # fmt: skip
+    batch = {
+        "observation": np.tile(np.r_[0.5, 0.0, 0.1, 0.2, -0.1, 0.3, np.zeros(6)], (2, 1)),
+        "achieved_goal": np.zeros((2, 3)),
+        "desired_goal": np.ones((2, 3)),
+    }
+    source = CameraObjectSource(spec, layout, 2)
+    seen = np.array([True, True])
+    source.reset(batch, Estimates(seen, np.array([[0.5, 0.0, 0.1]] * 2), np.array([True, False])))
+    moved = np.array([[0.51, 0.0, 0.1], [0.51, 0.0, 0.1]])
+    obs = source.step(batch, Estimates(seen, moved, np.array([True, False])))["observation"]
+    np.testing.assert_allclose(obs[0, 9:12], [0.2, -0.1, 0.3])  # held: the hand's velocity
+    np.testing.assert_allclose(obs[1, 9:12], [0.25, 0.0, 0.0])  # free: 1 cm in 0.04 s
+    # Without a hand velocity in the layout, or without the held flags, it differences.
+    plain = CameraObjectSource(SPEC, LAYOUT, 1)
+    plain.reset(_batch(1), Estimates(np.array([True]), TRUTH[None], np.array([True])))
+    step = plain.step(_batch(1), Estimates(np.array([True]), TRUTH[None] + [0.01, 0, 0]))
+    np.testing.assert_allclose(step["observation"][0, 10:13], [0.25, 0.0, 0.0])

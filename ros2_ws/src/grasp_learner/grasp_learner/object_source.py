@@ -8,8 +8,13 @@ frame of the same step:
 * ``object_position``: the estimate's position; where the object was not seen (out of view,
   hidden, or no estimate arrived in time), the last position seen in the episode, and before any,
   :data:`UNSEEN_POSITION`;
-* ``object_linear_velocity``: the difference of the last two positions over the control period
-  (zero on an episode's first step, and on a step that saw nothing);
+* ``object_linear_velocity``: where the perception node placed the object by the closed hand
+  (it is held), the hand's own velocity (the observation's ``ee_linear_velocity``, the robot's
+  proprioception: a held object moves with the hand); elsewhere the difference of the last two
+  positions over the control period (zero on an episode's first step, and on a step that saw
+  nothing). Differencing alone lags the hand by half a control step and carries the estimate's
+  jitter: the shipped PickAndPlace policy, in-process on 50 episodes, scored 0.64 with it
+  against 0.74 with the hand's velocity for a held object (0.76 on ground truth);
 * ``object_euler_xyz`` and ``object_angular_velocity``: zero, since a position estimate says
   nothing of them (a sphere has none; a cube's yaw is left to the grasp).
 
@@ -42,6 +47,8 @@ OBJECT_SOURCES = ("ground_truth", "camera")
 """The learner's ``object_source`` values."""
 ESTIMATED = "object_position"
 DIFFERENCED = "object_linear_velocity"
+HAND_VELOCITY = "ee_linear_velocity"
+"""The observation's hand velocity, which a held object's velocity is."""
 UNOBSERVED = ("object_euler_xyz", "object_angular_velocity")
 UNSEEN_POSITION = np.zeros(3)
 """The position an episode's observations hold until the object is first seen: the robot base,
@@ -56,10 +63,13 @@ class Estimates:
         seen: ``(num_envs,)`` bool: whether the frame saw the object.
         position: ``(num_envs, 3)`` float: the object's centre in the base frame, m (ignored
             where not seen; NaN there on the wire).
+        held: ``(num_envs,)`` bool: whether the hand placed it (the estimate's source names
+            the hand: the closed hand holds it); ``None``: nowhere.
     """
 
     seen: np.ndarray
     position: np.ndarray
+    held: np.ndarray | None = None
 
 
 def validate_object_source(value: str) -> str:
@@ -104,6 +114,7 @@ class CameraObjectSource:
             )
         self._position = _slice(fields[ESTIMATED])
         self._velocity = _slice(fields[DIFFERENCED]) if DIFFERENCED in fields else None
+        self._hand_velocity = _slice(fields[HAND_VELOCITY]) if HAND_VELOCITY in fields else None
         self._zeroed = [_slice(fields[name]) for name in UNOBSERVED if name in fields]
         self._goal_position = slice(0, 3)
         if rewards.goal_position(np.zeros(spec.goal_dim), spec.reward_type).shape != (3,):
@@ -143,6 +154,10 @@ class CameraObjectSource:
         if self._velocity is not None:
             moved = seen & self._previous_seen & ~first
             velocity = np.where(moved[:, None], (now - self._last) / self._dt, 0.0)
+            if estimates.held is not None and self._hand_velocity is not None:
+                held = seen & np.asarray(estimates.held, dtype=bool)
+                hand = observation[:, self._hand_velocity]
+                velocity = np.where(held[:, None], hand, velocity)
             observation[:, self._velocity] = velocity
         for part in self._zeroed:
             observation[:, part] = 0.0

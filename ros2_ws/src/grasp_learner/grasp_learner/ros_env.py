@@ -561,6 +561,7 @@ class RosVecEnv:
                 break
             self._spin(0.002)
         seen = np.zeros(self.num_envs, dtype=bool)
+        held = np.zeros(self.num_envs, dtype=bool)
         position = np.full((self.num_envs, 3), np.nan)
         for index, (remote, stamp) in enumerate(zip(self._remotes, stamps, strict=True)):
             estimate = remote.estimates.get(stamp)
@@ -574,9 +575,10 @@ class RosVecEnv:
                 )
                 continue
             seen[index] = bool(estimate.seen)
+            held[index] = "hand" in estimate.source  # placed by the closed hand: it is held
             p = estimate.position
             position[index] = (p.x, p.y, p.z)
-        return Estimates(seen, position)
+        return Estimates(seen, position, held)
 
     def _note_end(self, remote: _Remote) -> None:
         """Marks an environment whose answer ended its episode; says why when it ended early."""

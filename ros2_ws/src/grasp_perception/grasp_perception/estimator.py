@@ -273,6 +273,11 @@ class ObjectEstimator:
         # far extreme is where the top face's grazing rows stop, which a pixel's footprint
         # blurs.
         centre_along = np.where(toward > 0.0, along.max(axis=0) - half, along.min(axis=0) + half)
+        # Along an edge whose faces the camera sees edge-on (its line of sight nearly along
+        # the other edge), neither extreme lies on a face it sees densely: both are the top
+        # face's silhouette, each within a pixel, so their midpoint is the better centre.
+        sideways = np.abs(toward) < self.EDGE_ON * np.linalg.norm(toward)
+        centre_along = np.where(sideways, (along.max(axis=0) + along.min(axis=0)) / 2, centre_along)
         top = points[:, 2].max()
         on_top = points[points[:, 2] >= top - self.TOP_FACE_TOLERANCE]
         start = np.r_[centre_along @ axes, np.median(on_top[:, 2]) - half]
@@ -289,6 +294,9 @@ class ObjectEstimator:
 
     TOP_FACE_TOLERANCE = 0.002
     """A box's points this close (m) below its highest make its top face."""
+    EDGE_ON = 0.3
+    """Below this share of the camera's horizontal offset along an edge, that edge's faces
+    count as seen edge-on (within about 17 degrees of grazing)."""
 
 
 def _box_distances(
