@@ -88,12 +88,20 @@ def _freeze_mid_episode(
         while time.monotonic() < deadline:
             executor.spin_once(timeout_sec=0.02)
 
+    def drain_until_quiet(quiet: float = 1.0, most: float = 10.0) -> None:
+        # Under CPU load, DDS may deliver what the node sent before it stopped a second later:
+        # the last observation seen is its last only once nothing new has come for a while.
+        deadline, count = time.monotonic() + most, -1
+        while count != len(observations) and time.monotonic() < deadline:
+            count = len(observations)
+            drain(quiet)
+
     # Unspun meanwhile, the subscription keeps the newest observations (keep-last history).
     _wait_for(launcher, log, "epoch   1 |")
     sim = _sim_of(launcher, namespace)
     for _ in range(50):
         sim.send_signal(signal.SIGSTOP)
-        drain(0.3)  # what the node sent before it stopped arrives; nothing after
+        drain_until_quiet()  # what the node sent before it stopped arrives; nothing after
         last = observations[-1] if observations else None
         if last is not None and not (last.terminated or last.truncated):
             return sim
