@@ -145,6 +145,8 @@ slide:
 # docs/results/pick_and_place_grasp_start.
 # On the arm within the Panda's limits, seed 0: 0.74 held-out after 1M env steps (46 min), per-epoch
 # tests 0.0-0.3 up to 450k: the goal of 0.90 is lost (docs/results/pick_and_place_limits).
+# Not taken (seed 0): with layer_norm and averaged_policy as well, 0.53 held-out (averaged
+# weights; 0.38 latest) after 1M env steps.
 pick_and_place:
   <<: *object_tasks
   grasp_start_fraction: 0.5
